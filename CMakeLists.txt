@@ -1,0 +1,58 @@
+# shrinkrl: distributed actor-learner PPO / PPO-STS / PPO-MBS on MuJoCo.
+# Builds only against Debian 12 packages; see deploy/install-deps.sh.
+cmake_minimum_required(VERSION 3.25)
+project(shrinkrl VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SHRINKRL_PORTABLE "Build for baseline x86-64 instead of x86-64-v3 (AVX2/FMA)" OFF)
+option(SHRINKRL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SHRINKRL_BUILD_TESTS "Build the unit/integration tests" ON)
+option(SHRINKRL_BUILD_BENCH "Build the Google Benchmark programs in tests/bench" ON)
+
+# Warnings live in one place; every target of ours links this.
+add_library(shrinkrl_warnings INTERFACE)
+target_compile_options(shrinkrl_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       -Wno-unused-parameter)
+
+# Target ISA: Eigen is several times faster with AVX2/FMA. Binaries built for
+# x86-64-v3 check the CPU at start-up (common/cpu_check.cc) and say that a
+# portable build is needed instead of dying on SIGILL.
+add_library(shrinkrl_arch INTERFACE)
+if(NOT SHRINKRL_PORTABLE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_compile_options(shrinkrl_arch INTERFACE -march=x86-64-v3)
+  target_compile_definitions(shrinkrl_arch INTERFACE SHRINKRL_X86_64_V3=1)
+endif()
+if(SHRINKRL_SANITIZE)
+  target_compile_options(shrinkrl_arch INTERFACE -fsanitize=address,undefined
+                         -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(shrinkrl_arch INTERFACE -fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+find_package(mujoco CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+# Where installed binaries find the task model files at run time.
+include(GNUInstallDirs)
+set(SHRINKRL_ASSET_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/shrinkrl/assets")
+
+add_subdirectory(proto)
+add_subdirectory(common)
+add_subdirectory(deploy)
+
+if(SHRINKRL_BUILD_TESTS OR SHRINKRL_BUILD_BENCH)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

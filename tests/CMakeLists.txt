@@ -1,0 +1,54 @@
+# Tests mirror the source folders. Every tests/<folder>/*_test.cc is one
+# GoogleTest program, registered with CTest by test case and labelled by its
+# folder kind (unit unless named otherwise). Benchmarks live in bench/ and are
+# built, never run, by CTest.
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+# shrinkrl_add_gtest(<source> LABELS <labels...> [TIMEOUT <s>])
+function(shrinkrl_add_gtest source)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "LABELS" ${ARGN})
+  get_filename_component(_name "${source}" NAME_WE)
+  get_filename_component(_dir "${source}" DIRECTORY)
+  get_filename_component(_folder "${_dir}" NAME)
+  set(_target "${_folder}_${_name}")
+  add_executable(${_target} "${source}")
+  target_link_libraries(${_target} PRIVATE shrinkrl::common shrinkrl_test_support
+                        GTest::gtest_main GTest::gmock shrinkrl_warnings)
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${_target}
+    TEST_PREFIX "${_folder}/"
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+if(SHRINKRL_BUILD_TESTS)
+  file(GLOB _support_sources CONFIGURE_DEPENDS
+    "${CMAKE_CURRENT_SOURCE_DIR}/support/*.cc")
+  add_library(shrinkrl_test_support ${_support_sources})
+  target_link_libraries(shrinkrl_test_support PUBLIC shrinkrl::common
+                        GTest::gtest PRIVATE shrinkrl_warnings)
+  target_compile_definitions(shrinkrl_test_support PUBLIC
+    SHRINKRL_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    SHRINKRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+  file(GLOB _unit_tests CONFIGURE_DEPENDS
+    "${CMAKE_CURRENT_SOURCE_DIR}/common/*_test.cc"
+    "${CMAKE_CURRENT_SOURCE_DIR}/deploy/*_test.cc")
+  foreach(_test IN LISTS _unit_tests)
+    shrinkrl_add_gtest("${_test}" LABELS unit)
+  endforeach()
+endif()
+
+if(SHRINKRL_BUILD_BENCH)
+  find_package(benchmark CONFIG REQUIRED)
+  file(GLOB _benches CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc")
+  foreach(_bench IN LISTS _benches)
+    get_filename_component(_name "${_bench}" NAME_WE)
+    add_executable(bench_${_name} "${_bench}")
+    target_link_libraries(bench_${_name} PRIVATE shrinkrl::common
+                          benchmark::benchmark shrinkrl_warnings)
+  endforeach()
+endif()
