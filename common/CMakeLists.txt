@@ -1,21 +1,17 @@
 # shrinkrl::common: numerics, RL building blocks, the MuJoCo task layer,
 # checkpoint format and status helpers. Nothing here talks gRPC.
-file(GLOB_RECURSE _common_sources CONFIGURE_DEPENDS
-  "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+file(GLOB _common_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
 list(FILTER _common_sources EXCLUDE REGEX ".*/cpu_check\\.cc$")
 
 add_library(shrinkrl_common ${_common_sources})
 add_library(shrinkrl::common ALIAS shrinkrl_common)
 target_include_directories(shrinkrl_common PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(shrinkrl_common
-  PUBLIC shrinkrl::proto Eigen3::Eigen mujoco::mujoco
+  PUBLIC shrinkrl::proto Eigen3::Eigen
          absl::status absl::statusor absl::strings absl::str_format
          absl::random_random absl::synchronization absl::time
          Threads::Threads shrinkrl_arch
   PRIVATE shrinkrl_warnings)
-target_compile_definitions(shrinkrl_common PUBLIC
-  SHRINKRL_ASSET_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/envs/assets"
-  SHRINKRL_ASSET_INSTALL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shrinkrl/assets")
 
 # The CPU check must itself run on any x86-64, so it is built without the
 # x86-64-v3 flags and linked into every binary as an object (a static library
@@ -28,6 +24,4 @@ endif()
 target_link_libraries(shrinkrl_common PUBLIC
   $<TARGET_OBJECTS:shrinkrl_cpu_check>)
 
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/envs/assets")
-  install(DIRECTORY envs/assets/ DESTINATION "${SHRINKRL_ASSET_INSTALL_DIR}")
-endif()
+add_subdirectory(envs)

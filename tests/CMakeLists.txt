@@ -5,15 +5,15 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-# shrinkrl_add_gtest(<source> LABELS <labels...> [TIMEOUT <s>])
+# shrinkrl_add_gtest(<source> LIBS <targets...> LABELS <labels...> [TIMEOUT <s>])
 function(shrinkrl_add_gtest source)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
   get_filename_component(_name "${source}" NAME_WE)
   get_filename_component(_dir "${source}" DIRECTORY)
   get_filename_component(_folder "${_dir}" NAME)
   set(_target "${_folder}_${_name}")
   add_executable(${_target} "${source}")
-  target_link_libraries(${_target} PRIVATE shrinkrl::common shrinkrl_test_support
+  target_link_libraries(${_target} PRIVATE ${ARG_LIBS} shrinkrl_test_support
                         GTest::gtest_main GTest::gmock shrinkrl_warnings)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
@@ -34,11 +34,18 @@ if(SHRINKRL_BUILD_TESTS)
     SHRINKRL_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     SHRINKRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
-  file(GLOB _unit_tests CONFIGURE_DEPENDS
-    "${CMAKE_CURRENT_SOURCE_DIR}/common/*_test.cc"
-    "${CMAKE_CURRENT_SOURCE_DIR}/deploy/*_test.cc")
-  foreach(_test IN LISTS _unit_tests)
-    shrinkrl_add_gtest("${_test}" LABELS unit)
+  # Each test folder links only the library it tests, so a folder's tests
+  # build while another folder is broken.
+  foreach(_pair "common=shrinkrl::common" "common/envs=shrinkrl::envs"
+                "deploy=shrinkrl::cli")
+    string(REPLACE "=" ";" _pair "${_pair}")
+    list(GET _pair 0 _folder)
+    list(GET _pair 1 _lib)
+    file(GLOB _tests CONFIGURE_DEPENDS
+      "${CMAKE_CURRENT_SOURCE_DIR}/${_folder}/*_test.cc")
+    foreach(_test IN LISTS _tests)
+      shrinkrl_add_gtest("${_test}" LIBS ${_lib} LABELS unit)
+    endforeach()
   endforeach()
 endif()
 
@@ -48,7 +55,7 @@ if(SHRINKRL_BUILD_BENCH)
   foreach(_bench IN LISTS _benches)
     get_filename_component(_name "${_bench}" NAME_WE)
     add_executable(bench_${_name} "${_bench}")
-    target_link_libraries(bench_${_name} PRIVATE shrinkrl::common
+    target_link_libraries(bench_${_name} PRIVATE shrinkrl::envs
                           benchmark::benchmark shrinkrl_warnings)
   endforeach()
 endif()
