@@ -1,0 +1,96 @@
+// One MuJoCo environment of a task: LoadedTask holds the task and its
+// compiled mjModel (shared, read-only, by every Env of the process); an Env
+// owns one mjData and one Rng and is used by one thread at a time.
+//
+// Step order (documented and tested bit-for-bit): Step clips the action to
+// the action range, writes it to ctrl, calls mj_step frame_skip times, then
+// computes reward and termination from the model states before and after.
+// Env never resets by itself; the caller resets after terminated, truncated
+// or a non-OK status. Same seed + same actions => bit-identical trajectory.
+#ifndef SHRINKRL_COMMON_ENVS_ENV_H_
+#define SHRINKRL_COMMON_ENVS_ENV_H_
+
+#include <mujoco/mujoco.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "common/envs/task.h"
+#include "common/random.h"
+
+namespace shrinkrl {
+
+// A task with its compiled model. Immutable after Load; thread-safe.
+class LoadedTask {
+ public:
+  // Finds the task by id (common/envs/tasks.h) and compiles its model file
+  // (common/envs/assets.h). Errors name the id or the file and what is wrong.
+  static absl::StatusOr<std::shared_ptr<const LoadedTask>> Load(
+      std::string_view id);
+  // Same, from an explicit model file path (tests, other model variants).
+  static absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadFromFile(
+      const Task* task, const std::string& model_path);
+
+  ~LoadedTask();
+  LoadedTask(const LoadedTask&) = delete;
+  LoadedTask& operator=(const LoadedTask&) = delete;
+
+  const Task& task() const { return *task_; }
+  const TaskSpec& spec() const { return task_->spec(); }
+  const mjModel* model() const { return model_; }
+  // Control step: frame_skip * timestep.
+  double dt() const;
+
+ private:
+  LoadedTask(const Task* task, mjModel* model) : task_(task), model_(model) {}
+  const Task* task_;
+  mjModel* model_;
+};
+
+struct StepResult {
+  double reward = 0.0;
+  bool terminated = false;  // done(s') fired: no bootstrap.
+  bool truncated = false;   // Episode limit reached: bootstrap from V(s').
+  // Non-OK when MuJoCo raised a warning that makes the step meaningless
+  // (instability, NaN/Inf state): the step's outputs are not to be used and
+  // the caller must Reset. The process never aborts for it.
+  absl::Status status;
+};
+
+class Env {
+ public:
+  Env(std::shared_ptr<const LoadedTask> task, uint64_t seed,
+      double reset_noise_scale);
+  ~Env();
+  Env(const Env&) = delete;
+  Env& operator=(const Env&) = delete;
+
+  // Starts an episode; writes the initial model state (observation prefix).
+  void Reset(std::span<double> state);
+  // Advances one control step with `action` (clipped to the action range);
+  // writes the next model state.
+  StepResult Step(std::span<const double> action, std::span<double> next_state);
+
+  const LoadedTask& loaded_task() const { return *task_; }
+  const TaskSpec& spec() const { return task_->spec(); }
+  int elapsed_steps() const { return elapsed_steps_; }
+  const mjData* data() const { return data_; }
+
+ private:
+  std::shared_ptr<const LoadedTask> task_;
+  mjData* data_;
+  Rng rng_;
+  double reset_noise_scale_;
+  int elapsed_steps_ = 0;
+  std::vector<double> state_before_;
+  std::vector<double> clipped_action_;
+};
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_COMMON_ENVS_ENV_H_
