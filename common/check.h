@@ -6,13 +6,13 @@
 #include <cstdio>
 #include <cstdlib>
 
-#define SHRINKRL_CHECK(cond, msg)                                          \
-  do {                                                                     \
-    if (!(cond)) {                                                         \
-      std::fprintf(stderr, "%s:%d: check failed: %s (%s)\n", __FILE__,     \
-                   __LINE__, #cond, msg);                                  \
-      std::abort();                                                        \
-    }                                                                      \
+#define SHRINKRL_CHECK(cond, msg)                                      \
+  do {                                                                 \
+    if (!(cond)) {                                                     \
+      std::fprintf(stderr, "%s:%d: check failed: %s (%s)\n", __FILE__, \
+                   __LINE__, #cond, msg);                              \
+      std::abort();                                                    \
+    }                                                                  \
   } while (false)
 
 #endif  // SHRINKRL_COMMON_CHECK_H_

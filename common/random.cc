@@ -85,9 +85,8 @@ std::string Rng::Serialize() const {
 
 absl::Status Rng::Deserialize(const std::string& bytes) {
   if (bytes.size() != kSerializedSize) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("RNG state has ", bytes.size(), " bytes, expected ",
-                     kSerializedSize));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "RNG state has ", bytes.size(), " bytes, expected ", kSerializedSize));
   }
   const char* p = bytes.data();
   std::memcpy(s_.data(), p, 4 * sizeof(uint64_t));

@@ -1,0 +1,75 @@
+#include "common/adam.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "common/check.h"
+
+namespace shrinkrl {
+
+Adam::Adam(int dim, AdamOptions options)
+    : options_(options),
+      m_(Eigen::VectorXd::Zero(dim)),
+      v_(Eigen::VectorXd::Zero(dim)) {}
+
+template <typename Scalar>
+void Adam::Step(Eigen::Ref<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> params,
+                const Eigen::VectorXd& grad) {
+  SHRINKRL_CHECK(params.size() == dim() && grad.size() == dim(),
+                 "Adam dimension mismatch");
+  double scale = 1.0;
+  if (options_.max_grad_norm > 0.0) {
+    const double norm = grad.norm();
+    if (norm > options_.max_grad_norm) scale = options_.max_grad_norm / norm;
+  }
+  ++t_;
+  const double b1 = options_.beta1, b2 = options_.beta2;
+  const double correction1 = 1.0 - std::pow(b1, static_cast<double>(t_));
+  const double correction2 = 1.0 - std::pow(b2, static_cast<double>(t_));
+  for (int i = 0; i < dim(); ++i) {
+    const double g = scale * grad(i);
+    m_(i) = b1 * m_(i) + (1.0 - b1) * g;
+    v_(i) = b2 * v_(i) + (1.0 - b2) * g * g;
+    const double m_hat = m_(i) / correction1;
+    const double v_hat = v_(i) / correction2;
+    params(i) -= static_cast<Scalar>(options_.learning_rate * m_hat /
+                                     (std::sqrt(v_hat) + options_.epsilon));
+  }
+}
+
+template void Adam::Step<float>(Eigen::Ref<Eigen::VectorXf>,
+                                const Eigen::VectorXd&);
+template void Adam::Step<double>(Eigen::Ref<Eigen::VectorXd>,
+                                 const Eigen::VectorXd&);
+
+proto::AdamState Adam::ToProto(const std::string& name) const {
+  proto::AdamState state;
+  state.set_step(t_);
+  for (auto [tensor, values, suffix] :
+       {std::tuple{state.mutable_m(), &m_, "/m"},
+        std::tuple{state.mutable_v(), &v_, "/v"}}) {
+    tensor->set_name(name + suffix);
+    tensor->add_shape(values->size());
+    tensor->mutable_values()->Assign(values->data(),
+                                     values->data() + values->size());
+  }
+  return state;
+}
+
+absl::Status Adam::FromProto(const proto::AdamState& state) {
+  if (state.m().values_size() != dim() || state.v().values_size() != dim()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Adam state '", state.m().name(), "' has ",
+                     state.m().values_size(), " entries, expected ", dim()));
+  }
+  if (state.step() < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Adam state has step ", state.step()));
+  }
+  t_ = state.step();
+  m_ = Eigen::Map<const Eigen::VectorXd>(state.m().values().data(), dim());
+  v_ = Eigen::Map<const Eigen::VectorXd>(state.v().values().data(), dim());
+  return absl::OkStatus();
+}
+
+}  // namespace shrinkrl

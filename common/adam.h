@@ -1,0 +1,52 @@
+// Adam with bias correction and optional global-norm gradient clipping.
+// Moments are kept in double; parameters may be float or double. Owns only
+// its moment estimates; not thread-safe.
+#ifndef SHRINKRL_COMMON_ADAM_H_
+#define SHRINKRL_COMMON_ADAM_H_
+
+#include <Eigen/Dense>
+#include <string>
+
+#include "absl/status/status.h"
+#include "proto/checkpoint.pb.h"
+
+namespace shrinkrl {
+
+struct AdamOptions {
+  double learning_rate = 3e-4;
+  double beta1 = 0.9;
+  double beta2 = 0.999;
+  double epsilon = 1e-8;
+  // If > 0, the gradient is scaled down to this global L2 norm first.
+  double max_grad_norm = 0.0;
+};
+
+class Adam {
+ public:
+  Adam(int dim, AdamOptions options);
+
+  int dim() const { return static_cast<int>(m_.size()); }
+  int64_t steps() const { return t_; }
+  const AdamOptions& options() const { return options_; }
+  // For learning-rate annealing.
+  void set_learning_rate(double lr) { options_.learning_rate = lr; }
+
+  // params -= lr * m_hat / (sqrt(v_hat) + eps) for gradient `grad` of the
+  // loss being minimized.
+  template <typename Scalar>
+  void Step(Eigen::Ref<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> params,
+            const Eigen::VectorXd& grad);
+
+  proto::AdamState ToProto(const std::string& name) const;
+  absl::Status FromProto(const proto::AdamState& state);
+
+ private:
+  AdamOptions options_;
+  int64_t t_ = 0;
+  Eigen::VectorXd m_;
+  Eigen::VectorXd v_;
+};
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_COMMON_ADAM_H_

@@ -1,0 +1,81 @@
+#include "common/checkpoint.h"
+
+#include "absl/strings/str_cat.h"
+#include "common/crc32c.h"
+#include "common/file_util.h"
+#include "common/status_macros.h"
+
+namespace shrinkrl {
+namespace {
+
+// The stored checksum is masked (as LevelDB masks its CRCs) so that a file
+// truncated before its payload — empty payload, absent checksum field read
+// as 0 — cannot pass: the masked CRC of "" is not 0.
+uint32_t MaskedCrc(const std::string& bytes) {
+  const uint32_t crc = Crc32c(bytes);
+  return ((crc >> 15) | (crc << 17)) + 0xa282ead8u;
+}
+
+}  // namespace
+
+std::string EncodeCheckpoint(const proto::Checkpoint& checkpoint) {
+  proto::CheckpointFile file;
+  file.set_magic(kCheckpointMagic);
+  file.set_format_version(kCheckpointFormatVersion);
+  std::string payload;
+  checkpoint.SerializeToString(&payload);
+  file.set_crc32c(MaskedCrc(payload));
+  file.set_payload(std::move(payload));
+  return file.SerializeAsString();
+}
+
+absl::StatusOr<proto::Checkpoint> DecodeCheckpoint(const std::string& bytes,
+                                                   const std::string& source) {
+  proto::CheckpointFile file;
+  if (!file.ParseFromString(bytes) || file.magic() != kCheckpointMagic) {
+    return absl::DataLossError(absl::StrCat(
+        source, " is not a shrinkrl checkpoint (truncated or another format)"));
+  }
+  if (file.format_version() != kCheckpointFormatVersion) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        source, " has checkpoint format version ", file.format_version(),
+        "; this build reads version ", kCheckpointFormatVersion));
+  }
+  if (MaskedCrc(file.payload()) != file.crc32c()) {
+    return absl::DataLossError(
+        absl::StrCat(source, " is corrupted (checksum mismatch)"));
+  }
+  proto::Checkpoint checkpoint;
+  if (!checkpoint.ParseFromString(file.payload())) {
+    return absl::DataLossError(
+        absl::StrCat(source, " has a checksummed but unparsable payload"));
+  }
+  return checkpoint;
+}
+
+absl::Status WriteCheckpoint(const std::string& path,
+                             const proto::Checkpoint& checkpoint) {
+  return WriteFileAtomically(path, EncodeCheckpoint(checkpoint));
+}
+
+absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path) {
+  ASSIGN_OR_RETURN(const std::string bytes, ReadFile(path));
+  return DecodeCheckpoint(bytes, absl::StrCat("checkpoint '", path, "'"));
+}
+
+absl::StatusOr<Eigen::VectorXd> FindTensor(const proto::Checkpoint& checkpoint,
+                                           const std::string& name, int size) {
+  for (const proto::Tensor& tensor : checkpoint.tensors()) {
+    if (tensor.name() != name) continue;
+    if (tensor.values_size() != size) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("tensor '", name, "' has ", tensor.values_size(),
+                       " values, expected ", size));
+    }
+    return Eigen::Map<const Eigen::VectorXd>(tensor.values().data(), size);
+  }
+  return absl::NotFoundError(
+      absl::StrCat("checkpoint has no tensor '", name, "'"));
+}
+
+}  // namespace shrinkrl

@@ -1,0 +1,93 @@
+// PPO losses and their gradients with respect to every parameter, and the
+// sub-batch gradient statistics the James–Stein shrinkage needs
+// (DESIGN.md §4 "Inner loop").
+//
+// Loss convention: everything here is a loss to MINIMIZE (the negated PPO
+// objective), and every gradient is d(loss)/d(flat parameters) in the
+// layout of GaussianPolicy / Mlp. Reductions are in double. Free functions;
+// thread-safe as long as the networks are not modified concurrently.
+#ifndef SHRINKRL_COMMON_PPO_H_
+#define SHRINKRL_COMMON_PPO_H_
+
+#include <Eigen/Dense>
+#include <span>
+#include <vector>
+
+#include "common/gaussian_policy.h"
+#include "common/mlp.h"
+
+namespace shrinkrl {
+
+// One on-policy batch as the loss sees it. Rows are samples, in the batch
+// order (actor, env, step), so contiguous sub-batches are contiguous rows.
+template <typename Scalar>
+struct PpoBatch {
+  RowMatrix<Scalar> obs;        // N x obs_dim, already normalized.
+  RowMatrix<Scalar> actions;    // N x act_dim, the unclipped samples.
+  Vector<Scalar> old_log_prob;  // N, log pi_old(a | s) recorded by the actor.
+  Vector<Scalar> advantages;    // N, already normalized.
+  int size() const { return static_cast<int>(obs.rows()); }
+};
+
+struct PpoOptions {
+  double clip_epsilon = 0.2;
+};
+
+// The full-batch gradient and the diagonal variance of that estimate.
+struct PolicyGradientStats {
+  // g_c: d(clipped surrogate loss)/d(policy params), exactly the full-batch
+  // gradient (the mean of the weighted sub-batch gradients).
+  Eigen::VectorXd gradient;
+  // diag Q̂: the sample variance (K - 1 denominator) of the K weighted
+  // sub-batch gradients, divided by K — the variance of their mean.
+  Eigen::VectorXd variance;
+  int num_subbatches = 0;
+  double loss = 0.0;           // Clipped surrogate loss (mean over the batch).
+  double approx_kl = 0.0;      // mean((r - 1) - log r).
+  double clip_fraction = 0.0;  // Fraction of samples with |r - 1| > eps.
+  double max_ratio_deviation = 0.0;  // max |r - 1|.
+};
+
+// Start offsets of `k` contiguous, near-equal pieces of `n` rows, plus n at
+// the end (k + 1 entries). Uses min(k, n) pieces (at least 1).
+std::vector<int> SubBatchBounds(int n, int k);
+
+// Clipped-surrogate loss L = -mean_i min(r_i A_i, clip(r_i, 1-eps, 1+eps) A_i)
+// with r_i = exp(log pi(a_i|s_i) - old_log_prob_i), its gradient, and the
+// sub-batch statistics: one forward pass, one backward pass per sub-batch
+// (rows), sub-batch k weighted by K * n_k / N so the K weighted gradients
+// average to the full-batch gradient exactly.
+template <typename Scalar>
+PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
+                                      const PpoBatch<Scalar>& batch,
+                                      const PpoOptions& options,
+                                      int num_subbatches);
+
+// Only the clipped-surrogate loss (for finite differences and diagnostics).
+template <typename Scalar>
+double PpoPolicyLoss(const GaussianPolicy<Scalar>& policy,
+                     const PpoBatch<Scalar>& batch, const PpoOptions& options);
+
+struct ValueLoss {
+  double loss = 0.0;         // 0.5 * mean (V(s) - R)^2
+  Eigen::VectorXd gradient;  // d loss / d value-net params
+};
+
+template <typename Scalar>
+ValueLoss ValueLossAndGradient(const Mlp<Scalar>& value_net,
+                               const RowMatrix<Scalar>& obs,
+                               const Vector<Scalar>& returns);
+
+// Gradient of the entropy-bonus loss term -coef * H(pi): a deterministic
+// term, added after the shrinkage combination. Nonzero on log_std only.
+template <typename Scalar>
+Eigen::VectorXd EntropyBonusGradient(const GaussianPolicy<Scalar>& policy,
+                                     double coef);
+
+// (A - mean(A)) / (std(A) + 1e-8) over the whole batch, std with the N - 1
+// denominator (as PyTorch's Tensor.std).
+void NormalizeAdvantages(std::span<double> advantages);
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_COMMON_PPO_H_

@@ -1,0 +1,89 @@
+// Positive-part James–Stein shrinkage of an unbiased gradient x towards a
+// target t with diagonal covariance Q (DESIGN.md §4 "James–Stein"), and the
+// fixed-α combination of the paper's fixed-weight baselines.
+// Pure functions on caller-owned vectors: no state, safe from any thread.
+// All statistics are in double; inputs are never modified.
+#ifndef SHRINKRL_COMMON_SHRINKAGE_H_
+#define SHRINKRL_COMMON_SHRINKAGE_H_
+
+#include <Eigen/Core>
+#include <string_view>
+
+#include "absl/status/statusor.h"
+
+namespace shrinkrl {
+
+// How the shrinkage constant c is chosen (`--js-c`).
+enum class JsConstant {
+  // c = c_scale·(p − 2): the James–Stein constant where Q is the identity.
+  kWhitened,
+  // c = c_scale·(p̃ − 2), p̃ = Σq/max q: the paper's eq. (6)–(7) literally.
+  kBock,
+  // α⁺ = clip(1 − c_scale·(Σq − 2 max q)/‖x − t‖², 0, 1): Euclidean units.
+  kEuclid,
+};
+
+// "whitened" | "bock" | "euclid". The error names the value and the choices.
+absl::StatusOr<JsConstant> ParseJsConstant(std::string_view name);
+// Inverse of ParseJsConstant, for logs and run configs.
+std::string_view JsConstantName(JsConstant constant);
+
+struct ShrinkageOptions {
+  JsConstant constant = JsConstant::kWhitened;
+  // Multiplies c; must be finite and >= 0.
+  double c_scale = 1.0;
+  // q_i is floored at relative_variance_floor · mean(q̂), so a coordinate with
+  // (numerically) zero estimated variance cannot make ℓ infinite. >= 0.
+  double relative_variance_floor = 1e-8;
+  // K, the number of gradient sub-batches behind Q̂. Only used for alpha0:
+  // with Q̂ estimated from K draws, E[ℓ] = p·(K−1)/(K−3) for an exact
+  // independent target (each whitened term is a squared Student t with K−1
+  // degrees of freedom). K <= 0 means Q is known exactly (factor 1);
+  // K in 1..3 has E[ℓ] = ∞, so alpha0 = 1.
+  int num_subbatches = 16;
+};
+
+struct ShrinkageResult {
+  Eigen::VectorXd combined;  // t + alpha·(x − t)
+  double alpha = 1.0;        // α⁺ in [0, 1]
+  double ell = 0.0;          // Σ (x_i − t_i)²/q_i with the floored q
+  int p = 0;                 // number of coordinates
+  double p_tilde = 0.0;      // Σq / max q (floored q; p when every q is 0)
+  // The constant actually used. whitened/bock: in whitened units (compared
+  // with ℓ); euclid: c_scale·(Σq − 2 max q), in Euclidean units (compared
+  // with ‖x − t‖²).
+  double c = 0.0;
+  // α⁺ an exact independent target would get. whitened/bock: ℓ replaced by
+  // its expectation p·(K−1)/(K−3) (see num_subbatches). euclid: ‖x − t‖²
+  // replaced by its expectation Σq (no K factor: E Σq̂ = Σq).
+  double alpha0 = 1.0;
+  bool clamped_low = false;      // α⁺ == 0
+  bool clamped_high = false;     // α⁺ == 1
+  double relative_change = 0.0;  // ‖combined − x‖/‖x‖ (0 if both are 0)
+  double distance = 0.0;         // ‖x − t‖
+};
+
+// The James–Stein coefficient for a statistic ell (ℓ, or ‖x − t‖² for euclid)
+// and constant c. positive_part: α⁺ = clip(1 − max(c, 0)/ell, 0, 1), and 0
+// when ell == 0 (x equals the target, so α does not matter; 0 keeps "the
+// target is perfect" readable in the logs). Without positive_part: the plain
+// James–Stein 1 − c/ell, unclipped (for risk studies; −∞ at ell == 0 for
+// c > 0). ell = +∞ (a coordinate with zero variance that disagrees) gives 1.
+double JamesSteinAlpha(double ell, double c, bool positive_part = true);
+
+// Shrinks x towards target with diagonal covariance q_diag (DESIGN.md §4).
+// REQUIRES (checked, programmer errors): equal sizes; every q_i finite and
+// >= 0; valid options. Non-finite x or target are not checked: they give a
+// non-finite alpha, which the caller's divergence checks then see.
+ShrinkageResult JamesSteinShrink(const Eigen::VectorXd& x,
+                                 const Eigen::VectorXd& target,
+                                 const Eigen::VectorXd& q_diag,
+                                 const ShrinkageOptions& options);
+
+// target + alpha·(x − target). REQUIRES: equal sizes, finite alpha.
+Eigen::VectorXd FixedAlphaCombine(const Eigen::VectorXd& x,
+                                  const Eigen::VectorXd& target, double alpha);
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_COMMON_SHRINKAGE_H_

@@ -1,0 +1,80 @@
+#include "common/checkpoint.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include "common/file_util.h"
+#include "gtest/gtest.h"
+#include "tests/support/test_paths.h"
+
+namespace shrinkrl {
+namespace {
+
+proto::Checkpoint Example() {
+  proto::Checkpoint c;
+  c.set_kind("test");
+  c.set_iteration(7);
+  Eigen::VectorXf w(3);
+  w << 0.1f, -2.5e-7f, 3.4e38f;
+  *c.add_tensors() = MakeTensor("policy", w);
+  (*c.mutable_blobs())["rng"] = std::string("\x00\x01\xff", 3);
+  return c;
+}
+
+TEST(CheckpointTest, RoundTripIsBitExact) {
+  const std::string dir = testing::MakeTempDir("ckpt");
+  const std::string path = dir + "/a.ckpt";
+  const proto::Checkpoint c = Example();
+  ASSERT_TRUE(WriteCheckpoint(path, c).ok());
+  absl::StatusOr<proto::Checkpoint> back = ReadCheckpoint(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->SerializeAsString(), c.SerializeAsString());
+  absl::StatusOr<Eigen::VectorXd> w = FindTensor(*back, "policy", 3);
+  ASSERT_TRUE(w.ok());
+  EXPECT_EQ(static_cast<float>((*w)(1)), -2.5e-7f);
+}
+
+TEST(CheckpointTest, FlippedByteIsRejectedNamingTheFile) {
+  const std::string path = testing::MakeTempDir("ckpt") + "/b.ckpt";
+  std::string bytes = EncodeCheckpoint(Example());
+  bytes[bytes.size() - 5] ^= 0x20;
+  ASSERT_TRUE(WriteFileAtomically(path, bytes).ok());
+  const absl::Status status = ReadCheckpoint(path).status();
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.message().find(path), std::string::npos) << status;
+}
+
+TEST(CheckpointTest, EveryTruncationIsRejected) {
+  const std::string bytes = EncodeCheckpoint(Example());
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    EXPECT_FALSE(DecodeCheckpoint(bytes.substr(0, n), "x").ok()) << n;
+  }
+}
+
+TEST(CheckpointTest, ForeignFileIsRejected) {
+  EXPECT_EQ(DecodeCheckpoint("hello, world", "x").status().code(),
+            absl::StatusCode::kDataLoss);
+}
+
+TEST(CheckpointTest, UnknownFormatVersionIsRejected) {
+  proto::CheckpointFile file;
+  file.ParseFromString(EncodeCheckpoint(Example()));
+  file.set_format_version(kCheckpointFormatVersion + 1);
+  EXPECT_EQ(DecodeCheckpoint(file.SerializeAsString(), "x").status().code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(CheckpointTest, MissingFileIsNotFound) {
+  EXPECT_EQ(ReadCheckpoint("/nonexistent/dir/c.ckpt").status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST(CheckpointTest, TensorOfWrongSizeIsAnError) {
+  EXPECT_EQ(FindTensor(Example(), "policy", 4).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FindTensor(Example(), "value", 3).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace shrinkrl
