@@ -70,9 +70,12 @@ template <typename Scalar>
 PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
                                       const PpoBatch<Scalar>& batch,
                                       const PpoOptions& options,
-                                      int num_subbatches) {
+                                      int num_subbatches,
+                                      PpoWorkspace<Scalar>* workspace) {
   SHRINKRL_CHECK(batch.size() > 0, "empty PPO batch");
-  typename Mlp<Scalar>::Workspace ws;
+  PpoWorkspace<Scalar> local;
+  PpoWorkspace<Scalar>& w = workspace != nullptr ? *workspace : local;
+  typename Mlp<Scalar>::Workspace& ws = w.mlp;
   const SurrogateTerms terms = Surrogate(policy, batch, options, &ws);
   const int n = batch.size();
   const int p = policy.num_params();
@@ -97,8 +100,9 @@ PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
   // scaled by K: the K scaled gradients average to the full gradient.
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(p);
   Eigen::VectorXd sum_sq = Eigen::VectorXd::Zero(p);
-  Vector<Scalar> chunk(p);
-  RowMatrix<Scalar> grad_mean;
+  Vector<Scalar>& chunk = w.chunk;
+  chunk.resize(p);
+  RowMatrix<Scalar>& grad_mean = w.grad_mean;
   const RowMatrix<Scalar>& mean = ws.output();
   for (int j = 0; j < k; ++j) {
     const int begin = bounds[j], rows = bounds[j + 1] - bounds[j];
@@ -169,7 +173,7 @@ void NormalizeAdvantages(std::span<double> advantages) {
 #define SHRINKRL_INSTANTIATE_PPO(Scalar)                                    \
   template PolicyGradientStats PpoPolicyGradient<Scalar>(                   \
       const GaussianPolicy<Scalar>&, const PpoBatch<Scalar>&,               \
-      const PpoOptions&, int);                                              \
+      const PpoOptions&, int, PpoWorkspace<Scalar>*);                       \
   template double PpoPolicyLoss<Scalar>(const GaussianPolicy<Scalar>&,      \
                                         const PpoBatch<Scalar>&,            \
                                         const PpoOptions&);                 \

@@ -48,6 +48,16 @@ struct PolicyGradientStats {
   double max_ratio_deviation = 0.0;  // max |r - 1|.
 };
 
+// Scratch buffers of PpoPolicyGradient, reused across calls so the inner
+// loop allocates nothing (a fresh 5 000-row batch workspace costs more in
+// page faults than the arithmetic).
+template <typename Scalar>
+struct PpoWorkspace {
+  typename Mlp<Scalar>::Workspace mlp;
+  RowMatrix<Scalar> grad_mean;
+  Vector<Scalar> chunk;
+};
+
 // Start offsets of `k` contiguous, near-equal pieces of `n` rows, plus n at
 // the end (k + 1 entries). Uses min(k, n) pieces (at least 1).
 std::vector<int> SubBatchBounds(int n, int k);
@@ -56,12 +66,12 @@ std::vector<int> SubBatchBounds(int n, int k);
 // with r_i = exp(log pi(a_i|s_i) - old_log_prob_i), its gradient, and the
 // sub-batch statistics: one forward pass, one backward pass per sub-batch
 // (rows), sub-batch k weighted by K * n_k / N so the K weighted gradients
-// average to the full-batch gradient exactly.
+// average to the full-batch gradient exactly. `workspace` may be null.
 template <typename Scalar>
-PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
-                                      const PpoBatch<Scalar>& batch,
-                                      const PpoOptions& options,
-                                      int num_subbatches);
+PolicyGradientStats PpoPolicyGradient(
+    const GaussianPolicy<Scalar>& policy, const PpoBatch<Scalar>& batch,
+    const PpoOptions& options, int num_subbatches,
+    PpoWorkspace<Scalar>* workspace = nullptr);
 
 // Only the clipped-surrogate loss (for finite differences and diagnostics).
 template <typename Scalar>

@@ -1,0 +1,88 @@
+"""PyTorch reference for tests/bench/numerics_bench.cc: the same MLP
+forward+backward (5 000 x 17 -> 64 -> 64 -> 6, tanh, float32) and the same
+PPO clipped-surrogate gradient with K sub-batch statistics (one forward, one
+backward per sub-batch via autograd), on one thread. Prints one line per case:
+`name ms_per_iteration`.
+
+Run with Debian's interpreter: /usr/bin/python3 tests/bench/numerics_torch.py
+"""
+import math
+import sys
+import time
+
+import torch
+
+torch.set_num_threads(1)
+torch.manual_seed(0)
+N, OBS, ACT = 5000, 17, 6
+
+
+def mlp():
+    return torch.nn.Sequential(
+        torch.nn.Linear(OBS, 64), torch.nn.Tanh(),
+        torch.nn.Linear(64, 64), torch.nn.Tanh(),
+        torch.nn.Linear(64, ACT))
+
+
+def timeit(fn, min_seconds=2.0):
+    fn()  # Warm-up.
+    n, start = 0, time.perf_counter()
+    while time.perf_counter() - start < min_seconds:
+        fn()
+        n += 1
+    return (time.perf_counter() - start) / n * 1e3
+
+
+def bench_mlp():
+    net = mlp()
+    x = torch.randn(N, OBS)
+    dy = torch.randn(N, ACT)
+
+    def step():
+        net.zero_grad(set_to_none=False)
+        net(x).backward(dy)
+    return timeit(step)
+
+
+def bench_ppo(k):
+    net = mlp()
+    log_std = torch.zeros(ACT, requires_grad=True)
+    params = list(net.parameters()) + [log_std]
+    obs = torch.randn(N, OBS)
+    with torch.no_grad():
+        mean = net(obs)
+        actions = mean + torch.randn(N, ACT)
+        old_logp = (-0.5 * ((actions - mean) ** 2).sum(1)
+                    - 0.5 * ACT * math.log(2 * math.pi))
+    adv = torch.randn(N)
+    bounds = [N * j // k for j in range(k + 1)]
+
+    def step():
+        mean = net(obs)
+        std = log_std.exp()
+        logp = (-0.5 * (((actions - mean) / std) ** 2).sum(1) - log_std.sum()
+                - 0.5 * ACT * math.log(2 * math.pi))
+        ratio = (logp - old_logp).exp()
+        per = -torch.min(ratio * adv, ratio.clamp(0.8, 1.2) * adv)
+        grads = []
+        for j in range(k):
+            lo, hi = bounds[j], bounds[j + 1]
+            piece = per[lo:hi].sum() * (k / N)
+            g = torch.autograd.grad(piece, params, retain_graph=j + 1 < k)
+            grads.append(torch.cat([t.reshape(-1) for t in g]).double())
+        g = torch.stack(grads)
+        mean_g = g.mean(0)
+        var = g.var(0, unbiased=True) / k if k > 1 else torch.zeros_like(mean_g)
+        return mean_g, var
+    return timeit(step)
+
+
+def main():
+    print(f"torch {torch.__version__} threads {torch.get_num_threads()}")
+    print(f"mlp_forward_backward {bench_mlp():.4f}")
+    for k in (1, 16):
+        print(f"ppo_gradient_k{k} {bench_ppo(k):.4f}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
