@@ -50,6 +50,8 @@ set(SHRINKRL_ASSET_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/shrinkrl/assets")
 
 add_subdirectory(proto)
 add_subdirectory(common)
+add_subdirectory(model_server)
+add_subdirectory(learner)
 add_subdirectory(deploy)
 
 if(SHRINKRL_BUILD_TESTS OR SHRINKRL_BUILD_BENCH)

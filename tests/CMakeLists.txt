@@ -37,6 +37,7 @@ if(SHRINKRL_BUILD_TESTS)
   # Each test folder links only the library it tests, so a folder's tests
   # build while another folder is broken.
   foreach(_pair "common=shrinkrl::common" "common/envs=shrinkrl::envs"
+                "model_server=shrinkrl::model_server" "learner=shrinkrl::learner"
                 "deploy=shrinkrl::cli")
     string(REPLACE "=" ";" _pair "${_pair}")
     list(GET _pair 0 _folder)

@@ -1,0 +1,60 @@
+#include "common/trajectory.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace shrinkrl {
+namespace {
+
+bool AllFinite(const std::vector<double>& v) {
+  for (double x : v) {
+    if (!std::isfinite(x)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+absl::Status ValidateChunk(const TrajectoryChunk& chunk, int state_dim,
+                           int act_dim) {
+  const size_t t = chunk.rewards.size();
+  auto wrong = [&](const char* field, size_t got, size_t expected) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "chunk field '", field, "' has ", got, " values, expected ", expected,
+        " (T = ", t, ", state_dim = ", state_dim, ", act_dim = ", act_dim,
+        ")"));
+  };
+  if (chunk.state_dim != state_dim || chunk.act_dim != act_dim) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "chunk has state_dim ", chunk.state_dim, " and act_dim ", chunk.act_dim,
+        ", expected ", state_dim, " and ", act_dim));
+  }
+  if (t == 0) return absl::InvalidArgumentError("chunk has no steps");
+  if (chunk.states.size() != (t + 1) * state_dim) {
+    return wrong("states", chunk.states.size(), (t + 1) * state_dim);
+  }
+  if (chunk.actions.size() != t * act_dim) {
+    return wrong("actions", chunk.actions.size(), t * act_dim);
+  }
+  if (chunk.log_probs.size() != t)
+    return wrong("log_probs", chunk.log_probs.size(), t);
+  if (chunk.episode_steps.size() != t) {
+    return wrong("episode_steps", chunk.episode_steps.size(), t);
+  }
+  if (!AllFinite(chunk.states) || !AllFinite(chunk.actions) ||
+      !AllFinite(chunk.log_probs) || !AllFinite(chunk.rewards) ||
+      !std::isfinite(chunk.episode_return)) {
+    return absl::InvalidArgumentError("chunk holds a non-finite number");
+  }
+  for (size_t i = 0; i < t; ++i) {
+    if (chunk.episode_steps[i] < 0 ||
+        (i > 0 && chunk.episode_steps[i] != chunk.episode_steps[i - 1] + 1)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("chunk episode_steps are not consecutive at step ", i));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace shrinkrl
