@@ -50,6 +50,7 @@ set(SHRINKRL_ASSET_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/shrinkrl/assets")
 
 add_subdirectory(proto)
 add_subdirectory(common)
+add_subdirectory(actor)
 add_subdirectory(model_server)
 add_subdirectory(learner)
 add_subdirectory(deploy)

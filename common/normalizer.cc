@@ -52,6 +52,7 @@ template <typename Scalar>
 void RunningNormalizer::Normalize(std::span<Scalar> rows) const {
   const int d = dim();
   SHRINKRL_CHECK(rows.size() % d == 0, "rows are not whole");
+  if (count_ <= 0.0) return;
   const Eigen::VectorXd inv_std =
       (variance().array() + epsilon_).sqrt().inverse();
   for (size_t i = 0; i < rows.size(); ++i) {

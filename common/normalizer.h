@@ -33,7 +33,9 @@ class RunningNormalizer {
   // Adds another normalizer's statistics, as if its data had been Updated.
   void Merge(const RunningNormalizer& other);
 
-  // clip((x - mean) / sqrt(var + eps)) in place, for every dim-sized row.
+  // clip((x - mean) / sqrt(var + eps)) in place, for every dim-sized row;
+  // the identity before any data (so a fresh or disabled normalizer never
+  // clips raw values).
   template <typename Scalar>
   void Normalize(std::span<Scalar> rows) const;
 

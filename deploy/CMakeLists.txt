@@ -4,7 +4,7 @@ file(GLOB _cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
 list(FILTER _cli_sources EXCLUDE REGEX ".*/main\\.cc$")
 add_library(shrinkrl_cli ${_cli_sources})
 add_library(shrinkrl::cli ALIAS shrinkrl_cli)
-target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::envs CLI11::CLI11
+target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::learner CLI11::CLI11
                       PRIVATE shrinkrl_warnings)
 target_compile_definitions(shrinkrl_cli PUBLIC SHRINKRL_VERSION="${PROJECT_VERSION}")
 

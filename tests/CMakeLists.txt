@@ -37,7 +37,7 @@ if(SHRINKRL_BUILD_TESTS)
   # Each test folder links only the library it tests, so a folder's tests
   # build while another folder is broken.
   foreach(_pair "common=shrinkrl::common" "common/envs=shrinkrl::envs"
-                "model_server=shrinkrl::model_server" "learner=shrinkrl::learner"
+                "actor=shrinkrl::actor" "model_server=shrinkrl::model_server" "learner=shrinkrl::learner"
                 "deploy=shrinkrl::cli")
     string(REPLACE "=" ";" _pair "${_pair}")
     list(GET _pair 0 _folder)
@@ -48,6 +48,7 @@ if(SHRINKRL_BUILD_TESTS)
       shrinkrl_add_gtest("${_test}" LIBS ${_lib} LABELS unit)
     endforeach()
   endforeach()
+  add_dependencies(deploy_replay_test shrinkrl)  # It runs the built binary.
 endif()
 
 if(SHRINKRL_BUILD_BENCH)

@@ -65,3 +65,16 @@ TEST(RunningNormalizerTest, ProtoRoundTripIsExactAndWrongDimensionFails) {
 
 }  // namespace
 }  // namespace shrinkrl
+
+namespace shrinkrl {
+namespace {
+
+TEST(RunningNormalizerTest, NormalizeIsTheIdentityBeforeAnyData) {
+  RunningNormalizer n(2, /*clip=*/1.0);
+  std::vector<double> v = {50.0, -3.0};
+  n.Normalize<double>(v);
+  EXPECT_EQ(v, (std::vector<double>{50.0, -3.0}));
+}
+
+}  // namespace
+}  // namespace shrinkrl

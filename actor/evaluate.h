@@ -1,0 +1,32 @@
+// Evaluation of a policy snapshot: the deterministic (mean) policy on fresh
+// environments for a budget of environment steps (DESIGN.md §4
+// "Evaluation"). Self-contained; thread-safe across calls.
+#ifndef SHRINKRL_ACTOR_EVALUATE_H_
+#define SHRINKRL_ACTOR_EVALUATE_H_
+
+#include <cstdint>
+#include <memory>
+
+#include "absl/status/statusor.h"
+#include "common/envs/env.h"
+#include "common/policy_snapshot.h"
+
+namespace shrinkrl {
+
+struct EvalResult {
+  double return_mean = 0.0;
+  double return_std = 0.0;  // Population std over finished episodes.
+  int episodes = 0;         // Finished episodes (an unfinished last one is
+                            // not counted, unless none finished).
+  int64_t steps = 0;
+};
+
+// Runs episodes one after another until `num_steps` environment steps are
+// used. Resets draw from `seed` with the task's default reset noise.
+absl::StatusOr<EvalResult> EvaluatePolicy(
+    std::shared_ptr<const LoadedTask> task, const PolicySnapshot& snapshot,
+    int64_t num_steps, uint64_t seed);
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_ACTOR_EVALUATE_H_

@@ -1,0 +1,25 @@
+#include "common/policy_snapshot.h"
+
+#include "absl/strings/str_cat.h"
+#include "common/status_macros.h"
+
+namespace shrinkrl {
+
+absl::Status LoadSnapshot(const PolicySnapshot& snapshot,
+                          GaussianPolicy<float>* policy,
+                          RunningNormalizer* normalizer) {
+  *policy = GaussianPolicy<float>(snapshot.obs_dim, snapshot.act_dim,
+                                  snapshot.hidden);
+  if (static_cast<int>(snapshot.params.size()) != policy->num_params()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "policy snapshot v", snapshot.version, " has ", snapshot.params.size(),
+        " parameters, expected ", policy->num_params(), " for obs ",
+        snapshot.obs_dim, " act ", snapshot.act_dim));
+  }
+  policy->SetFlatParams(Eigen::Map<const Eigen::VectorXf>(
+      snapshot.params.data(), snapshot.params.size()));
+  *normalizer = RunningNormalizer(snapshot.obs_dim);
+  return normalizer->FromProto(snapshot.obs_normalizer);
+}
+
+}  // namespace shrinkrl

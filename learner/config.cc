@@ -1,0 +1,193 @@
+#include "learner/config.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace shrinkrl {
+namespace {
+
+absl::Status Bad(const char* flag, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat(flag, " ", what));
+}
+
+std::string Quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+const char* AlgoName(Algo algo) {
+  switch (algo) {
+    case Algo::kPpo:
+      return "ppo";
+    case Algo::kPpoSts:
+      return "ppo-sts";
+    case Algo::kPpoMbs:
+      return "ppo-mbs";
+  }
+  return "?";
+}
+
+const char* StsHistoryName(StsHistory history) {
+  return history == StsHistory::kBatch ? "batch" : "inner";
+}
+
+absl::Status ApplyPreset(const std::string& preset, TrainConfig* config) {
+  config->preset = preset;
+  if (preset == "paper") return absl::OkStatus();
+  if (preset == "cleanrl") {
+    // CleanRL's ppo_continuous_action.py recipe.
+    config->batch_steps = 2048;
+    config->inner_iters = 10;
+    config->minibatches = 32;
+    config->policy_lr = 3e-4;
+    config->value_lr = 3e-4;
+    config->anneal_lr = true;
+    config->adam_eps = 1e-5;
+    config->max_grad_norm = 0.5;
+    config->value_clip = true;
+    return absl::OkStatus();
+  }
+  return Bad("--preset",
+             absl::StrCat("must be paper or cleanrl, got '", preset, "'"));
+}
+
+absl::Status ValidateConfig(const TrainConfig& c) {
+  auto positive = [](const char* flag, double v) -> absl::Status {
+    if (!(v > 0) || !std::isfinite(v)) {
+      return Bad(flag, absl::StrCat("must be a positive number, got ", v));
+    }
+    return absl::OkStatus();
+  };
+  auto unit = [](const char* flag, double v, bool closed) -> absl::Status {
+    const bool ok = closed ? (v >= 0 && v <= 1) : (v > 0 && v < 1);
+    if (!ok) {
+      return Bad(flag, absl::StrCat("must be in ", closed ? "[0, 1]" : "(0, 1)",
+                                    ", got ", v));
+    }
+    return absl::OkStatus();
+  };
+  if (c.steps < 1)
+    return Bad("--steps", absl::StrCat("must be at least 1, got ", c.steps));
+  if (c.actors < 1)
+    return Bad("--actors", absl::StrCat("must be at least 1, got ", c.actors));
+  if (c.envs_per_actor < 1) {
+    return Bad("--envs-per-actor",
+               absl::StrCat("must be at least 1, got ", c.envs_per_actor));
+  }
+  if (c.batch_steps < 2) {
+    return Bad("--batch-steps",
+               absl::StrCat("must be at least 2, got ", c.batch_steps));
+  }
+  if (c.chunk_length < 1) {
+    return Bad("--chunk-length",
+               absl::StrCat("must be at least 1, got ", c.chunk_length));
+  }
+  if (c.inner_iters < 1) {
+    return Bad("--inner-iters",
+               absl::StrCat("must be at least 1, got ", c.inner_iters));
+  }
+  if (c.minibatches < 1 || c.minibatches > c.batch_steps) {
+    return Bad(
+        "--minibatches",
+        absl::StrCat("must be in [1, --batch-steps], got ", c.minibatches));
+  }
+  if (c.subbatches < 1) {
+    return Bad("--subbatches",
+               absl::StrCat("must be at least 1, got ", c.subbatches));
+  }
+  for (auto [flag, v] :
+       {std::pair{"--policy-lr", c.policy_lr},
+        std::pair{"--value-lr", c.value_lr},
+        std::pair{"--adam-eps", c.adam_eps},
+        std::pair{"--clip-epsilon", c.clip_epsilon},
+        std::pair{"--mbs-horizon", double(c.mbs_horizon)},
+        std::pair{"--mbs-imagined-steps", double(c.mbs_imagined_steps)},
+        std::pair{"--eval-every-steps", double(c.eval_every_steps)}}) {
+    if (absl::Status s = positive(flag, v); !s.ok()) return s;
+  }
+  if (c.max_grad_norm < 0)
+    return Bad("--max-grad-norm", "must be >= 0 (0 = off)");
+  if (c.entropy_coef < 0) return Bad("--entropy-coef", "must be >= 0");
+  if (c.reset_noise < 0) return Bad("--reset-noise", "must be >= 0");
+  if (c.eval_steps < 0)
+    return Bad("--eval-steps", "must be >= 0 (0 = no evaluation)");
+  if (c.max_policy_lag < 0) return Bad("--max-policy-lag", "must be >= 0");
+  if (c.js_c_scale < 0 || !std::isfinite(c.js_c_scale))
+    return Bad("--js-c-scale", "must be >= 0");
+  if (absl::Status s = unit("--gamma", c.gamma, true); !s.ok()) return s;
+  if (absl::Status s = unit("--gae-lambda", c.gae_lambda, true); !s.ok())
+    return s;
+  if (absl::Status s = unit("--sts-rho", c.sts_rho, false); !s.ok()) return s;
+  if (c.fixed_alpha) {
+    if (absl::Status s = unit("--fixed-alpha", *c.fixed_alpha, true); !s.ok())
+      return s;
+    if (c.algo == Algo::kPpo) {
+      return Bad("--fixed-alpha",
+                 "needs --algo ppo-sts or ppo-mbs (a target to combine with)");
+    }
+  }
+  return absl::OkStatus();
+}
+
+std::string DefaultRunName(const TrainConfig& c) {
+  return absl::StrCat(c.env, "-", AlgoName(c.algo), "-s", c.seed);
+}
+
+std::string ConfigToJson(const TrainConfig& c) {
+  std::string j = "{\n";
+  auto add = [&](const char* key, const std::string& value) {
+    absl::StrAppend(&j, "  ", Quote(key), ": ", value, ",\n");
+  };
+  auto num = [](double v) { return absl::StrFormat("%.17g", v); };
+  auto boolean = [](bool v) { return std::string(v ? "true" : "false"); };
+  add("env", Quote(c.env));
+  add("algo", Quote(AlgoName(c.algo)));
+  add("preset", Quote(c.preset));
+  add("steps", absl::StrCat(c.steps));
+  add("seed", absl::StrCat(c.seed));
+  add("name", Quote(c.name));
+  add("actors", absl::StrCat(c.actors));
+  add("envs_per_actor", absl::StrCat(c.envs_per_actor));
+  add("batch_steps", absl::StrCat(c.batch_steps));
+  add("chunk_length", absl::StrCat(c.chunk_length));
+  add("reset_noise", num(c.reset_noise));
+  add("max_policy_lag", absl::StrCat(c.max_policy_lag));
+  add("inner_iters", absl::StrCat(c.inner_iters));
+  add("minibatches", absl::StrCat(c.minibatches));
+  add("subbatches", absl::StrCat(c.subbatches));
+  add("policy_lr", num(c.policy_lr));
+  add("value_lr", num(c.value_lr));
+  add("anneal_lr", boolean(c.anneal_lr));
+  add("adam_eps", num(c.adam_eps));
+  add("max_grad_norm", num(c.max_grad_norm));
+  add("clip_epsilon", num(c.clip_epsilon));
+  add("value_clip", boolean(c.value_clip));
+  add("entropy_coef", num(c.entropy_coef));
+  add("gamma", num(c.gamma));
+  add("gae_lambda", num(c.gae_lambda));
+  add("normalize_obs", boolean(c.normalize_obs));
+  add("scale_reward", boolean(c.scale_reward));
+  add("js_c", Quote(std::string(JsConstantName(c.js_c))));
+  add("js_c_scale", num(c.js_c_scale));
+  add("js_blockwise", boolean(c.js_blockwise));
+  add("fixed_alpha", c.fixed_alpha ? num(*c.fixed_alpha) : "null");
+  add("sts_rho", num(c.sts_rho));
+  add("sts_history", Quote(StsHistoryName(c.sts_history)));
+  add("mbs_horizon", absl::StrCat(c.mbs_horizon));
+  add("mbs_imagined_steps", absl::StrCat(c.mbs_imagined_steps));
+  add("mbs_strict", boolean(c.mbs_strict));
+  add("sync_model", boolean(c.sync_model));
+  add("eval_every_steps", absl::StrCat(c.eval_every_steps));
+  j += absl::StrCat("  \"eval_steps\": ", c.eval_steps, "\n}\n");
+  return j;
+}
+
+}  // namespace shrinkrl

@@ -1,0 +1,444 @@
+#include "learner/learner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "common/checkpoint.h"
+#include "common/gae.h"
+#include "common/shrinkage.h"
+#include "common/status_macros.h"
+
+namespace shrinkrl {
+
+// A batch flattened in (actor, env, step) order, with GAE done.
+struct Learner::Prepared {
+  PpoBatch<float> batch;        // Normalized obs, advantages normalized.
+  Vector<float> returns;        // Value targets.
+  std::vector<double> raw_obs;  // N x obs_dim, for the normalizer update.
+  double adv_mean = 0.0;        // Raw advantage statistics.
+  double adv_std = 1.0;
+  double return_sum = 0.0;  // Of episodes ending in the batch.
+  int episodes = 0;
+};
+
+Learner::Learner(const TrainConfig& config,
+                 std::shared_ptr<const LoadedTask> task)
+    : config_(config),
+      task_(std::move(task)),
+      policy_(task_->spec().obs_dim, task_->spec().act_dim),
+      value_({task_->spec().obs_dim, 64, 64, 1}, Activation::kTanh),
+      policy_adam_(policy_.num_params(),
+                   {.learning_rate = config.policy_lr,
+                    .epsilon = config.adam_eps,
+                    .max_grad_norm = config.max_grad_norm}),
+      value_adam_(value_.num_params(), {.learning_rate = config.value_lr,
+                                        .epsilon = config.adam_eps,
+                                        .max_grad_norm = config.max_grad_norm}),
+      obs_normalizer_(task_->spec().obs_dim),
+      return_normalizer_(1),
+      smoother_(policy_.num_params()),
+      rng_(Rng(config.seed).Fork(0x1EA7)) {
+  Rng init = Rng(config.seed).Fork(0x1417);
+  policy_.Init(init);
+  value_.OrthogonalInit(init, std::sqrt(2.0), 1.0);
+}
+
+absl::StatusOr<std::unique_ptr<Learner>> Learner::Create(
+    const TrainConfig& config, std::shared_ptr<const LoadedTask> task) {
+  RETURN_IF_ERROR(ValidateConfig(config));
+  return std::unique_ptr<Learner>(new Learner(config, std::move(task)));
+}
+
+PolicySnapshot Learner::Snapshot() const {
+  PolicySnapshot s;
+  s.version = version_;
+  s.obs_dim = policy_.obs_dim();
+  s.act_dim = policy_.act_dim();
+  const Eigen::VectorXf flat = policy_.FlatParams();
+  s.params.assign(flat.data(), flat.data() + flat.size());
+  s.obs_normalizer = obs_normalizer_.ToProto();
+  return s;
+}
+
+Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
+                                   bool update_reward_scaler,
+                                   const Prepared* real) {
+  const TaskSpec& spec = task_->spec();
+  const int obs_dim = spec.obs_dim, act_dim = spec.act_dim;
+  const int sd = spec.model_state_dim();
+  int n = 0, n_states = 0;
+  for (const TrajectoryChunk& c : chunks) {
+    n += c.length();
+    n_states += c.length() + 1;
+  }
+  Prepared p;
+  p.raw_obs.resize(static_cast<size_t>(n) * obs_dim);
+  RowMatrix<float> all_obs(n_states, obs_dim);
+  p.batch.actions.resize(n, act_dim);
+  p.batch.old_log_prob.resize(n);
+  std::vector<double> rewards(n);
+  {
+    int row = 0, srow = 0;
+    for (const TrajectoryChunk& c : chunks) {
+      for (int t = 0; t <= c.length(); ++t) {
+        for (int j = 0; j < obs_dim; ++j) {
+          all_obs(srow, j) = static_cast<float>(c.states[t * sd + j]);
+        }
+        ++srow;
+        if (t == c.length()) break;
+        for (int j = 0; j < obs_dim; ++j) {
+          p.raw_obs[static_cast<size_t>(row) * obs_dim + j] =
+              c.states[t * sd + j];
+        }
+        for (int j = 0; j < act_dim; ++j) {
+          p.batch.actions(row, j) =
+              static_cast<float>(c.actions[t * act_dim + j]);
+        }
+        p.batch.old_log_prob(row) = static_cast<float>(c.log_probs[t]);
+        rewards[row] = c.rewards[t];
+        ++row;
+      }
+      if (c.ends_episode() && c.actor_id >= 0) {
+        p.return_sum += c.episode_return;
+        ++p.episodes;
+      }
+    }
+  }
+  if (config_.normalize_obs) {
+    obs_normalizer_.Normalize<float>(
+        std::span<float>(all_obs.data(), all_obs.size()));
+  }
+  // Reward scaling by the running std of the discounted return; imaginary
+  // rewards use the real batch's scale without updating it.
+  if (config_.scale_reward) {
+    if (update_reward_scaler) {
+      int row = 0;
+      std::vector<double> discounted(n);
+      for (const TrajectoryChunk& c : chunks) {
+        double& ret = stream_returns_[{c.actor_id, c.env_index}];
+        for (int t = 0; t < c.length(); ++t, ++row) {
+          ret = ret * config_.gamma + rewards[row];
+          discounted[row] = ret;
+        }
+        if (c.ends_episode()) ret = 0.0;
+      }
+      return_normalizer_.Update(discounted);
+    }
+    const double scale =
+        1.0 / std::sqrt(return_normalizer_.variance()(0) + 1e-8);
+    for (double& r : rewards) r *= scale;
+  }
+  // Values of every state, then GAE chunk by chunk.
+  Mlp<float>::Workspace ws;
+  value_.Forward(all_obs, &ws);
+  const RowMatrix<float>& v = ws.output();
+  std::vector<double> advantages(n), returns(n);
+  {
+    std::vector<GaeStep> steps;
+    int row = 0, srow = 0;
+    for (const TrajectoryChunk& c : chunks) {
+      steps.assign(c.length(), {});
+      for (int t = 0; t < c.length(); ++t) {
+        steps[t] = {.reward = rewards[row + t],
+                    .value = v(srow + t, 0),
+                    .next_value = v(srow + t + 1, 0)};
+      }
+      steps.back().terminated = c.terminated;
+      steps.back().segment_end = true;
+      ComputeGae(steps, config_.gamma, config_.gae_lambda,
+                 std::span<double>(advantages).subspan(row, c.length()),
+                 std::span<double>(returns).subspan(row, c.length()));
+      row += c.length();
+      srow += c.length() + 1;
+    }
+  }
+  // Observation rows of the steps (all states minus each chunk's last).
+  p.batch.obs.resize(n, obs_dim);
+  {
+    int row = 0, srow = 0;
+    for (const TrajectoryChunk& c : chunks) {
+      p.batch.obs.middleRows(row, c.length()) =
+          all_obs.middleRows(srow, c.length());
+      row += c.length();
+      srow += c.length() + 1;
+    }
+  }
+  p.returns = Eigen::Map<Eigen::VectorXd>(returns.data(), n).cast<float>();
+  double mean = std::accumulate(advantages.begin(), advantages.end(), 0.0) / n;
+  double var = 0.0;
+  for (double a : advantages) var += (a - mean) * (a - mean);
+  p.adv_mean = mean;
+  p.adv_std = n > 1 ? std::sqrt(var / (n - 1)) : 1.0;
+  // Imaginary advantages are normalized with the real batch's statistics,
+  // so a scale mismatch does not read as bias (DESIGN.md §4 "MBS").
+  const double m = real ? real->adv_mean : p.adv_mean;
+  const double s = real ? real->adv_std : p.adv_std;
+  p.batch.advantages.resize(n);
+  for (int i = 0; i < n; ++i) {
+    p.batch.advantages(i) =
+        static_cast<float>((advantages[i] - m) / (s + 1e-8));
+  }
+  return p;
+}
+
+void Learner::ShrinkInto(const PolicyGradientStats& stats,
+                         const Eigen::VectorXd& target, IterationStats* out,
+                         Eigen::VectorXd* combined, int* shrunk_steps) {
+  auto acc = [](std::optional<double>& slot, double v) {
+    slot = slot.value_or(0.0) + v;
+  };
+  if (config_.fixed_alpha) {
+    *combined = FixedAlphaCombine(stats.gradient, target, *config_.fixed_alpha);
+    acc(out->alpha, *config_.fixed_alpha);
+    ++*shrunk_steps;
+    return;
+  }
+  ShrinkageOptions options{.constant = config_.js_c,
+                           .c_scale = config_.js_c_scale,
+                           .num_subbatches = stats.num_subbatches};
+  const ShrinkageResult r =
+      JamesSteinShrink(stats.gradient, target, stats.variance, options);
+  *combined = r.combined;
+  acc(out->alpha, r.alpha);
+  acc(out->ell_over_p, r.ell / std::max(r.p, 1));
+  acc(out->js_c, r.c);
+  acc(out->p_tilde, r.p_tilde);
+  acc(out->alpha0, r.alpha0);
+  acc(out->clamped_low_frac, r.clamped_low ? 1.0 : 0.0);
+  acc(out->clamped_high_frac, r.clamped_high ? 1.0 : 0.0);
+  acc(out->relative_change, r.relative_change);
+  acc(out->distance, r.distance);
+  ++*shrunk_steps;
+}
+
+absl::StatusOr<IterationStats> Learner::Update(
+    std::vector<TrajectoryChunk> batch,
+    const std::vector<TrajectoryChunk>* imagined) {
+  if (batch.empty()) return absl::InvalidArgumentError("empty batch");
+  for (const TrajectoryChunk& c : batch) {
+    if (c.policy_version > version_ ||
+        c.policy_version < version_ - config_.max_policy_lag) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "chunk of version ", c.policy_version, " in the batch of version ",
+          version_, " (max policy lag ", config_.max_policy_lag, ")"));
+    }
+  }
+  std::stable_sort(batch.begin(), batch.end(),
+                   [](const TrajectoryChunk& a, const TrajectoryChunk& b) {
+                     return std::pair(a.actor_id, a.env_index) <
+                            std::pair(b.actor_id, b.env_index);
+                   });
+  IterationStats out;
+  out.version = version_;
+  Prepared real = Prepare(batch, /*update_reward_scaler=*/true, nullptr);
+  const int n = real.batch.size();
+  out.batch_steps = n;
+  out.train_episodes = real.episodes;
+  out.train_return = real.episodes > 0 ? real.return_sum / real.episodes : 0.0;
+  std::optional<Prepared> imag;
+  if (config_.algo == Algo::kPpoMbs) {
+    if (imagined != nullptr && !imagined->empty()) {
+      imag = Prepare(*imagined, /*update_reward_scaler=*/false, &real);
+      out.imagined_steps = imag->batch.size();
+    } else {
+      out.fallback = true;
+    }
+  }
+
+  const PpoOptions ppo{.clip_epsilon = config_.clip_epsilon};
+  if (config_.anneal_lr) {
+    const double total =
+        std::ceil(static_cast<double>(config_.steps) / config_.batch_steps);
+    const double frac = std::max(0.0, 1.0 - version_ / total);
+    policy_adam_.set_learning_rate(frac * config_.policy_lr);
+    value_adam_.set_learning_rate(frac * config_.value_lr);
+  }
+  const int mb = config_.minibatches;
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  Eigen::VectorXd batch_gradient_sum =
+      Eigen::VectorXd::Zero(policy_.num_params());
+  int inner_steps = 0, shrunk_steps = 0;
+  PpoBatch<float> sub;
+  Vector<float> sub_returns;
+  for (int epoch = 0; epoch < config_.inner_iters; ++epoch) {
+    if (mb > 1) {
+      for (int i = n - 1; i > 0; --i) {
+        std::swap(order[i], order[rng_.UniformInt(i + 1)]);
+      }
+    }
+    for (int m = 0; m < mb; ++m) {
+      const PpoBatch<float>* view = &real.batch;
+      const Vector<float>* view_returns = &real.returns;
+      if (mb > 1) {
+        // Gather the minibatch in batch order so the K gradient
+        // sub-batches stay contiguous pieces of the ordered batch.
+        std::vector<int> rows(
+            order.begin() + static_cast<long>(n) * m / mb,
+            order.begin() + static_cast<long>(n) * (m + 1) / mb);
+        std::sort(rows.begin(), rows.end());
+        const int r = static_cast<int>(rows.size());
+        sub.obs.resize(r, real.batch.obs.cols());
+        sub.actions.resize(r, real.batch.actions.cols());
+        sub.old_log_prob.resize(r);
+        sub.advantages.resize(r);
+        sub_returns.resize(r);
+        for (int i = 0; i < r; ++i) {
+          sub.obs.row(i) = real.batch.obs.row(rows[i]);
+          sub.actions.row(i) = real.batch.actions.row(rows[i]);
+          sub.old_log_prob(i) = real.batch.old_log_prob(rows[i]);
+          sub.advantages(i) = real.batch.advantages(rows[i]);
+          sub_returns(i) = real.returns(rows[i]);
+        }
+        view = &sub;
+        view_returns = &sub_returns;
+      }
+      const PolicyGradientStats stats = PpoPolicyGradient(
+          policy_, *view, ppo, config_.subbatches, &workspace_);
+      if (inner_steps == 0) {
+        out.ratio_dev_first = stats.max_ratio_deviation;
+        out.clip_frac_first = stats.clip_fraction;
+      }
+      out.approx_kl += stats.approx_kl;
+      out.clip_frac += stats.clip_fraction;
+      out.policy_loss += stats.loss;
+      out.entropy += policy_.Entropy();
+
+      Eigen::VectorXd combined = stats.gradient;
+      if (config_.algo == Algo::kPpoSts && !smoother_.empty()) {
+        ShrinkInto(stats, smoother_.Target(), &out, &combined, &shrunk_steps);
+      } else if (imag) {
+        const Eigen::VectorXd g_mb =
+            PpoPolicyGradient(policy_, imag->batch, ppo, 1, &workspace_)
+                .gradient;
+        ShrinkInto(stats, g_mb, &out, &combined, &shrunk_steps);
+      }
+      if (config_.algo == Algo::kPpoSts) {
+        if (config_.sts_history == StsHistory::kInner) {
+          smoother_.Add(stats.gradient, config_.sts_rho);
+        } else {
+          batch_gradient_sum += stats.gradient;
+        }
+      }
+      if (config_.entropy_coef > 0) {
+        combined += EntropyBonusGradient(policy_, config_.entropy_coef);
+      }
+      Eigen::VectorXf flat = policy_.FlatParams();
+      policy_adam_.Step<float>(flat, combined);
+      policy_.SetFlatParams(flat);
+
+      const ValueLoss vl =
+          ValueLossAndGradient(value_, view->obs, *view_returns);
+      out.value_loss += vl.loss;
+      value_adam_.Step<float>(value_.params(), vl.gradient);
+      ++inner_steps;
+    }
+  }
+  if (config_.algo == Algo::kPpoSts &&
+      config_.sts_history == StsHistory::kBatch) {
+    smoother_.Add(batch_gradient_sum / inner_steps,
+                  std::pow(config_.sts_rho, inner_steps));
+  }
+  out.approx_kl /= inner_steps;
+  out.clip_frac /= inner_steps;
+  out.policy_loss /= inner_steps;
+  out.entropy /= inner_steps;
+  out.value_loss /= inner_steps;
+  if (shrunk_steps > 0) {
+    for (std::optional<double>* f :
+         {&out.alpha, &out.ell_over_p, &out.js_c, &out.p_tilde, &out.alpha0,
+          &out.clamped_low_frac, &out.clamped_high_frac, &out.relative_change,
+          &out.distance}) {
+      if (f->has_value()) **f /= shrunk_steps;
+    }
+  }
+  if (config_.normalize_obs) obs_normalizer_.Update(real.raw_obs);
+  ++version_;
+  return out;
+}
+
+void Learner::SaveTo(proto::Checkpoint* c) const {
+  c->set_kind("learner");
+  *c->add_tensors() = MakeTensor("policy", policy_.FlatParams());
+  *c->add_tensors() = MakeTensor("value", value_.params());
+  *c->add_adam() = policy_adam_.ToProto("policy");
+  *c->add_adam() = value_adam_.ToProto("value");
+  (*c->mutable_normalizers())["obs"] = obs_normalizer_.ToProto();
+  (*c->mutable_normalizers())["return"] = return_normalizer_.ToProto();
+  auto& blobs = *c->mutable_blobs();
+  blobs["sts_history"] = smoother_.Serialize();
+  blobs["learner_rng"] = rng_.Serialize();
+  std::string streams;
+  for (const auto& [key, ret] : stream_returns_) {
+    streams.append(reinterpret_cast<const char*>(&key.first), sizeof(int));
+    streams.append(reinterpret_cast<const char*>(&key.second), sizeof(int));
+    streams.append(reinterpret_cast<const char*>(&ret), sizeof(double));
+  }
+  blobs["reward_streams"] = streams;
+  blobs["version"] = absl::StrCat(version_);
+}
+
+absl::Status Learner::LoadFrom(const proto::Checkpoint& c) {
+  if (c.kind() != "learner") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint is of kind '", c.kind(), "', not 'learner'"));
+  }
+  ASSIGN_OR_RETURN(const Eigen::VectorXd policy,
+                   FindTensor(c, "policy", policy_.num_params()));
+  ASSIGN_OR_RETURN(const Eigen::VectorXd value,
+                   FindTensor(c, "value", value_.num_params()));
+  if (c.adam_size() != 2) {
+    return absl::InvalidArgumentError("learner checkpoint needs 2 Adam states");
+  }
+  RETURN_IF_ERROR(policy_adam_.FromProto(c.adam(0)));
+  RETURN_IF_ERROR(value_adam_.FromProto(c.adam(1)));
+  for (const char* name : {"obs", "return"}) {
+    auto it = c.normalizers().find(name);
+    if (it == c.normalizers().end()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("learner checkpoint has no '", name, "' normalizer"));
+    }
+    RETURN_IF_ERROR(
+        (std::string(name) == "obs" ? obs_normalizer_ : return_normalizer_)
+            .FromProto(it->second));
+  }
+  auto blob = [&](const char* name) -> absl::StatusOr<std::string> {
+    auto it = c.blobs().find(name);
+    if (it == c.blobs().end()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("learner checkpoint has no '", name, "'"));
+    }
+    return it->second;
+  };
+  ASSIGN_OR_RETURN(const std::string sts, blob("sts_history"));
+  RETURN_IF_ERROR(smoother_.Deserialize(sts));
+  ASSIGN_OR_RETURN(const std::string rng, blob("learner_rng"));
+  RETURN_IF_ERROR(rng_.Deserialize(rng));
+  ASSIGN_OR_RETURN(const std::string streams, blob("reward_streams"));
+  constexpr size_t kEntry = 2 * sizeof(int) + sizeof(double);
+  if (streams.size() % kEntry != 0) {
+    return absl::InvalidArgumentError("learner checkpoint: bad reward streams");
+  }
+  stream_returns_.clear();
+  for (size_t off = 0; off < streams.size(); off += kEntry) {
+    int a, e;
+    double r;
+    std::memcpy(&a, streams.data() + off, sizeof(int));
+    std::memcpy(&e, streams.data() + off + sizeof(int), sizeof(int));
+    std::memcpy(&r, streams.data() + off + 2 * sizeof(int), sizeof(double));
+    stream_returns_[{a, e}] = r;
+  }
+  ASSIGN_OR_RETURN(const std::string version, blob("version"));
+  if (!absl::SimpleAtoi(version, &version_) || version_ < 0) {
+    return absl::InvalidArgumentError("learner checkpoint: bad version");
+  }
+  policy_.SetFlatParams(policy.cast<float>());
+  value_.params() = value.cast<float>();
+  return absl::OkStatus();
+}
+
+}  // namespace shrinkrl

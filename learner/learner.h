@@ -1,0 +1,104 @@
+// The learner's logic without transport (DESIGN.md §3–§4): turns one
+// on-policy batch of trajectory chunks (plus, for PPO-MBS, the imaginary
+// chunks of the same version) into the next policy version. It is the only
+// writer of the policy and value parameters and of the normalizers.
+//
+// Not thread-safe: one thread drives a Learner.
+#ifndef SHRINKRL_LEARNER_LEARNER_H_
+#define SHRINKRL_LEARNER_LEARNER_H_
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "common/adam.h"
+#include "common/envs/env.h"
+#include "common/gaussian_policy.h"
+#include "common/grad_smoother.h"
+#include "common/mlp.h"
+#include "common/normalizer.h"
+#include "common/policy_snapshot.h"
+#include "common/ppo.h"
+#include "common/trajectory.h"
+#include "learner/config.h"
+#include "proto/checkpoint.pb.h"
+
+namespace shrinkrl {
+
+// What one policy iteration did; averages are over its inner steps.
+struct IterationStats {
+  int64_t version = 0;  // The version the batch was collected with.
+  int batch_steps = 0;
+  int imagined_steps = 0;
+  bool fallback = false;  // MBS without imaginary data: plain PPO.
+  // JS diagnostics (means over inner steps that shrank; unset when no inner
+  // step had a target, e.g. PPO, STS without history, MBS fallback).
+  std::optional<double> alpha, ell_over_p, js_c, p_tilde, alpha0,
+      clamped_low_frac, clamped_high_frac, relative_change, distance;
+  double approx_kl = 0.0;  // Means over inner steps, before each step.
+  double clip_frac = 0.0;
+  double ratio_dev_first = 0.0;  // max |r - 1| at inner step 0.
+  double clip_frac_first = 0.0;  // clip fraction at inner step 0.
+  double value_loss = 0.0;
+  double entropy = 0.0;
+  double policy_loss = 0.0;
+  double train_return = 0.0;  // Mean return of episodes ending in the batch.
+  int train_episodes = 0;
+};
+
+class Learner {
+ public:
+  static absl::StatusOr<std::unique_ptr<Learner>> Create(
+      const TrainConfig& config, std::shared_ptr<const LoadedTask> task);
+
+  // The current version's policy (what actors must act with).
+  PolicySnapshot Snapshot() const;
+  int64_t version() const { return version_; }
+
+  // One policy iteration. `batch`: chunks of the current version (the
+  // caller filtered stale ones); `imagined`: the imaginary chunks for
+  // PPO-MBS, or null when the model server had none (fallback). Chunks must
+  // have passed ValidateChunk.
+  absl::StatusOr<IterationStats> Update(
+      std::vector<TrajectoryChunk> batch,
+      const std::vector<TrajectoryChunk>* imagined);
+
+  // Full state for checkpoints (parameters, Adam, normalizers, STS history,
+  // reward-scaler streams, version).
+  void SaveTo(proto::Checkpoint* checkpoint) const;
+  absl::Status LoadFrom(const proto::Checkpoint& checkpoint);
+
+ private:
+  struct Prepared;  // A flattened batch with advantages.
+
+  Learner(const TrainConfig& config, std::shared_ptr<const LoadedTask> task);
+
+  Prepared Prepare(const std::vector<TrajectoryChunk>& chunks,
+                   bool update_reward_scaler, const Prepared* real);
+  void ShrinkInto(const PolicyGradientStats& stats,
+                  const Eigen::VectorXd& target, IterationStats* out,
+                  Eigen::VectorXd* combined, int* shrunk_steps);
+
+  TrainConfig config_;
+  std::shared_ptr<const LoadedTask> task_;
+  GaussianPolicy<float> policy_;
+  Mlp<float> value_;
+  Adam policy_adam_;
+  Adam value_adam_;
+  RunningNormalizer obs_normalizer_;
+  RunningNormalizer return_normalizer_;  // Of the discounted return.
+  GradientSmoother smoother_;
+  // Discounted return so far per (actor, env) stream, for reward scaling.
+  std::map<std::pair<int, int>, double> stream_returns_;
+  Rng rng_;  // Minibatch shuffling.
+  int64_t version_ = 0;
+  PpoWorkspace<float> workspace_;
+};
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_LEARNER_LEARNER_H_

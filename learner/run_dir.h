@@ -1,0 +1,43 @@
+// The run directory (DESIGN.md §6): runs/<name>/ with config.json,
+// metrics.csv, eval.csv and checkpoints/. CSV rows are appended and flushed
+// one at a time, so a killed run leaves whole rows. Not thread-safe.
+#ifndef SHRINKRL_LEARNER_RUN_DIR_H_
+#define SHRINKRL_LEARNER_RUN_DIR_H_
+
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+namespace shrinkrl {
+
+// One CSV file with a fixed header, appended row by row.
+class CsvWriter {
+ public:
+  static absl::StatusOr<std::unique_ptr<CsvWriter>> Open(
+      const std::string& path, const std::vector<std::string>& columns);
+  ~CsvWriter();
+  // `values` are already formatted, one per column.
+  absl::Status Append(const std::vector<std::string>& values);
+
+ private:
+  CsvWriter(std::FILE* file, std::string path, size_t columns)
+      : file_(file), path_(std::move(path)), columns_(columns) {}
+  std::FILE* file_;
+  std::string path_;
+  size_t columns_;
+};
+
+// Creates `dir` (and checkpoints/); FAILED_PRECONDITION naming it when it
+// already exists and `resume` is false, NOT_FOUND when resuming a missing one.
+absl::Status PrepareRunDirectory(const std::string& dir, bool resume);
+
+// Formats a double for a deterministic CSV column (%.10g; "" for unset).
+std::string CsvNumber(double v);
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_LEARNER_RUN_DIR_H_
