@@ -35,20 +35,25 @@ if(SHRINKRL_BUILD_TESTS)
     SHRINKRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
   # Each test folder links only the library it tests, so a folder's tests
-  # build while another folder is broken.
-  foreach(_pair "common=shrinkrl::common" "common/envs=shrinkrl::envs"
-                "actor=shrinkrl::actor" "model_server=shrinkrl::model_server" "learner=shrinkrl::learner"
-                "deploy=shrinkrl::cli")
-    string(REPLACE "=" ";" _pair "${_pair}")
-    list(GET _pair 0 _folder)
-    list(GET _pair 1 _lib)
+  # build while another folder is broken. tests/deploy runs the real built
+  # `shrinkrl` binary end to end.
+  foreach(_entry "common=shrinkrl::common=unit" "common/envs=shrinkrl::envs=unit"
+                 "actor=shrinkrl::actor=unit" "model_server=shrinkrl::model_server=unit"
+                 "learner=shrinkrl::learner=unit" "deploy=shrinkrl::cli=integration")
+    string(REPLACE "=" ";" _entry "${_entry}")
+    list(GET _entry 0 _folder)
+    list(GET _entry 1 _lib)
+    list(GET _entry 2 _label)
     file(GLOB _tests CONFIGURE_DEPENDS
       "${CMAKE_CURRENT_SOURCE_DIR}/${_folder}/*_test.cc")
     foreach(_test IN LISTS _tests)
-      shrinkrl_add_gtest("${_test}" LIBS ${_lib} LABELS unit)
+      shrinkrl_add_gtest("${_test}" LIBS ${_lib} LABELS ${_label})
+      if(_folder STREQUAL "deploy")
+        get_filename_component(_stem "${_test}" NAME_WE)
+        add_dependencies(deploy_${_stem} shrinkrl)
+      endif()
     endforeach()
   endforeach()
-  add_dependencies(deploy_replay_test shrinkrl)  # It runs the built binary.
 endif()
 
 if(SHRINKRL_BUILD_BENCH)

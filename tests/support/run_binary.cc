@@ -1,0 +1,37 @@
+#include "tests/support/run_binary.h"
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+#include "tests/support/test_paths.h"
+
+namespace shrinkrl::testing {
+
+std::string ReadTextFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+RunResult RunShrinkrl(const std::string& args, const std::string& input,
+                      const std::string& workdir) {
+  const std::string io = MakeTempDir("run_shrinkrl");
+  const std::string dir = workdir.empty() ? io : workdir;
+  std::ofstream(io + "/in") << input;
+  const std::string command =
+      absl::StrCat("cd '", dir, "' && '", BinaryDir(), "/deploy/shrinkrl' ",
+                   args, " < '", io, "/in' > '", io, "/out' 2> '", io, "/err'");
+  const int status = std::system(command.c_str());
+  RunResult result;
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  result.out = ReadTextFile(io + "/out");
+  result.err = ReadTextFile(io + "/err");
+  return result;
+}
+
+}  // namespace shrinkrl::testing

@@ -1,0 +1,26 @@
+// Runs the real built `shrinkrl` binary as a subprocess for end-to-end
+// tests, capturing exit code, stdout and stderr.
+#ifndef SHRINKRL_TESTS_SUPPORT_RUN_BINARY_H_
+#define SHRINKRL_TESTS_SUPPORT_RUN_BINARY_H_
+
+#include <string>
+
+namespace shrinkrl::testing {
+
+struct RunResult {
+  int exit_code = -1;  // -1 when killed by a signal.
+  std::string out;
+  std::string err;
+};
+
+// `shrinkrl <args>` (args are passed through the shell) with `input` on
+// stdin, run in `workdir` (a fresh temporary directory when empty).
+RunResult RunShrinkrl(const std::string& args, const std::string& input = "",
+                      const std::string& workdir = "");
+
+// The whole file, or "" when it cannot be read.
+std::string ReadTextFile(const std::string& path);
+
+}  // namespace shrinkrl::testing
+
+#endif  // SHRINKRL_TESTS_SUPPORT_RUN_BINARY_H_
