@@ -16,9 +16,10 @@ ActorCore::ActorCore(std::shared_ptr<const LoadedTask> task,
   for (int e = 0; e < options_.num_envs; ++e) {
     const uint64_t key = static_cast<uint64_t>(options_.actor_id) * 1024 + e;
     const uint64_t env_seed = root.Fork(2 * key).Next();
-    Slot slot{.env = std::make_unique<Env>(task_, env_seed,
-                                           options_.reset_noise_scale),
-              .noise = root.Fork(2 * key + 1)};
+    Slot slot;
+    slot.env =
+        std::make_unique<Env>(task_, env_seed, options_.reset_noise_scale);
+    slot.noise = root.Fork(2 * key + 1);
     slot.state.resize(task_->spec().model_state_dim());
     slots_.push_back(std::move(slot));
   }

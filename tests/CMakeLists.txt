@@ -28,7 +28,7 @@ if(SHRINKRL_BUILD_TESTS)
   file(GLOB _support_sources CONFIGURE_DEPENDS
     "${CMAKE_CURRENT_SOURCE_DIR}/support/*.cc")
   add_library(shrinkrl_test_support ${_support_sources})
-  target_link_libraries(shrinkrl_test_support PUBLIC shrinkrl::common
+  target_link_libraries(shrinkrl_test_support PUBLIC shrinkrl::envs
                         GTest::gtest PRIVATE shrinkrl_warnings)
   target_compile_definitions(shrinkrl_test_support PUBLIC
     SHRINKRL_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
@@ -62,7 +62,7 @@ if(SHRINKRL_BUILD_BENCH)
   foreach(_bench IN LISTS _benches)
     get_filename_component(_name "${_bench}" NAME_WE)
     add_executable(bench_${_name} "${_bench}")
-    target_link_libraries(bench_${_name} PRIVATE shrinkrl::envs
+    target_link_libraries(bench_${_name} PRIVATE shrinkrl::model_server
                           benchmark::benchmark shrinkrl_warnings)
   endforeach()
 endif()

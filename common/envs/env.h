@@ -2,11 +2,13 @@
 // compiled mjModel (shared, read-only, by every Env of the process); an Env
 // owns one mjData and one Rng and is used by one thread at a time.
 //
-// Step order (documented and tested bit-for-bit): Step clips the action to
-// the action range, writes it to ctrl, calls mj_step frame_skip times, then
-// computes reward and termination from the model states before and after.
-// Env never resets by itself; the caller resets after terminated, truncated
-// or a non-OK status. Same seed + same actions => bit-identical trajectory.
+// Step order (documented and tested bit-for-bit): Reset calls mj_resetData,
+// then Task::Reset (noise from the Env's Rng, mj_forward). Step clips the
+// action to the action range, writes it to ctrl, calls mj_step frame_skip
+// times, then computes reward and termination with Task::Reward/Terminated
+// on the model states before and after. Env never resets by itself; the
+// caller resets after terminated, truncated or a non-OK status. Same seed +
+// same actions => bit-identical trajectory.
 #ifndef SHRINKRL_COMMON_ENVS_ENV_H_
 #define SHRINKRL_COMMON_ENVS_ENV_H_
 
@@ -56,6 +58,7 @@ struct StepResult {
   double reward = 0.0;
   bool terminated = false;  // done(s') fired: no bootstrap.
   bool truncated = false;   // Episode limit reached: bootstrap from V(s').
+                            // Never true together with terminated.
   // Non-OK when MuJoCo raised a warning that makes the step meaningless
   // (instability, NaN/Inf state): the step's outputs are not to be used and
   // the caller must Reset. The process never aborts for it.
@@ -73,7 +76,9 @@ class Env {
   // Starts an episode; writes the initial model state (observation prefix).
   void Reset(std::span<double> state);
   // Advances one control step with `action` (clipped to the action range);
-  // writes the next model state.
+  // writes the next model state. A non-finite action, a MuJoCo error or
+  // warning, or a call before Reset gives a non-OK status (and the Env
+  // refuses to step until the next Reset).
   StepResult Step(std::span<const double> action, std::span<double> next_state);
 
   const LoadedTask& loaded_task() const { return *task_; }
@@ -87,6 +92,7 @@ class Env {
   Rng rng_;
   double reset_noise_scale_;
   int elapsed_steps_ = 0;
+  bool needs_reset_ = true;
   std::vector<double> state_before_;
   std::vector<double> clipped_action_;
 };

@@ -1,5 +1,6 @@
 // Subcommands of the `shrinkrl` front end. Each Add*Command registers one
-// CLI11 subcommand on `app`; its callback does the work and sets `*exit_code`.
+// CLI11 subcommand on `app`; its callback does the work and sets `*exit_code`
+// (0 success, 1 run-time failure, 2 user error such as malformed input).
 #ifndef SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 #define SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 
@@ -7,7 +8,19 @@
 
 namespace shrinkrl::cli {
 
+// Exit codes shared by the subcommands.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitUsage = 2;
+
 void AddVersionCommand(CLI::App& app, int* exit_code);
+// `shrinkrl envs`: one aligned line per registered task.
+void AddEnvsCommand(CLI::App& app, int* exit_code);
+// `shrinkrl replay --env ID [--reset-noise X] [--seed N]`: steps a task
+// with the actions read from stdin and prints one CSV line per step.
+void AddReplayCommand(CLI::App& app, int* exit_code);
+// `shrinkrl train ...`: see deploy/cli/train.cc and DESIGN.md §8.
+void AddTrainCommand(CLI::App& app, int* exit_code);
 
 }  // namespace shrinkrl::cli
 

@@ -1,5 +1,6 @@
 // `shrinkrl`: the front end. Parses the command line and hands each
-// subcommand to its library; a user error is one line on stderr and exit 2.
+// subcommand to its library; a user error is one message on stderr and
+// exit 2 (CLI11's own parse-error codes are folded into 2).
 #include <cstdio>
 
 #include "CLI/CLI.hpp"
@@ -8,12 +9,17 @@
 int main(int argc, char** argv) {
   CLI::App app{"shrinkrl: PPO, PPO-STS and PPO-MBS on MuJoCo"};
   app.require_subcommand(1);
-  int exit_code = 0;
+  int exit_code = shrinkrl::cli::kExitOk;
   shrinkrl::cli::AddVersionCommand(app, &exit_code);
+  shrinkrl::cli::AddEnvsCommand(app, &exit_code);
+  shrinkrl::cli::AddReplayCommand(app, &exit_code);
+  shrinkrl::cli::AddTrainCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and friends are "errors" with code 0; keep them successful.
+    const int code = app.exit(e);
+    return code == 0 ? shrinkrl::cli::kExitOk : shrinkrl::cli::kExitUsage;
   }
   return exit_code;
 }

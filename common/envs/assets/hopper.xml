@@ -1,0 +1,51 @@
+<!-- shrinkrl Hopper: a planar one-legged hopper (torso, thigh, leg, foot)
+     matching the Gym v3 Hopper problem (shared/ENVIRONMENTS.md). Positions
+     are global coordinates, angles in degrees. -->
+<mujoco model="hopper">
+  <compiler angle="degree" coordinate="global" inertiafromgeom="true"/>
+  <option integrator="RK4" timestep="0.002"/>
+  <default>
+    <joint armature="1" damping="1" limited="true"/>
+    <geom contype="1" conaffinity="1" condim="1" margin="0.001"
+          solimp=".8 .8 .01" solref=".02 1" rgba="0.8 0.6 0.4 1"/>
+    <motor ctrllimited="true" ctrlrange="-1 1"/>
+  </default>
+  <worldbody>
+    <light directional="true" pos="0 0 4" dir="0 0 -1" diffuse="0.8 0.8 0.8"/>
+    <geom name="floor" type="plane" pos="0 0 0" size="20 20 .125" condim="3"
+          conaffinity="1" rgba="0.8 0.9 0.8 1"/>
+    <body name="torso" pos="0 0 1.25">
+      <joint name="rootx" type="slide" pos="0 0 0" axis="1 0 0" limited="false"
+             armature="0" damping="0" stiffness="0"/>
+      <joint name="rootz" type="slide" pos="0 0 0" axis="0 0 1" ref="1.25"
+             limited="false" armature="0" damping="0" stiffness="0"/>
+      <joint name="rooty" type="hinge" pos="0 0 1.25" axis="0 1 0"
+             limited="false" armature="0" damping="0" stiffness="0"/>
+      <geom name="torso_geom" type="capsule" fromto="0 0 1.45 0 0 1.05"
+            size="0.05" friction="0.9"/>
+      <body name="thigh" pos="0 0 1.05">
+        <joint name="thigh_joint" type="hinge" pos="0 0 1.05" axis="0 -1 0"
+               range="-150 0"/>
+        <geom name="thigh_geom" type="capsule" fromto="0 0 1.05 0 0 0.6"
+              size="0.05" friction="0.9"/>
+        <body name="leg" pos="0 0 0.35">
+          <joint name="leg_joint" type="hinge" pos="0 0 0.6" axis="0 -1 0"
+                 range="-150 0"/>
+          <geom name="leg_geom" type="capsule" fromto="0 0 0.6 0 0 0.1"
+                size="0.04" friction="0.9"/>
+          <body name="foot" pos="0.13 0 0">
+            <joint name="foot_joint" type="hinge" pos="0 0 0.1" axis="0 -1 0"
+                   range="-45 45"/>
+            <geom name="foot_geom" type="capsule" fromto="-0.13 0 0.1 0.26 0 0.1"
+                  size="0.06" friction="2.0"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="thigh" joint="thigh_joint" gear="200" ctrlrange="-1 1"/>
+    <motor name="leg" joint="leg_joint" gear="200" ctrlrange="-1 1"/>
+    <motor name="foot" joint="foot_joint" gear="200" ctrlrange="-1 1"/>
+  </actuator>
+</mujoco>

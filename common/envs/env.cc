@@ -1,0 +1,167 @@
+#include "common/envs/env.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "common/check.h"
+#include "common/envs/assets.h"
+#include "common/envs/mujoco_errors.h"
+#include "common/envs/tasks.h"
+#include "common/status_macros.h"
+
+namespace shrinkrl {
+
+absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::Load(
+    std::string_view id) {
+  ASSIGN_OR_RETURN(const Task* task, FindTask(id));
+  ASSIGN_OR_RETURN(const std::string path, FindAsset(task->spec().model_file));
+  return LoadFromFile(task, path);
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadFromFile(
+    const Task* task, const std::string& model_path) {
+  SHRINKRL_CHECK(task != nullptr, "LoadFromFile needs a task");
+  const TaskSpec& spec = task->spec();
+  std::array<char, 1024> error{};
+  mjModel* model = nullptr;
+  const absl::Status status = CallMujoco("loading a model", [&] {
+    model = mj_loadXML(model_path.c_str(), nullptr, error.data(),
+                       static_cast<int>(error.size()));
+  });
+  if (model == nullptr) {
+    const std::string reason =
+        error[0] != '\0' ? std::string(error.data()) : status.ToString();
+    return absl::InvalidArgumentError(absl::StrCat("cannot load model file '",
+                                                   model_path, "' for task '",
+                                                   spec.id, "': ", reason));
+  }
+  // The task's code indexes qpos/qvel/ctrl by the layout it was written
+  // for; a model of another shape is a wrong file, not a crash.
+  if (model->nu != spec.act_dim) {
+    const int nu = model->nu;
+    mj_deleteModel(model);
+    return absl::InvalidArgumentError(absl::StrCat(
+        "model file '", model_path, "' has ", nu, " actuators; task '", spec.id,
+        "' expects ", spec.act_dim));
+  }
+  return std::shared_ptr<const LoadedTask>(new LoadedTask(task, model));
+}
+
+LoadedTask::~LoadedTask() { mj_deleteModel(model_); }
+
+double LoadedTask::dt() const {
+  return spec().frame_skip * model_->opt.timestep;
+}
+
+Env::Env(std::shared_ptr<const LoadedTask> task, uint64_t seed,
+         double reset_noise_scale)
+    : task_(std::move(task)),
+      data_(nullptr),
+      rng_(seed),
+      reset_noise_scale_(reset_noise_scale) {
+  SHRINKRL_CHECK(task_ != nullptr, "Env needs a loaded task");
+  SHRINKRL_CHECK(reset_noise_scale >= 0.0, "reset noise scale must be >= 0");
+  const absl::Status status = CallMujoco(
+      "allocating mjData", [&] { data_ = mj_makeData(task_->model()); });
+  SHRINKRL_CHECK(status.ok() && data_ != nullptr, "mj_makeData failed");
+  state_before_.assign(spec().model_state_dim(), 0.0);
+  clipped_action_.assign(spec().act_dim, 0.0);
+}
+
+Env::~Env() { mj_deleteData(data_); }
+
+void Env::Reset(std::span<double> state) {
+  const TaskSpec& spec = this->spec();
+  SHRINKRL_CHECK(static_cast<int>(state.size()) == spec.model_state_dim(),
+                 "Reset: state size != model_state_dim");
+  const mjModel* model = task_->model();
+  const absl::Status status = CallMujoco("resetting", [&] {
+    mj_resetData(model, data_);
+    task_->task().Reset(model, data_, reset_noise_scale_, rng_);
+  });
+  // qpos0 plus bounded noise is always a valid state; a failure here is a
+  // broken task or model, not something the caller can recover from.
+  SHRINKRL_CHECK(status.ok(), std::string(status.message()).c_str());
+  task_->task().EncodeModelState(model, data_, state_before_);
+  std::copy(state_before_.begin(), state_before_.end(), state.begin());
+  elapsed_steps_ = 0;
+  needs_reset_ = false;
+}
+
+StepResult Env::Step(std::span<const double> action,
+                     std::span<double> next_state) {
+  const TaskSpec& spec = this->spec();
+  SHRINKRL_CHECK(static_cast<int>(action.size()) == spec.act_dim,
+                 "Step: action size != act_dim");
+  SHRINKRL_CHECK(static_cast<int>(next_state.size()) == spec.model_state_dim(),
+                 "Step: state size != model_state_dim");
+  StepResult result;
+  if (needs_reset_) {
+    result.status = absl::FailedPreconditionError(
+        "Step called before Reset (or after a failed step) on task '" +
+        spec.id + "'");
+    return result;
+  }
+  for (int i = 0; i < spec.act_dim; ++i) {
+    if (!std::isfinite(action[i])) {
+      needs_reset_ = true;
+      result.status = absl::InvalidArgumentError(
+          absl::StrCat("task '", spec.id, "': action[", i, "] = ", action[i],
+                       " is not a finite number"));
+      return result;
+    }
+    clipped_action_[i] =
+        std::clamp(action[i], spec.act_low[i], spec.act_high[i]);
+  }
+  const mjModel* model = task_->model();
+  std::copy(clipped_action_.begin(), clipped_action_.end(), data_->ctrl);
+  // MuJoCo reports each kind of warning only the first time its counter is
+  // zero; clearing the counters makes every step report its own.
+  std::memset(data_->warning, 0, sizeof(data_->warning));
+  result.status = CallMujoco("stepping", [&] {
+    for (int i = 0; i < spec.frame_skip; ++i) mj_step(model, data_);
+  });
+  if (result.status.ok()) {
+    for (int w = 0; w < mjNWARNING; ++w) {
+      if (w != mjWARN_VGEOMFULL && data_->warning[w].number > 0) {
+        result.status = absl::InternalError(
+            absl::StrCat("MuJoCo warning: ",
+                         mju_warningText(w, data_->warning[w].lastinfo)));
+        break;
+      }
+    }
+  }
+  task_->task().EncodeModelState(model, data_, next_state);
+  if (result.status.ok()) {
+    for (double v : next_state) {
+      if (!std::isfinite(v)) {
+        result.status = absl::InternalError("non-finite simulator state");
+        break;
+      }
+    }
+  }
+  ++elapsed_steps_;
+  if (!result.status.ok()) {
+    needs_reset_ = true;
+    result.status = absl::InternalError(absl::StrCat(
+        "task '", spec.id, "' step ", elapsed_steps_ - 1, " is unusable (",
+        result.status.message(), "); the environment must be reset"));
+    return result;
+  }
+  const Task& task = task_->task();
+  result.reward =
+      task.Reward(state_before_, clipped_action_, next_state, task_->dt());
+  result.terminated = task.Terminated(next_state);
+  result.truncated =
+      !result.terminated && elapsed_steps_ >= spec.max_episode_steps;
+  std::copy(next_state.begin(), next_state.end(), state_before_.begin());
+  return result;
+}
+
+}  // namespace shrinkrl
