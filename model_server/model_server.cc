@@ -1,0 +1,496 @@
+#include "model_server/model_server.h"
+
+#include <algorithm>
+#include <cmath>
+#include <span>
+#include <string>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "common/check.h"
+#include "common/envs/tasks.h"
+#include "common/gaussian_policy.h"
+#include "common/status_macros.h"
+#include "model_server/state_codec.h"
+
+namespace shrinkrl {
+namespace {
+
+constexpr char kKind[] = "model_server";
+constexpr char kPrefix[] = "model_server/";
+// Bounds the memory one request can ask for (the default is 25 000).
+constexpr int kMaxImagineSteps = 10'000'000;
+
+absl::Status CheckOptions(const TaskSpec& spec, const ModelServerOptions& o) {
+  auto bad = [](const std::string& what) {
+    return absl::InvalidArgumentError("model server option " + what);
+  };
+  if (o.buffer_capacity <= 0) {
+    return bad(absl::StrCat("buffer_capacity = ", o.buffer_capacity,
+                            ", expected > 0"));
+  }
+  if (!(o.validation_fraction > 0.0 && o.validation_fraction < 1.0)) {
+    return bad(absl::StrCat("validation_fraction = ", o.validation_fraction,
+                            ", expected in (0, 1)"));
+  }
+  if (o.train_every <= 0) {
+    return bad(absl::StrCat("train_every = ", o.train_every, ", expected > 0"));
+  }
+  if (o.reset_every <= 0 || o.reset_every % o.train_every != 0) {
+    return bad(absl::StrCat(
+        "reset_every = ", o.reset_every,
+        ", expected a positive multiple of train_every = ", o.train_every));
+  }
+  if (o.train_subset <= 0 || o.epochs <= 0 || o.batch_size <= 0) {
+    return bad(absl::StrCat("train_subset/epochs/batch_size = ", o.train_subset,
+                            "/", o.epochs, "/", o.batch_size,
+                            ", expected all > 0"));
+  }
+  if (o.model.hidden.empty() ||
+      *std::min_element(o.model.hidden.begin(), o.model.hidden.end()) <= 0) {
+    return bad("model.hidden: expected at least one layer, all sizes > 0");
+  }
+  if (!(o.model.learning_rate > 0.0)) {
+    return bad(absl::StrCat("model.learning_rate = ", o.model.learning_rate,
+                            ", expected > 0"));
+  }
+  if (static_cast<int>(spec.act_low.size()) != spec.act_dim ||
+      static_cast<int>(spec.act_high.size()) != spec.act_dim) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("task '", spec.id, "' declares no action range for its ",
+                     spec.act_dim, " actions"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckRequest(const TaskSpec& spec, const ImagineRequest& r) {
+  const PolicySnapshot& p = r.policy;
+  if (p.obs_dim != spec.obs_dim || p.act_dim != spec.act_dim) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Imagine: policy has obs_dim ", p.obs_dim, " and act_dim ", p.act_dim,
+        "; task '", spec.id, "' has ", spec.obs_dim, " and ", spec.act_dim));
+  }
+  if (p.hidden.empty() ||
+      *std::min_element(p.hidden.begin(), p.hidden.end()) <= 0) {
+    return absl::InvalidArgumentError(
+        "Imagine: policy hidden sizes must be non-empty and positive");
+  }
+  int64_t expected = 0;
+  int in = p.obs_dim;
+  for (int h : p.hidden) {
+    expected += static_cast<int64_t>(in) * h + h;
+    in = h;
+  }
+  expected += static_cast<int64_t>(in) * p.act_dim + 2 * p.act_dim;
+  if (p.params.size() != expected) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Imagine: policy has ", p.params.size(),
+                     " parameters, expected ", expected));
+  }
+  if (!p.params.allFinite()) {
+    return absl::InvalidArgumentError("Imagine: policy parameters not finite");
+  }
+  if (p.obs_normalizer.has_value() && p.obs_normalizer->dim() != p.obs_dim) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Imagine: observation normalizer has dimension ",
+                     p.obs_normalizer->dim(), ", expected ", p.obs_dim));
+  }
+  if (r.num_steps <= 0 || r.num_steps > kMaxImagineSteps) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Imagine: num_steps = ", r.num_steps, ", expected in [1, ",
+                     kMaxImagineSteps, "]"));
+  }
+  if (r.horizon <= 0 || r.horizon > spec.max_episode_steps) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Imagine: horizon = ", r.horizon, ", expected in [1, ",
+                     spec.max_episode_steps, "] for task '", spec.id, "'"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<ModelServer>> ModelServer::Create(
+    std::shared_ptr<const LoadedTask> task, const ModelServerOptions& options) {
+  SHRINKRL_CHECK(task != nullptr, "ModelServer needs a loaded task");
+  RETURN_IF_ERROR(CheckOptions(task->spec(), options));
+  return std::unique_ptr<ModelServer>(
+      new ModelServer(std::move(task), options));
+}
+
+ModelServer::ModelServer(std::shared_ptr<const LoadedTask> task,
+                         const ModelServerOptions& options)
+    : task_(std::move(task)),
+      options_(options),
+      buffer_(task_->spec().model_state_dim(), task_->spec().act_dim,
+              options.buffer_capacity, options.validation_fraction,
+              Rng(options.seed).Fork(0).Next()),
+      rng_(Rng(options.seed).Fork(1)) {}
+
+ModelServer::~ModelServer() {
+  absl::MutexLock lock(&control_mu_);
+  JoinTrainer();
+}
+
+void ModelServer::JoinTrainer() {
+  if (trainer_.joinable()) trainer_.join();
+}
+
+absl::Status ModelServer::AddTransitions(const TrajectoryChunk& chunk) {
+  const TaskSpec& spec = task_->spec();
+  auto chunk_task = FindTask(chunk.env_id);
+  if (!chunk_task.ok() || (*chunk_task)->spec().id != spec.id) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("chunk of env '", chunk.env_id,
+                     "' sent to the model server of task '", spec.id, "'"));
+  }
+  absl::MutexLock lock(&mu_);
+  return buffer_.Add(chunk, spec);
+}
+
+std::optional<ModelServer::TrainingJob> ModelServer::PrepareJob(bool reset) {
+  std::vector<int> train = buffer_.TrainSlots();
+  const std::vector<int> val = buffer_.ValidationSlots();
+  if (train.empty() || val.empty()) return std::nullopt;
+
+  TrainingJob job;
+  RowMatrix<double> states, actions, next_states;
+  if (reset) {
+    const TaskSpec& spec = task_->spec();
+    job.model =
+        std::make_unique<Model>(spec.model_state_dim(), spec.act_dim,
+                                spec.translation_indices, options_.model);
+    buffer_.Gather(train, &states, &actions, &next_states);
+    job.model->Reset(states, actions, next_states, rng_);
+  } else {
+    job.model = std::move(training_model_);
+  }
+  // A uniform subset without replacement: partial Fisher-Yates.
+  const int n = static_cast<int>(train.size());
+  const int m = std::min(options_.train_subset, n);
+  for (int i = 0; i < m; ++i) {
+    std::swap(train[i], train[i + rng_.UniformInt(n - i)]);
+  }
+  train.resize(m);
+  buffer_.Gather(train, &states, &actions, &next_states);
+  job.model->MakeInputs(states, actions, &job.train_inputs);
+  job.model->MakeTargets(states, next_states, &job.train_targets);
+  buffer_.Gather(val, &states, &actions, &next_states);
+  job.model->MakeInputs(states, actions, &job.val_inputs);
+  job.model->MakeTargets(states, next_states, &job.val_targets);
+  job.rng = Rng(rng_.Next());
+  return job;
+}
+
+void ModelServer::RunJob(TrainingJob job) {
+  const DynamicsTrainingResult result = TrainDynamicsModel(
+      job.train_inputs, job.train_targets, job.val_inputs, job.val_targets,
+      DynamicsTrainingOptions{.batch_size = options_.batch_size,
+                              .epochs = options_.epochs},
+      job.rng, job.model.get());
+  auto served = std::make_shared<const Model>(*job.model);
+  absl::MutexLock lock(&mu_);
+  served_ = std::move(served);
+  training_model_ = std::move(job.model);
+  ++model_version_;
+  last_result_ = result;
+  in_flight_ = false;
+}
+
+absl::Status ModelServer::OnPolicyIteration(int64_t iteration) {
+  absl::MutexLock control(&control_mu_);
+  JoinTrainer();
+  std::optional<TrainingJob> job;
+  {
+    absl::MutexLock lock(&mu_);
+    if (iteration <= last_iteration_) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "OnPolicyIteration(", iteration,
+          "): iterations must increase; the last was ", last_iteration_));
+    }
+    if (iteration < 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("OnPolicyIteration(", iteration, "): expected >= 0"));
+    }
+    last_iteration_ = iteration;
+    if (iteration % options_.train_every != 0) return absl::OkStatus();
+    const bool reset =
+        iteration % options_.reset_every == 0 || training_model_ == nullptr;
+    job = PrepareJob(reset);
+    if (!job.has_value()) {
+      ++trainings_skipped_;
+      return absl::OkStatus();
+    }
+    in_flight_ = true;
+  }
+  if (options_.sync_model) {
+    RunJob(*std::move(job));
+  } else {
+    trainer_ = std::thread(
+        [this, j = *std::move(job)]() mutable { RunJob(std::move(j)); });
+  }
+  return absl::OkStatus();
+}
+
+void ModelServer::WaitForTraining() {
+  absl::MutexLock control(&control_mu_);
+  JoinTrainer();
+}
+
+ModelServerStatus ModelServer::Status() const {
+  absl::MutexLock lock(&mu_);
+  ModelServerStatus s;
+  s.has_model = served_ != nullptr;
+  s.model_version = model_version_;
+  s.train_loss = last_result_.train_loss;
+  s.val_loss = last_result_.val_loss;
+  s.zero_delta_val_loss = last_result_.zero_delta_val_loss;
+  s.best_epoch = last_result_.best_epoch;
+  s.buffer_size = buffer_.size();
+  s.transitions_added = buffer_.total_added();
+  s.training_in_flight = in_flight_;
+  s.last_iteration = last_iteration_;
+  s.trainings_skipped = trainings_skipped_;
+  return s;
+}
+
+absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
+    const ImagineRequest& request) const {
+  const TaskSpec& spec = task_->spec();
+  RETURN_IF_ERROR(CheckRequest(spec, request));
+  const int state_dim = spec.model_state_dim();
+  const int obs_dim = spec.obs_dim;
+  const int act_dim = spec.act_dim;
+  const int horizon = request.horizon;
+  const int num_rollouts = (request.num_steps + horizon - 1) / horizon;
+  // Reacher's episodes (50 steps) are too short for mid-episode starts.
+  const int max_start_step =
+      spec.id == "reacher" ? 0 : spec.max_episode_steps - horizon;
+
+  Rng rng(request.seed);
+  std::shared_ptr<const Model> model;
+  RowMatrix<double> states(num_rollouts, state_dim);
+  std::vector<int> start_steps(num_rollouts);
+  {
+    absl::MutexLock lock(&mu_);
+    if (served_ == nullptr) {
+      return absl::FailedPreconditionError(
+          "the model server has no trained dynamics model yet");
+    }
+    model = served_;
+    const std::vector<int> starts =
+        buffer_.SlotsWithEpisodeStepAtMost(max_start_step);
+    if (starts.empty()) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "the replay buffer holds no real state with episode time <= ",
+          max_start_step, " to start imaginary rollouts from"));
+    }
+    for (int i = 0; i < num_rollouts; ++i) {
+      const int slot = starts[rng.UniformInt(starts.size())];
+      std::copy_n(buffer_.state(slot), state_dim, states.row(i).data());
+      start_steps[i] = buffer_.episode_step(slot);
+    }
+  }
+
+  const PolicySnapshot& snapshot = request.policy;
+  GaussianPolicy<float> policy(obs_dim, act_dim, snapshot.hidden);
+  policy.SetFlatParams(snapshot.params);
+  const double dt = task_->dt();
+  const Task& task = task_->task();
+
+  std::vector<TrajectoryChunk> chunks(num_rollouts);
+  std::vector<int> limits(num_rollouts);
+  for (int i = 0; i < num_rollouts; ++i) {
+    TrajectoryChunk& c = chunks[i];
+    c.env_id = spec.id;
+    c.actor_id = -1;
+    c.env_index = i;
+    c.policy_version = request.policy_version;
+    c.state_dim = state_dim;
+    c.act_dim = act_dim;
+    limits[i] = std::min(horizon, request.num_steps - i * horizon);
+    c.states.reserve(static_cast<size_t>(limits[i] + 1) * state_dim);
+    c.actions.reserve(static_cast<size_t>(limits[i]) * act_dim);
+    c.log_probs.reserve(limits[i]);
+    c.rewards.reserve(limits[i]);
+    c.episode_steps.reserve(limits[i]);
+    c.states.insert(c.states.end(), states.row(i).data(),
+                    states.row(i).data() + state_dim);
+  }
+
+  // Rollouts still running, in the row order of `states`.
+  std::vector<int> active(num_rollouts);
+  for (int i = 0; i < num_rollouts; ++i) active[i] = i;
+  RowMatrix<double> obs_d, clipped, next_states;
+  RowMatrix<float> obs, actions;
+  Mlp<float>::Workspace policy_ws;
+  Model::Workspace model_ws;
+  std::vector<int> still_active;
+  std::vector<double> clipped_row(act_dim);
+  for (int step = 0; step < horizon && !active.empty(); ++step) {
+    const int n = static_cast<int>(active.size());
+    obs_d = states.leftCols(obs_dim);
+    if (snapshot.obs_normalizer.has_value()) {
+      snapshot.obs_normalizer->Normalize<double>(
+          std::span<double>(obs_d.data(), obs_d.size()));
+    }
+    obs = obs_d.cast<float>();
+    policy.Mean(obs, &policy_ws);
+    policy.Sample(policy_ws.output(), rng, &actions);
+    const Vector<float> log_probs = policy.LogProb(policy_ws.output(), actions);
+    clipped.resize(n, act_dim);
+    for (int r = 0; r < n; ++r) {
+      for (int j = 0; j < act_dim; ++j) {
+        clipped(r, j) = std::clamp(static_cast<double>(actions(r, j)),
+                                   spec.act_low[j], spec.act_high[j]);
+      }
+    }
+    model->Predict(states, clipped, &next_states, &model_ws);
+
+    still_active.clear();
+    for (int r = 0; r < n; ++r) {
+      const int i = active[r];
+      TrajectoryChunk& c = chunks[i];
+      std::span<const double> s(states.row(r).data(), state_dim);
+      std::span<const double> a(clipped.row(r).data(), act_dim);
+      std::span<const double> s_next(next_states.row(r).data(), state_dim);
+      if (!next_states.row(r).allFinite()) {
+        // The step is unusable; end at the last finite state (bootstrap).
+        c.truncated = true;
+        continue;
+      }
+      for (int j = 0; j < act_dim; ++j) {
+        c.actions.push_back(static_cast<double>(actions(r, j)));
+      }
+      c.log_probs.push_back(static_cast<double>(log_probs(r)));
+      c.rewards.push_back(task.Reward(s, a, s_next, dt));
+      c.episode_steps.push_back(start_steps[i] + step);
+      c.states.insert(c.states.end(), s_next.begin(), s_next.end());
+      if (task.Terminated(s_next)) {
+        c.terminated = true;
+      } else if (c.length() >= limits[i]) {
+        c.truncated = true;
+      } else {
+        if (static_cast<int>(still_active.size()) != r) {
+          next_states.row(still_active.size()) = next_states.row(r);
+        }
+        still_active.push_back(i);
+      }
+    }
+    const int kept = static_cast<int>(still_active.size());
+    states = next_states.topRows(kept);
+    active.swap(still_active);
+  }
+
+  // A rollout whose very first prediction was not finite has no step.
+  std::erase_if(chunks,
+                [](const TrajectoryChunk& c) { return c.length() == 0; });
+  for (TrajectoryChunk& c : chunks) {
+    double ret = 0.0;
+    for (double r : c.rewards) ret += r;
+    c.episode_return = ret;
+    c.episode_length = c.length();
+  }
+  return chunks;
+}
+
+void ModelServer::ToCheckpoint(proto::Checkpoint* checkpoint) {
+  absl::MutexLock control(&control_mu_);
+  JoinTrainer();
+  absl::MutexLock lock(&mu_);
+  const TaskSpec& spec = task_->spec();
+  checkpoint->set_kind(kKind);
+  checkpoint->set_iteration(last_iteration_);
+  auto& blobs = *checkpoint->mutable_blobs();
+  const std::string p = kPrefix;
+  blobs[p + "task"] = spec.id;
+  buffer_.ToCheckpoint(p + "buffer/", checkpoint);
+  blobs[p + "rng"] = rng_.Serialize();
+  const int64_t counters[] = {last_iteration_,     model_version_,
+                              trainings_skipped_,  training_model_ != nullptr,
+                              served_ != nullptr,  last_result_.best_epoch,
+                              last_result_.epochs, last_result_.steps};
+  blobs[p + "counters"] = internal::EncodeWords(counters);
+  const double losses[] = {last_result_.train_loss, last_result_.val_loss,
+                           last_result_.start_val_loss,
+                           last_result_.zero_delta_val_loss};
+  blobs[p + "losses"] = internal::EncodeDoubles(losses);
+  if (training_model_ != nullptr) {
+    training_model_->ToCheckpoint(p + "train_model/", checkpoint);
+  }
+  if (served_ != nullptr) {
+    served_->ToCheckpoint(p + "served_model/", checkpoint);
+  }
+}
+
+absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
+  const TaskSpec& spec = task_->spec();
+  const std::string p = kPrefix;
+  if (checkpoint.kind() != kKind) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint of kind '", checkpoint.kind(),
+                     "' is not a model server checkpoint"));
+  }
+  ASSIGN_OR_RETURN(const std::string task_id,
+                   internal::GetBlob(checkpoint, p + "task"));
+  if (task_id != spec.id) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model server checkpoint is of task '", task_id,
+                     "', this server runs '", spec.id, "'"));
+  }
+  ReplayBuffer buffer(spec.model_state_dim(), spec.act_dim,
+                      options_.buffer_capacity, options_.validation_fraction,
+                      0);
+  RETURN_IF_ERROR(buffer.FromCheckpoint(p + "buffer/", checkpoint));
+  ASSIGN_OR_RETURN(const std::string rng_bytes,
+                   internal::GetBlob(checkpoint, p + "rng"));
+  Rng rng;
+  RETURN_IF_ERROR(rng.Deserialize(rng_bytes));
+  ASSIGN_OR_RETURN(const std::vector<int64_t> counters,
+                   internal::GetWords(checkpoint, p + "counters", 8));
+  ASSIGN_OR_RETURN(const std::vector<double> losses,
+                   internal::GetDoubles(checkpoint, p + "losses", 4));
+  if (counters[0] < -1 || counters[1] < 0 || counters[2] < 0) {
+    return absl::InvalidArgumentError(
+        "model server checkpoint has negative schedule counters");
+  }
+  std::unique_ptr<Model> training_model;
+  std::shared_ptr<const Model> served;
+  auto make_model = [&]() {
+    return std::make_unique<Model>(spec.model_state_dim(), spec.act_dim,
+                                   spec.translation_indices, options_.model);
+  };
+  if (counters[3] != 0) {
+    training_model = make_model();
+    RETURN_IF_ERROR(
+        training_model->FromCheckpoint(p + "train_model/", checkpoint));
+  }
+  if (counters[4] != 0) {
+    std::unique_ptr<Model> m = make_model();
+    RETURN_IF_ERROR(m->FromCheckpoint(p + "served_model/", checkpoint));
+    served = std::move(m);
+  }
+
+  absl::MutexLock control(&control_mu_);
+  JoinTrainer();
+  absl::MutexLock lock(&mu_);
+  buffer_ = std::move(buffer);
+  rng_ = rng;
+  last_iteration_ = counters[0];
+  model_version_ = counters[1];
+  trainings_skipped_ = counters[2];
+  training_model_ = std::move(training_model);
+  served_ = std::move(served);
+  last_result_ = DynamicsTrainingResult{};
+  last_result_.best_epoch = static_cast<int>(counters[5]);
+  last_result_.epochs = static_cast<int>(counters[6]);
+  last_result_.steps = counters[7];
+  last_result_.train_loss = losses[0];
+  last_result_.val_loss = losses[1];
+  last_result_.start_val_loss = losses[2];
+  last_result_.zero_delta_val_loss = losses[3];
+  in_flight_ = false;
+  return absl::OkStatus();
+}
+
+}  // namespace shrinkrl

@@ -1,0 +1,193 @@
+// The model server's logic without a transport (DESIGN.md §1, §4 "MBS"):
+// it owns the replay buffer of real transitions, trains the dynamics model on
+// the paper's schedule (in a background thread, or inline in sync mode) and
+// answers Imagine requests with short rollouts of the latest finished model
+// under a given policy snapshot. The gRPC service and `--in-process` mode
+// wrap this class.
+//
+// Thread-safety: AddTransitions, Imagine and Status may be called from any
+// thread at any time. OnPolicyIteration, WaitForTraining, ToCheckpoint and
+// FromCheckpoint are control calls of the one learner; they are serialized
+// among themselves and may block while a training finishes.
+#ifndef SHRINKRL_MODEL_SERVER_MODEL_SERVER_H_
+#define SHRINKRL_MODEL_SERVER_MODEL_SERVER_H_
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "common/envs/env.h"
+#include "common/normalizer.h"
+#include "common/random.h"
+#include "common/trajectory.h"
+#include "model_server/dynamics_model.h"
+#include "model_server/replay_buffer.h"
+#include "proto/checkpoint.pb.h"
+
+namespace shrinkrl {
+
+struct ModelServerOptions {
+  int buffer_capacity = 50'000;
+  double validation_fraction = 0.25;  // Train:validation = 3:1.
+  // Policy iterations i with i % train_every == 0 train the model; those with
+  // i % reset_every == 0 first reset its parameters and normalization
+  // (reset_every must be a multiple of train_every).
+  int train_every = 5;
+  int reset_every = 15;
+  int train_subset = 25'000;  // Training transitions drawn per training.
+  int epochs = 10;
+  int batch_size = 512;
+  DynamicsModelOptions model;
+  // Train inline in OnPolicyIteration (deterministic runs, --in-process).
+  bool sync_model = false;
+  uint64_t seed = 0;
+};
+
+// What the learner needs to run a policy version outside itself.
+struct PolicySnapshot {
+  int obs_dim = 0;
+  int act_dim = 0;
+  std::vector<int> hidden = {64, 64};
+  // GaussianPolicy<float> flat parameters [mean network | log_std].
+  Eigen::VectorXf params;
+  // The observation normalizer that version used; nullopt: the policy sees
+  // raw observations.
+  std::optional<RunningNormalizer> obs_normalizer;
+};
+
+struct ImagineRequest {
+  PolicySnapshot policy;
+  int64_t policy_version = 0;  // Copied into every returned chunk.
+  // Steps to imagine: ceil(num_steps / horizon) rollouts, the last one
+  // shortened so that rollouts that do not terminate give exactly num_steps.
+  int num_steps = 25'000;
+  int horizon = 30;  // T_p.
+  uint64_t seed = 0;
+};
+
+struct ModelServerStatus {
+  bool has_model = false;     // Imagine can be served.
+  int64_t model_version = 0;  // Finished trainings.
+  // Losses (normalized units) of the served model's parameters.
+  double train_loss = 0.0;
+  double val_loss = 0.0;
+  double zero_delta_val_loss = 0.0;  // Predicting Δs = 0, for scale.
+  int best_epoch = 0;
+  int buffer_size = 0;
+  int64_t transitions_added = 0;
+  bool training_in_flight = false;
+  int64_t last_iteration = -1;    // Last OnPolicyIteration; -1 before any.
+  int64_t trainings_skipped = 0;  // Scheduled with too little data.
+};
+
+class ModelServer {
+ public:
+  // Errors name the option that is out of range.
+  static absl::StatusOr<std::unique_ptr<ModelServer>> Create(
+      std::shared_ptr<const LoadedTask> task,
+      const ModelServerOptions& options);
+  // Waits for a training in flight.
+  ~ModelServer();
+  ModelServer(const ModelServer&) = delete;
+  ModelServer& operator=(const ModelServer&) = delete;
+
+  // Adds a real chunk's transitions to the replay buffer (actions clipped
+  // to the task's range). A chunk of another task or of the wrong shape is
+  // INVALID_ARGUMENT and changes nothing.
+  absl::Status AddTransitions(const TrajectoryChunk& chunk)
+      ABSL_LOCKS_EXCLUDED(mu_);
+
+  // Called once after each policy iteration (0, 1, 2, ... — strictly
+  // increasing) once its transitions were added. Starts the scheduled
+  // training, if any, from the buffer as it is now; the previous model is
+  // served until it finishes. In sync mode the training has finished when
+  // this returns. Waits for an earlier training still in flight first.
+  // A scheduled training with no training or validation data is skipped.
+  absl::Status OnPolicyIteration(int64_t iteration)
+      ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
+  // Blocks until no training is in flight.
+  void WaitForTraining() ABSL_LOCKS_EXCLUDED(control_mu_);
+
+  // Imaginary rollouts of the served model under the request's policy, from
+  // start states drawn uniformly from the buffer's real states with episode
+  // time <= max_episode_steps - horizon (Reacher: episode time 0). Actions
+  // are sampled on the normalized observation prefix and clipped for the
+  // model and the reward; chunks store the unclipped samples and their
+  // log-probs. A rollout ends terminated when done(s') fires (no bootstrap)
+  // and truncated at its horizon (bootstrap); one whose predicted state is
+  // not finite ends truncated before that step (and is left out if that was
+  // its first step). Chunks have actor_id -1 and
+  // env_index = rollout index; episode_return/length are the rollout's own.
+  // FAILED_PRECONDITION while no model has finished training (or no state
+  // qualifies as a start); INVALID_ARGUMENT for a request that does not fit
+  // the task. Deterministic for a seed and a model version.
+  absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
+      const ImagineRequest& request) const ABSL_LOCKS_EXCLUDED(mu_);
+
+  ModelServerStatus Status() const ABSL_LOCKS_EXCLUDED(mu_);
+
+  // The whole state (buffer and split, training and served models with
+  // Adam moments and statistics, RNG, schedule counters) after waiting for
+  // a training in flight, so a restored server continues exactly.
+  void ToCheckpoint(proto::Checkpoint* checkpoint)
+      ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
+  // Replaces the state by a checkpoint of a server of the same task and
+  // model shape; on any error (another task, shapes, missing or corrupt
+  // entries) nothing changes.
+  absl::Status FromCheckpoint(const proto::Checkpoint& checkpoint)
+      ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
+
+  const TaskSpec& spec() const { return task_->spec(); }
+  const ModelServerOptions& options() const { return options_; }
+
+ private:
+  using Model = DynamicsModel<float>;
+
+  // Everything one training needs, detached from the buffer so that the
+  // buffer may change while it runs.
+  struct TrainingJob {
+    std::unique_ptr<Model> model;
+    RowMatrix<float> train_inputs, train_targets, val_inputs, val_targets;
+    Rng rng;
+  };
+
+  ModelServer(std::shared_ptr<const LoadedTask> task,
+              const ModelServerOptions& options);
+
+  // Builds the scheduled job; nullopt when there is too little data.
+  std::optional<TrainingJob> PrepareJob(bool reset)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void RunJob(TrainingJob job) ABSL_LOCKS_EXCLUDED(mu_);
+  void JoinTrainer() ABSL_EXCLUSIVE_LOCKS_REQUIRED(control_mu_);
+
+  const std::shared_ptr<const LoadedTask> task_;
+  const ModelServerOptions options_;
+
+  absl::Mutex control_mu_;
+  std::thread trainer_ ABSL_GUARDED_BY(control_mu_);
+
+  mutable absl::Mutex mu_ ABSL_ACQUIRED_AFTER(control_mu_);
+  ReplayBuffer buffer_ ABSL_GUARDED_BY(mu_);
+  Rng rng_ ABSL_GUARDED_BY(mu_);
+  // The model being trained; null while a job owns it (and before the
+  // first training).
+  std::unique_ptr<Model> training_model_ ABSL_GUARDED_BY(mu_);
+  bool in_flight_ ABSL_GUARDED_BY(mu_) = false;
+  // The model Imagine uses: a copy of the last finished training.
+  std::shared_ptr<const Model> served_ ABSL_GUARDED_BY(mu_);
+  int64_t model_version_ ABSL_GUARDED_BY(mu_) = 0;
+  DynamicsTrainingResult last_result_ ABSL_GUARDED_BY(mu_);
+  int64_t last_iteration_ ABSL_GUARDED_BY(mu_) = -1;
+  int64_t trainings_skipped_ ABSL_GUARDED_BY(mu_) = 0;
+};
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_MODEL_SERVER_MODEL_SERVER_H_

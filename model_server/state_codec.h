@@ -1,0 +1,46 @@
+// Helpers that put the model server's state into a proto::Checkpoint and
+// read it back: flat tensors and small blobs of int64/double words (stored
+// bit-exactly, little-endian). Errors name the entry and what was expected.
+// Stateless; thread-safe.
+#ifndef SHRINKRL_MODEL_SERVER_STATE_CODEC_H_
+#define SHRINKRL_MODEL_SERVER_STATE_CODEC_H_
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "proto/checkpoint.pb.h"
+
+namespace shrinkrl::internal {
+
+// Appends a tensor `name` holding `values`.
+template <typename T>
+void PutTensor(const std::string& name, std::span<const T> values,
+               proto::Checkpoint* checkpoint) {
+  proto::Tensor* tensor = checkpoint->add_tensors();
+  tensor->set_name(name);
+  tensor->add_shape(static_cast<int64_t>(values.size()));
+  tensor->mutable_values()->Reserve(static_cast<int>(values.size()));
+  for (const T& v : values) tensor->add_values(static_cast<double>(v));
+}
+
+// The values of tensor `name`, which must have exactly `size` entries.
+absl::StatusOr<std::span<const double>> GetTensor(
+    const proto::Checkpoint& checkpoint, const std::string& name, int64_t size);
+
+std::string EncodeWords(std::span<const int64_t> words);
+std::string EncodeDoubles(std::span<const double> values);
+// The blob `name`, decoded; it must hold exactly `count` words.
+absl::StatusOr<std::vector<int64_t>> GetWords(
+    const proto::Checkpoint& checkpoint, const std::string& name, int count);
+absl::StatusOr<std::vector<double>> GetDoubles(
+    const proto::Checkpoint& checkpoint, const std::string& name, int count);
+// The blob `name` as raw bytes.
+absl::StatusOr<std::string> GetBlob(const proto::Checkpoint& checkpoint,
+                                    const std::string& name);
+
+}  // namespace shrinkrl::internal
+
+#endif  // SHRINKRL_MODEL_SERVER_STATE_CODEC_H_

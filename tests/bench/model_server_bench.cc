@@ -1,0 +1,138 @@
+// Benchmarks of the model server (issue: model-server core): one Adam step
+// of the Hopper dynamics model ((17 + 3) -> 512 -> 512 -> 18, ReLU, batch
+// 512), and Imagine with the paper's defaults (25 000 steps, horizon 30) on
+// Hopper, with a model trained on random-action data. Imagine's samples/s
+// counts the steps it returned: rollouts that the model ends early
+// (predicted falls) return fewer than 25 000.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+#include <vector>
+
+#include "common/envs/env.h"
+#include "common/gaussian_policy.h"
+#include "common/normalizer.h"
+#include "model_server/dynamics_model.h"
+#include "model_server/model_server.h"
+
+namespace shrinkrl {
+namespace {
+
+std::shared_ptr<const LoadedTask> Hopper() {
+  static const auto* task = [] {
+    auto t = LoadedTask::Load("hopper");
+    SHRINKRL_CHECK(t.ok(), "cannot load hopper");
+    return new std::shared_ptr<const LoadedTask>(*t);
+  }();
+  return *task;
+}
+
+// Real random-action chunks of Hopper, cut at episode ends.
+std::vector<TrajectoryChunk> RandomChunks(int num_steps, uint64_t seed) {
+  const auto task = Hopper();
+  const TaskSpec& spec = task->spec();
+  const int sd = spec.model_state_dim(), ad = spec.act_dim;
+  Env env(task, seed, 1.0);
+  Rng rng(seed + 1);
+  std::vector<double> state(sd), next(sd), action(ad);
+  std::vector<TrajectoryChunk> chunks;
+  int steps = 0;
+  while (steps < num_steps) {
+    env.Reset(state);
+    TrajectoryChunk c;
+    c.env_id = spec.id;
+    c.state_dim = sd;
+    c.act_dim = ad;
+    c.states = state;
+    for (;;) {
+      for (double& a : action) a = rng.Uniform(-1.0, 1.0);
+      const int t = env.elapsed_steps();
+      const StepResult r = env.Step(action, next);
+      if (!r.status.ok()) break;
+      c.actions.insert(c.actions.end(), action.begin(), action.end());
+      c.log_probs.push_back(0.0);
+      c.rewards.push_back(r.reward);
+      c.episode_steps.push_back(t);
+      c.states.insert(c.states.end(), next.begin(), next.end());
+      if (r.terminated || r.truncated) {
+        c.terminated = r.terminated;
+        c.truncated = r.truncated;
+        break;
+      }
+    }
+    if (c.length() == 0) continue;
+    steps += c.length();
+    chunks.push_back(std::move(c));
+  }
+  return chunks;
+}
+
+void BM_DynamicsTrainStep(benchmark::State& state) {
+  const TaskSpec& spec = Hopper()->spec();
+  const int sd = spec.model_state_dim(), ad = spec.act_dim, batch = 512;
+  Rng rng(1);
+  DynamicsModel<float> model(sd, ad, spec.translation_indices);
+  RowMatrix<double> s(batch, sd), a(batch, ad), s_next(batch, sd);
+  for (int i = 0; i < batch; ++i) {
+    for (int j = 0; j < sd; ++j) {
+      s(i, j) = rng.Normal();
+      s_next(i, j) = s(i, j) + 0.1 * rng.Normal();
+    }
+    for (int j = 0; j < ad; ++j) a(i, j) = rng.Uniform(-1.0, 1.0);
+  }
+  model.Reset(s, a, s_next, rng);
+  RowMatrix<float> x, y;
+  model.MakeInputs(s, a, &x);
+  model.MakeTargets(s, s_next, &y);
+  DynamicsModel<float>::Workspace ws;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(model.TrainStep(x, y, &ws));
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+}
+BENCHMARK(BM_DynamicsTrainStep)->Unit(benchmark::kMillisecond);
+
+void BM_Imagine(benchmark::State& state) {
+  const auto task = Hopper();
+  const TaskSpec& spec = task->spec();
+  ModelServerOptions options;
+  options.sync_model = true;
+  auto server = ModelServer::Create(task, options);
+  SHRINKRL_CHECK(server.ok(), "cannot create the model server");
+  const std::vector<TrajectoryChunk> chunks = RandomChunks(5000, 3);
+  RunningNormalizer normalizer(spec.obs_dim);
+  for (const TrajectoryChunk& c : chunks) {
+    SHRINKRL_CHECK((*server)->AddTransitions(c).ok(), "bad chunk");
+    for (int t = 0; t <= c.length(); ++t) {
+      normalizer.Update(std::span<const double>(c.state(t), spec.obs_dim));
+    }
+  }
+  SHRINKRL_CHECK((*server)->OnPolicyIteration(0).ok(), "training failed");
+
+  GaussianPolicy<float> policy(spec.obs_dim, spec.act_dim);
+  Rng rng(4);
+  policy.Init(rng);
+  ImagineRequest request;
+  request.policy.obs_dim = spec.obs_dim;
+  request.policy.act_dim = spec.act_dim;
+  request.policy.params = policy.FlatParams();
+  request.policy.obs_normalizer = normalizer;
+  request.num_steps = static_cast<int>(state.range(0));
+  request.horizon = 30;
+  int64_t steps = 0;
+  for (auto _ : state) {
+    auto out = (*server)->Imagine(request);
+    SHRINKRL_CHECK(out.ok(), "Imagine failed");
+    for (const TrajectoryChunk& c : *out) steps += c.length();
+    ++request.seed;
+  }
+  state.SetItemsProcessed(steps);
+  state.counters["steps_per_call"] =
+      benchmark::Counter(static_cast<double>(steps) / state.iterations());
+}
+BENCHMARK(BM_Imagine)->Arg(25'000)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace shrinkrl
+
+BENCHMARK_MAIN();
