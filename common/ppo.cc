@@ -33,7 +33,8 @@ SurrogateTerms Surrogate(const GaussianPolicy<Scalar>& policy,
                               static_cast<double>(batch.old_log_prob(i)));
     const double a = batch.advantages(i);
     const double unclipped = r * a;
-    const double clipped = std::clamp(r, 1.0 - eps, 1.0 + eps) * a;
+    const double clipped =
+        options.clipped ? std::clamp(r, 1.0 - eps, 1.0 + eps) * a : unclipped;
     t.ratio(i) = r;
     // min() picks the unclipped term exactly when it does not exceed the
     // clipped one; only then does the sample carry gradient.
@@ -134,18 +135,73 @@ PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
 template <typename Scalar>
 ValueLoss ValueLossAndGradient(const Mlp<Scalar>& value_net,
                                const RowMatrix<Scalar>& obs,
-                               const Vector<Scalar>& returns) {
+                               const Vector<Scalar>& returns,
+                               const Vector<Scalar>* old_values, double clip) {
   typename Mlp<Scalar>::Workspace ws;
   value_net.Forward(obs, &ws);
   const int n = static_cast<int>(obs.rows());
-  const Eigen::VectorXd err = ws.output().col(0).template cast<double>() -
-                              returns.template cast<double>();
   ValueLoss out;
-  out.loss = 0.5 * err.squaredNorm() / n;
-  const RowMatrix<Scalar> grad_out = (err / n).template cast<Scalar>();
+  RowMatrix<Scalar> grad_out(n, 1);
+  for (int i = 0; i < n; ++i) {
+    const double v = ws.output()(i, 0);
+    const double r = returns(i);
+    double err = v - r;
+    if (old_values != nullptr && clip > 0.0) {
+      const double old = (*old_values)(i);
+      const double clipped = old + std::clamp(v - old, -clip, clip);
+      // max() picks the clipped error when it is larger; it carries
+      // gradient only while V - V_old is inside the clip range.
+      if ((clipped - r) * (clipped - r) > err * err) {
+        err = std::abs(v - old) < clip ? clipped - r : 0.0;
+        out.loss += 0.5 * (clipped - r) * (clipped - r);
+        grad_out(i, 0) = static_cast<Scalar>(err / n);
+        continue;
+      }
+    }
+    out.loss += 0.5 * err * err;
+    grad_out(i, 0) = static_cast<Scalar>(err / n);
+  }
+  out.loss /= n;
   Vector<Scalar> grad = Vector<Scalar>::Zero(value_net.num_params());
   value_net.Backward(&ws, 0, n, grad_out, grad);
   out.gradient = grad.template cast<double>();
+  return out;
+}
+
+template <typename Scalar>
+KlPenalty KlPenaltyLossAndGradient(const GaussianPolicy<Scalar>& policy,
+                                   const RowMatrix<Scalar>& obs,
+                                   const RowMatrix<Scalar>& old_mean,
+                                   const Vector<Scalar>& old_log_std,
+                                   double coef) {
+  typename Mlp<Scalar>::Workspace ws;
+  policy.Mean(obs, &ws);
+  const RowMatrix<Scalar>& mean = ws.output();
+  const int n = static_cast<int>(obs.rows()), d = policy.act_dim();
+  KlPenalty out;
+  out.kl =
+      policy.KlFrom(old_mean, old_log_std, mean).template cast<double>().mean();
+  // KL = sum_j log(s_j / o_j) + (o_j^2 + (m_old - m)^2) / (2 s_j^2) - 1/2:
+  // dKL/dm = (m - m_old) / s^2, dKL/dlog s = 1 - (o^2 + (m_old - m)^2) / s^2.
+  const Eigen::ArrayXd inv_var =
+      (-2.0 * policy.log_std().template cast<double>().array()).exp();
+  const Eigen::ArrayXd old_var =
+      (2.0 * old_log_std.template cast<double>().array()).exp();
+  RowMatrix<Scalar> grad_mean(n, d);
+  Eigen::VectorXd grad_log_std = Eigen::VectorXd::Zero(d);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < d; ++j) {
+      const double diff = static_cast<double>(mean(i, j)) - old_mean(i, j);
+      grad_mean(i, j) = static_cast<Scalar>(coef * diff * inv_var(j) / n);
+      grad_log_std(j) +=
+          coef * (1.0 - (old_var(j) + diff * diff) * inv_var(j)) / n;
+    }
+  }
+  Vector<Scalar> grad = Vector<Scalar>::Zero(policy.num_params());
+  policy.mean_net().Backward(&ws, 0, n, grad_mean,
+                             grad.head(policy.mean_net().num_params()));
+  out.gradient = grad.template cast<double>();
+  out.gradient.tail(d) = grad_log_std;
   return out;
 }
 
@@ -170,16 +226,20 @@ void NormalizeAdvantages(std::span<double> advantages) {
   for (double& a : advantages) a = (a - mean) / (std + 1e-8);
 }
 
-#define SHRINKRL_INSTANTIATE_PPO(Scalar)                                    \
-  template PolicyGradientStats PpoPolicyGradient<Scalar>(                   \
-      const GaussianPolicy<Scalar>&, const PpoBatch<Scalar>&,               \
-      const PpoOptions&, int, PpoWorkspace<Scalar>*);                       \
-  template double PpoPolicyLoss<Scalar>(const GaussianPolicy<Scalar>&,      \
-                                        const PpoBatch<Scalar>&,            \
-                                        const PpoOptions&);                 \
-  template ValueLoss ValueLossAndGradient<Scalar>(                          \
-      const Mlp<Scalar>&, const RowMatrix<Scalar>&, const Vector<Scalar>&); \
-  template Eigen::VectorXd EntropyBonusGradient<Scalar>(                    \
+#define SHRINKRL_INSTANTIATE_PPO(Scalar)                                   \
+  template PolicyGradientStats PpoPolicyGradient<Scalar>(                  \
+      const GaussianPolicy<Scalar>&, const PpoBatch<Scalar>&,              \
+      const PpoOptions&, int, PpoWorkspace<Scalar>*);                      \
+  template double PpoPolicyLoss<Scalar>(const GaussianPolicy<Scalar>&,     \
+                                        const PpoBatch<Scalar>&,           \
+                                        const PpoOptions&);                \
+  template ValueLoss ValueLossAndGradient<Scalar>(                         \
+      const Mlp<Scalar>&, const RowMatrix<Scalar>&, const Vector<Scalar>&, \
+      const Vector<Scalar>*, double);                                      \
+  template KlPenalty KlPenaltyLossAndGradient<Scalar>(                     \
+      const GaussianPolicy<Scalar>&, const RowMatrix<Scalar>&,             \
+      const RowMatrix<Scalar>&, const Vector<Scalar>&, double);            \
+  template Eigen::VectorXd EntropyBonusGradient<Scalar>(                   \
       const GaussianPolicy<Scalar>&, double);
 
 SHRINKRL_INSTANTIATE_PPO(float)

@@ -31,6 +31,10 @@ struct PpoBatch {
 
 struct PpoOptions {
   double clip_epsilon = 0.2;
+  // false: the paper's KL-penalty form — the surrogate is the plain
+  // -mean(r A) and the penalty lambda * KL(pi_old || pi) is a separate,
+  // deterministic term (KlPenaltyLossAndGradient) added after shrinkage.
+  bool clipped = true;
 };
 
 // The full-batch gradient and the diagonal variance of that estimate.
@@ -79,14 +83,33 @@ double PpoPolicyLoss(const GaussianPolicy<Scalar>& policy,
                      const PpoBatch<Scalar>& batch, const PpoOptions& options);
 
 struct ValueLoss {
-  double loss = 0.0;         // 0.5 * mean (V(s) - R)^2
+  double loss = 0.0;         // 0.5 * mean (V(s) - R)^2, or its clipped form.
   Eigen::VectorXd gradient;  // d loss / d value-net params
 };
 
+// 0.5 * mean (V(s) - R)^2. With `old_values` (the values before this
+// batch's updates) and clip > 0, the clipped form of PPO implementations:
+// 0.5 * mean max((V - R)^2, (V_old + clip(V - V_old, -clip, clip) - R)^2).
 template <typename Scalar>
 ValueLoss ValueLossAndGradient(const Mlp<Scalar>& value_net,
                                const RowMatrix<Scalar>& obs,
-                               const Vector<Scalar>& returns);
+                               const Vector<Scalar>& returns,
+                               const Vector<Scalar>* old_values = nullptr,
+                               double clip = 0.0);
+
+struct KlPenalty {
+  double kl = 0.0;           // mean KL(pi_old || pi) over the batch.
+  Eigen::VectorXd gradient;  // d (coef * kl) / d policy params.
+};
+
+// The KL-penalty term of the paper's PPO form, coef * mean_i KL(pi_old(.|s_i)
+// || pi(.|s_i)), for behaviour means `old_mean` (N x act) and `old_log_std`.
+template <typename Scalar>
+KlPenalty KlPenaltyLossAndGradient(const GaussianPolicy<Scalar>& policy,
+                                   const RowMatrix<Scalar>& obs,
+                                   const RowMatrix<Scalar>& old_mean,
+                                   const Vector<Scalar>& old_log_std,
+                                   double coef);
 
 // Gradient of the entropy-bonus loss term -coef * H(pi): a deterministic
 // term, added after the shrinkage combination. Nonzero on log_std only.

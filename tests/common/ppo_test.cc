@@ -161,6 +161,75 @@ TEST(PpoTest, EntropyBonusGradientMatchesFiniteDifferences) {
   EXPECT_LT((EntropyBonusGradient(f.policy, coef) - numeric).norm(), 1e-9);
 }
 
+TEST(PpoTest, UnclippedSurrogateGradientMatchesFiniteDifferences) {
+  Fixture f = MakeFixture(64, 0.15, 8);  // Far outside the clip range.
+  const PpoOptions options{.clipped = false};
+  const PolicyGradientStats stats =
+      PpoPolicyGradient(f.policy, f.batch, options, 4);
+  EXPECT_LT(
+      testing::RelativeError(stats.gradient, NumericPolicyGradient(f, options)),
+      1e-5);
+}
+
+TEST(PpoTest, KlPenaltyIsZeroAtTheBehaviourPolicyAndItsGradientMatchesFd) {
+  Fixture f = MakeFixture(30, 0.0, 9);
+  Mlp<double>::Workspace ws;
+  f.policy.Mean(f.batch.obs, &ws);
+  const Matrix old_mean = ws.output();
+  const Vec old_log_std = f.policy.log_std();
+  EXPECT_NEAR(KlPenaltyLossAndGradient(f.policy, f.batch.obs, old_mean,
+                                       old_log_std, 2.0)
+                  .kl,
+              0.0, 1e-15);
+  Eigen::VectorXd flat = f.policy.FlatParams();
+  Rng rng(10);
+  for (int i = 0; i < flat.size(); ++i) flat(i) += 0.1 * rng.Normal();
+  f.policy.SetFlatParams(flat);
+  const KlPenalty penalty = KlPenaltyLossAndGradient(
+      f.policy, f.batch.obs, old_mean, old_log_std, 2.0);
+  GaussianPolicy<double> probe = f.policy;
+  const Eigen::VectorXd numeric = testing::NumericGradient(
+      [&] {
+        probe.SetFlatParams(flat);
+        return 2.0 * KlPenaltyLossAndGradient(probe, f.batch.obs, old_mean,
+                                              old_log_std, 2.0)
+                         .kl;
+      },
+      flat);
+  EXPECT_GT(penalty.kl, 0.0);
+  EXPECT_LT(testing::RelativeError(penalty.gradient, numeric), 1e-5);
+}
+
+TEST(PpoTest, ClippedValueLossGradientMatchesFiniteDifferencesInBothBranches) {
+  Rng rng(11);
+  Mlp<double> value({5, 8, 1}, Activation::kTanh);
+  value.OrthogonalInit(rng, std::sqrt(2.0), 1.0);
+  const int n = 40;
+  Matrix obs(n, 5);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < 5; ++j) obs(i, j) = rng.Normal();
+  Mlp<double>::Workspace ws;
+  value.Forward(obs, &ws);
+  // Old values off by up to +-0.5 against a clip of 0.2: some samples are
+  // clipped, some not.
+  Vec old_values(n), returns(n);
+  for (int i = 0; i < n; ++i) {
+    old_values(i) = ws.output()(i, 0) + 0.5 * rng.Uniform(-1, 1);
+    returns(i) = rng.Normal();
+  }
+  const ValueLoss clipped =
+      ValueLossAndGradient(value, obs, returns, &old_values, 0.2);
+  const ValueLoss plain = ValueLossAndGradient(value, obs, returns);
+  EXPECT_GT(clipped.loss, plain.loss);  // Some clipped terms won the max.
+  Eigen::VectorXd& params = value.params();
+  const Eigen::VectorXd numeric = testing::NumericGradient(
+      [&] {
+        return ValueLossAndGradient(value, obs, returns, &old_values, 0.2).loss;
+      },
+      params);
+  EXPECT_LT(testing::RelativeError(clipped.gradient, numeric), 1e-5);
+}
+
 TEST(PpoTest, NormalizedAdvantagesHaveZeroMeanAndUnitStd) {
   std::vector<double> a{1.0, 2.0, 4.0, 8.0};
   NormalizeAdvantages(a);
