@@ -5,6 +5,19 @@
 
 namespace shrinkrl {
 
+PolicySnapshot MakeSnapshot(int64_t version,
+                            const GaussianPolicy<float>& policy,
+                            const RunningNormalizer& normalizer) {
+  PolicySnapshot s;
+  s.version = version;
+  s.obs_dim = policy.obs_dim();
+  s.act_dim = policy.act_dim();
+  const Eigen::VectorXf flat = policy.FlatParams();
+  s.params.assign(flat.data(), flat.data() + flat.size());
+  s.obs_normalizer = normalizer.ToProto();
+  return s;
+}
+
 absl::Status LoadSnapshot(const PolicySnapshot& snapshot,
                           GaussianPolicy<float>* policy,
                           RunningNormalizer* normalizer) {

@@ -26,6 +26,11 @@ struct PolicySnapshot {
   proto::NormalizerState obs_normalizer;
 };
 
+// The snapshot of `policy` acting on observations normalized by `normalizer`.
+PolicySnapshot MakeSnapshot(int64_t version,
+                            const GaussianPolicy<float>& policy,
+                            const RunningNormalizer& normalizer);
+
 // Builds the policy and normalizer a snapshot describes; errors name the
 // mismatching size.
 absl::Status LoadSnapshot(const PolicySnapshot& snapshot,

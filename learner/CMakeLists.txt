@@ -7,5 +7,5 @@ if(NOT _sources)  # Until the first source lands.
 endif()
 add_library(shrinkrl_learner ${_sources})
 add_library(shrinkrl::learner ALIAS shrinkrl_learner)
-target_link_libraries(shrinkrl_learner PUBLIC shrinkrl::actor
+target_link_libraries(shrinkrl_learner PUBLIC shrinkrl::actor shrinkrl::model_server
                       PRIVATE shrinkrl_warnings)

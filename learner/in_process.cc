@@ -15,6 +15,7 @@
 #include "common/status_macros.h"
 #include "learner/learner.h"
 #include "learner/run_dir.h"
+#include "model_server/model_server.h"
 
 namespace shrinkrl {
 namespace {
@@ -69,6 +70,17 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   ASSIGN_OR_RETURN(std::unique_ptr<Learner> learner,
                    Learner::Create(resolved, task));
 
+  // The model server runs in sync mode here, so the run is deterministic.
+  std::unique_ptr<ModelServer> model_server;
+  if (config.algo == Algo::kPpoMbs) {
+    ModelServerOptions options;
+    options.sync_model = true;
+    options.seed = Rng(config.seed).Fork(0x5E4).Next();
+    ASSIGN_OR_RETURN(model_server, ModelServer::Create(task, options));
+  }
+  bool fallback_said = false;
+  int fallbacks = 0;
+
   std::vector<std::unique_ptr<ActorCore>> actors;
   for (int a = 0; a < config.actors; ++a) {
     actors.push_back(std::make_unique<ActorCore>(
@@ -97,11 +109,51 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
       for (auto& c : chunks) batch.push_back(std::move(c));
     }
     const double collect_s = Seconds(t0);
+    // PPO-MBS: imaginary rollouts under this batch's version, once per
+    // batch; without a model yet the iteration falls back to plain PPO.
+    const Clock::time_point t_imagine = Clock::now();
+    std::optional<std::vector<TrajectoryChunk>> imagined;
+    if (model_server != nullptr) {
+      ImagineRequest request{
+          .policy = snapshot,
+          .num_steps = config.mbs_imagined_steps,
+          .horizon = config.mbs_horizon,
+          .seed = Rng(config.seed).Fork(2'000'000 + iteration).Next()};
+      absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
+          model_server->Imagine(request);
+      if (rollouts.ok()) {
+        imagined = std::move(*rollouts);
+      } else if (absl::IsFailedPrecondition(rollouts.status())) {
+        ++fallbacks;
+        if (!fallback_said && progress != nullptr) {
+          std::fprintf(progress, "PPO-MBS falls back to PPO: %s\n",
+                       std::string(rollouts.status().message()).c_str());
+          fallback_said = true;
+        }
+      } else {
+        return rollouts.status();
+      }
+    }
+    const double imagine_s = Seconds(t_imagine);
+    std::vector<TrajectoryChunk> real_copy;
+    if (model_server != nullptr) real_copy = batch;
     const Clock::time_point t1 = Clock::now();
-    // PPO-MBS without a model server yet: every iteration falls back.
-    ASSIGN_OR_RETURN(const IterationStats stats,
-                     learner->Update(std::move(batch), /*imagined=*/nullptr));
+    ASSIGN_OR_RETURN(
+        const IterationStats stats,
+        learner->Update(std::move(batch), imagined ? &*imagined : nullptr));
     const double update_s = Seconds(t1);
+    // Forward the real transitions; the scheduled model training runs now.
+    const Clock::time_point t_model = Clock::now();
+    std::string model_val_loss;
+    if (model_server != nullptr) {
+      for (const TrajectoryChunk& c : real_copy) {
+        RETURN_IF_ERROR(model_server->AddTransitions(c));
+      }
+      RETURN_IF_ERROR(model_server->OnPolicyIteration(iteration));
+      const ModelServerStatus status = model_server->Status();
+      if (status.has_model) model_val_loss = CsvNumber(status.val_loss);
+    }
+    const double model_s = Seconds(t_model);
     env_steps += stats.batch_steps;
     const double wall = Seconds(start);
 
@@ -132,8 +184,8 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
          CsvNumber(env_steps / std::max(wall, 1e-9)),
          CsvNumber(collect_s),
          CsvNumber(update_s),
-         "0",
-         "0"}));
+         CsvNumber(imagine_s),
+         CsvNumber(model_s)}));
 
     const bool last = env_steps >= config.steps;
     std::string eval_text;
@@ -164,7 +216,7 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
           stats.train_episodes > 0 ? CsvNumber(stats.train_return).c_str()
                                    : "-",
           stats.alpha ? CsvNumber(*stats.alpha).c_str() : "-",
-          stats.fallback ? " (MBS fallback: no model)" : "", eval_text.c_str());
+          stats.fallback ? " (MBS fallback)" : "", eval_text.c_str());
       std::fflush(progress);
     }
   }

@@ -54,14 +54,7 @@ absl::StatusOr<std::unique_ptr<Learner>> Learner::Create(
 }
 
 PolicySnapshot Learner::Snapshot() const {
-  PolicySnapshot s;
-  s.version = version_;
-  s.obs_dim = policy_.obs_dim();
-  s.act_dim = policy_.act_dim();
-  const Eigen::VectorXf flat = policy_.FlatParams();
-  s.params.assign(flat.data(), flat.data() + flat.size());
-  s.obs_normalizer = obs_normalizer_.ToProto();
-  return s;
+  return MakeSnapshot(version_, policy_, obs_normalizer_);
 }
 
 Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,

@@ -82,18 +82,21 @@ absl::Status CheckRequest(const TaskSpec& spec, const ImagineRequest& r) {
     in = h;
   }
   expected += static_cast<int64_t>(in) * p.act_dim + 2 * p.act_dim;
-  if (p.params.size() != expected) {
+  if (static_cast<int64_t>(p.params.size()) != expected) {
     return absl::InvalidArgumentError(
         absl::StrCat("Imagine: policy has ", p.params.size(),
                      " parameters, expected ", expected));
   }
-  if (!p.params.allFinite()) {
-    return absl::InvalidArgumentError("Imagine: policy parameters not finite");
+  for (float v : p.params) {
+    if (!std::isfinite(v)) {
+      return absl::InvalidArgumentError(
+          "Imagine: policy parameters not finite");
+    }
   }
-  if (p.obs_normalizer.has_value() && p.obs_normalizer->dim() != p.obs_dim) {
+  if (p.obs_normalizer.mean_size() != p.obs_dim) {
     return absl::InvalidArgumentError(
         absl::StrCat("Imagine: observation normalizer has dimension ",
-                     p.obs_normalizer->dim(), ", expected ", p.obs_dim));
+                     p.obs_normalizer.mean_size(), ", expected ", p.obs_dim));
   }
   if (r.num_steps <= 0 || r.num_steps > kMaxImagineSteps) {
     return absl::InvalidArgumentError(
@@ -292,9 +295,9 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
     }
   }
 
-  const PolicySnapshot& snapshot = request.policy;
-  GaussianPolicy<float> policy(obs_dim, act_dim, snapshot.hidden);
-  policy.SetFlatParams(snapshot.params);
+  GaussianPolicy<float> policy(obs_dim, act_dim);
+  RunningNormalizer normalizer(obs_dim);
+  RETURN_IF_ERROR(LoadSnapshot(request.policy, &policy, &normalizer));
   const double dt = task_->dt();
   const Task& task = task_->task();
 
@@ -305,7 +308,7 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
     c.env_id = spec.id;
     c.actor_id = -1;
     c.env_index = i;
-    c.policy_version = request.policy_version;
+    c.policy_version = request.policy.version;
     c.state_dim = state_dim;
     c.act_dim = act_dim;
     limits[i] = std::min(horizon, request.num_steps - i * horizon);
@@ -330,11 +333,9 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
   for (int step = 0; step < horizon && !active.empty(); ++step) {
     const int n = static_cast<int>(active.size());
     obs_d = states.leftCols(obs_dim);
-    if (snapshot.obs_normalizer.has_value()) {
-      snapshot.obs_normalizer->Normalize<double>(
-          std::span<double>(obs_d.data(), obs_d.size()));
-    }
+    // Cast first, then normalize in float, exactly as the learner does.
     obs = obs_d.cast<float>();
+    normalizer.Normalize<float>(std::span<float>(obs.data(), obs.size()));
     policy.Mean(obs, &policy_ws);
     policy.Sample(policy_ws.output(), rng, &actions);
     const Vector<float> log_probs = policy.LogProb(policy_ws.output(), actions);

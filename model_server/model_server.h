@@ -25,6 +25,7 @@
 #include "absl/synchronization/mutex.h"
 #include "common/envs/env.h"
 #include "common/normalizer.h"
+#include "common/policy_snapshot.h"
 #include "common/random.h"
 #include "common/trajectory.h"
 #include "model_server/dynamics_model.h"
@@ -50,21 +51,10 @@ struct ModelServerOptions {
   uint64_t seed = 0;
 };
 
-// What the learner needs to run a policy version outside itself.
-struct PolicySnapshot {
-  int obs_dim = 0;
-  int act_dim = 0;
-  std::vector<int> hidden = {64, 64};
-  // GaussianPolicy<float> flat parameters [mean network | log_std].
-  Eigen::VectorXf params;
-  // The observation normalizer that version used; nullopt: the policy sees
-  // raw observations.
-  std::optional<RunningNormalizer> obs_normalizer;
-};
-
 struct ImagineRequest {
+  // The policy version to roll out (its version is copied into every
+  // returned chunk; its normalizer normalizes the observation prefix).
   PolicySnapshot policy;
-  int64_t policy_version = 0;  // Copied into every returned chunk.
   // Steps to imagine: ceil(num_steps / horizon) rollouts, the last one
   // shortened so that rollouts that do not terminate give exactly num_steps.
   int num_steps = 25'000;

@@ -113,10 +113,7 @@ void BM_Imagine(benchmark::State& state) {
   Rng rng(4);
   policy.Init(rng);
   ImagineRequest request;
-  request.policy.obs_dim = spec.obs_dim;
-  request.policy.act_dim = spec.act_dim;
-  request.policy.params = policy.FlatParams();
-  request.policy.obs_normalizer = normalizer;
+  request.policy = MakeSnapshot(0, policy, normalizer);
   request.num_steps = static_cast<int>(state.range(0));
   request.horizon = 30;
   int64_t steps = 0;

@@ -70,11 +70,7 @@ TestPolicy MakePolicy(const TaskSpec& spec,
 ImagineRequest Request(const TestPolicy& p, int num_steps, int horizon,
                        uint64_t seed) {
   ImagineRequest r;
-  r.policy.obs_dim = p.policy.obs_dim();
-  r.policy.act_dim = p.policy.act_dim();
-  r.policy.params = p.policy.FlatParams();
-  r.policy.obs_normalizer = p.normalizer;
-  r.policy_version = 42;
+  r.policy = MakeSnapshot(42, p.policy, p.normalizer);
   r.num_steps = num_steps;
   r.horizon = horizon;
   r.seed = seed;
@@ -388,11 +384,11 @@ TEST_F(ModelServerTest, ImagineRejectsAPolicyOfTheWrongShape) {
   ASSERT_TRUE(server->OnPolicyIteration(0).ok());
   const TestPolicy p = MakePolicy(hopper_->spec(), data_);
   ImagineRequest r = Request(p, 300, 30, 1);
-  r.policy.params.conservativeResize(r.policy.params.size() - 1);
+  r.policy.params.pop_back();
   EXPECT_EQ(server->Imagine(r).status().code(),
             absl::StatusCode::kInvalidArgument);
   r = Request(p, 300, 30, 1);
-  r.policy.obs_normalizer = RunningNormalizer(5);
+  r.policy.obs_normalizer = RunningNormalizer(5).ToProto();
   EXPECT_EQ(server->Imagine(r).status().code(),
             absl::StatusCode::kInvalidArgument);
   r = Request(p, 300, 0, 1);
