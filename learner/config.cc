@@ -116,6 +116,8 @@ absl::Status ValidateConfig(const TrainConfig& c) {
   if (c.max_grad_norm < 0)
     return Bad("--max-grad-norm", "must be >= 0 (0 = off)");
   if (c.entropy_coef < 0) return Bad("--entropy-coef", "must be >= 0");
+  if (c.kl_coef < 0 || !std::isfinite(c.kl_coef))
+    return Bad("--kl-coef", "must be >= 0");
   if (c.reset_noise < 0) return Bad("--reset-noise", "must be >= 0");
   if (c.eval_steps < 0)
     return Bad("--eval-steps", "must be >= 0 (0 = no evaluation)");
@@ -169,6 +171,8 @@ std::string ConfigToJson(const TrainConfig& c) {
   add("adam_eps", num(c.adam_eps));
   add("max_grad_norm", num(c.max_grad_norm));
   add("clip_epsilon", num(c.clip_epsilon));
+  add("ppo_form", Quote(c.kl_penalty ? "kl" : "clip"));
+  add("kl_coef", num(c.kl_coef));
   add("value_clip", boolean(c.value_clip));
   add("entropy_coef", num(c.entropy_coef));
   add("gamma", num(c.gamma));

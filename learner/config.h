@@ -44,6 +44,11 @@ struct TrainConfig {
   double adam_eps = 1e-8;
   double max_grad_norm = 0.0;  // 0 = off.
   double clip_epsilon = 0.2;
+  // The paper's KL-penalty PPO form instead of the clipped surrogate: loss
+  // -mean(r A) + kl_coef * mean KL(pi_old || pi), the penalty added after
+  // shrinkage (it is deterministic given the batch).
+  bool kl_penalty = false;
+  double kl_coef = 1.0;
   bool value_clip = false;
   double entropy_coef = 0.0;
   double gamma = 0.99;

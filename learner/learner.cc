@@ -18,11 +18,26 @@ namespace shrinkrl {
 struct Learner::Prepared {
   PpoBatch<float> batch;        // Normalized obs, advantages normalized.
   Vector<float> returns;        // Value targets.
+  Vector<float> old_values;     // V(s_t) before this batch's updates.
+  RowMatrix<float> old_mean;    // Behaviour means (KL-penalty form only).
   std::vector<double> raw_obs;  // N x obs_dim, for the normalizer update.
   double adv_mean = 0.0;        // Raw advantage statistics.
   double adv_std = 1.0;
   double return_sum = 0.0;  // Of episodes ending in the batch.
   int episodes = 0;
+
+  // The per-sample rows `rows` (for minibatches).
+  Prepared Rows(const std::vector<int>& rows) const {
+    Prepared p;
+    p.batch.obs = batch.obs(rows, Eigen::all);
+    p.batch.actions = batch.actions(rows, Eigen::all);
+    p.batch.old_log_prob = batch.old_log_prob(rows);
+    p.batch.advantages = batch.advantages(rows);
+    p.returns = returns(rows);
+    p.old_values = old_values(rows);
+    if (old_mean.rows() > 0) p.old_mean = old_mean(rows, Eigen::all);
+    return p;
+  }
 };
 
 Learner::Learner(const TrainConfig& config,
@@ -161,6 +176,16 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
     }
   }
   p.returns = Eigen::Map<Eigen::VectorXd>(returns.data(), n).cast<float>();
+  p.old_values.resize(n);
+  {
+    int row = 0, srow = 0;
+    for (const TrajectoryChunk& c : chunks) {
+      p.old_values.segment(row, c.length()) =
+          v.col(0).segment(srow, c.length());
+      row += c.length();
+      srow += c.length() + 1;
+    }
+  }
   double mean = std::accumulate(advantages.begin(), advantages.end(), 0.0) / n;
   double var = 0.0;
   for (double a : advantages) var += (a - mean) * (a - mean);
@@ -242,7 +267,14 @@ absl::StatusOr<IterationStats> Learner::Update(
     }
   }
 
-  const PpoOptions ppo{.clip_epsilon = config_.clip_epsilon};
+  const PpoOptions ppo{.clip_epsilon = config_.clip_epsilon,
+                       .clipped = !config_.kl_penalty};
+  const Vector<float> old_log_std = policy_.log_std();
+  if (config_.kl_penalty) {
+    Mlp<float>::Workspace ws;
+    policy_.Mean(real.batch.obs, &ws);
+    real.old_mean = ws.output();
+  }
   if (config_.anneal_lr) {
     const double total =
         std::ceil(static_cast<double>(config_.steps) / config_.batch_steps);
@@ -256,8 +288,7 @@ absl::StatusOr<IterationStats> Learner::Update(
   Eigen::VectorXd batch_gradient_sum =
       Eigen::VectorXd::Zero(policy_.num_params());
   int inner_steps = 0, shrunk_steps = 0;
-  PpoBatch<float> sub;
-  Vector<float> sub_returns;
+  Prepared sub;
   for (int epoch = 0; epoch < config_.inner_iters; ++epoch) {
     if (mb > 1) {
       for (int i = n - 1; i > 0; --i) {
@@ -265,33 +296,19 @@ absl::StatusOr<IterationStats> Learner::Update(
       }
     }
     for (int m = 0; m < mb; ++m) {
-      const PpoBatch<float>* view = &real.batch;
-      const Vector<float>* view_returns = &real.returns;
+      const Prepared* view = &real;
       if (mb > 1) {
-        // Gather the minibatch in batch order so the K gradient
-        // sub-batches stay contiguous pieces of the ordered batch.
+        // The minibatch in batch order, so the K gradient sub-batches stay
+        // contiguous pieces of the ordered batch.
         std::vector<int> rows(
             order.begin() + static_cast<long>(n) * m / mb,
             order.begin() + static_cast<long>(n) * (m + 1) / mb);
         std::sort(rows.begin(), rows.end());
-        const int r = static_cast<int>(rows.size());
-        sub.obs.resize(r, real.batch.obs.cols());
-        sub.actions.resize(r, real.batch.actions.cols());
-        sub.old_log_prob.resize(r);
-        sub.advantages.resize(r);
-        sub_returns.resize(r);
-        for (int i = 0; i < r; ++i) {
-          sub.obs.row(i) = real.batch.obs.row(rows[i]);
-          sub.actions.row(i) = real.batch.actions.row(rows[i]);
-          sub.old_log_prob(i) = real.batch.old_log_prob(rows[i]);
-          sub.advantages(i) = real.batch.advantages(rows[i]);
-          sub_returns(i) = real.returns(rows[i]);
-        }
+        sub = real.Rows(rows);
         view = &sub;
-        view_returns = &sub_returns;
       }
       const PolicyGradientStats stats = PpoPolicyGradient(
-          policy_, *view, ppo, config_.subbatches, &workspace_);
+          policy_, view->batch, ppo, config_.subbatches, &workspace_);
       if (inner_steps == 0) {
         out.ratio_dev_first = stats.max_ratio_deviation;
         out.clip_frac_first = stats.clip_fraction;
@@ -317,6 +334,12 @@ absl::StatusOr<IterationStats> Learner::Update(
           batch_gradient_sum += stats.gradient;
         }
       }
+      if (config_.kl_penalty) {
+        combined +=
+            KlPenaltyLossAndGradient(policy_, view->batch.obs, view->old_mean,
+                                     old_log_std, config_.kl_coef)
+                .gradient;
+      }
       if (config_.entropy_coef > 0) {
         combined += EntropyBonusGradient(policy_, config_.entropy_coef);
       }
@@ -325,7 +348,9 @@ absl::StatusOr<IterationStats> Learner::Update(
       policy_.SetFlatParams(flat);
 
       const ValueLoss vl =
-          ValueLossAndGradient(value_, view->obs, *view_returns);
+          ValueLossAndGradient(value_, view->batch.obs, view->returns,
+                               config_.value_clip ? &view->old_values : nullptr,
+                               config_.clip_epsilon);
       out.value_loss += vl.loss;
       value_adam_.Step<float>(value_.params(), vl.gradient);
       ++inner_steps;

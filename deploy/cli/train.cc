@@ -18,6 +18,7 @@ struct TrainFlags {
   std::string algo = "ppo";
   std::string js_c = "whitened";
   std::string sts_history = "batch";
+  std::string ppo_form = "clip";
   double fixed_alpha = -1.0;
   bool in_process = false;
   // Options the preset governs, so an explicit flag wins over the preset.
@@ -61,6 +62,7 @@ void Run(TrainFlags& f, int* exit_code) {
       {"ppo-sts", Algo::kPpoSts},
       {"ppo-mbs", Algo::kPpoMbs}};
   c.algo = kAlgos.at(f.algo);
+  c.kl_penalty = f.ppo_form == "kl";
   c.sts_history =
       f.sts_history == "inner" ? StsHistory::kInner : StsHistory::kBatch;
   absl::StatusOr<JsConstant> js = ParseJsConstant(f.js_c);
@@ -140,6 +142,13 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--clip-epsilon", c.clip_epsilon, "PPO clip range")
       ->capture_default_str();
   cmd->add_option("--entropy-coef", c.entropy_coef, "Entropy bonus")
+      ->capture_default_str();
+  cmd->add_option("--ppo-form", flags->ppo_form,
+                  "clip (clipped surrogate) | kl (the paper's KL penalty)")
+      ->check(CLI::IsMember({"clip", "kl"}))
+      ->capture_default_str();
+  cmd->add_option("--kl-coef", c.kl_coef,
+                  "KL-penalty coefficient (--ppo-form kl)")
       ->capture_default_str();
   cmd->add_option("--js-c", flags->js_c, "whitened | bock | euclid")
       ->capture_default_str();
