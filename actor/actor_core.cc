@@ -2,7 +2,10 @@
 
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "common/check.h"
+#include "common/state_codec.h"
+#include "common/status_macros.h"
 
 namespace shrinkrl {
 
@@ -139,6 +142,55 @@ std::vector<TrajectoryChunk> ActorCore::Collect(int steps_per_env) {
     OpenChunk(slots_[e], e);
   }
   return out;
+}
+
+void ActorCore::SaveTo(const std::string& prefix,
+                       proto::Checkpoint* checkpoint) const {
+  auto& blobs = *checkpoint->mutable_blobs();
+  const int64_t header[3] = {version_, failed_steps_, num_envs()};
+  blobs[prefix + "/header"] = internal::EncodeWords(header);
+  for (int e = 0; e < num_envs(); ++e) {
+    const Slot& slot = slots_[e];
+    SHRINKRL_CHECK(slot.chunk.length() == 0 && pending_.empty(),
+                   "ActorCore::SaveTo between Collect calls only");
+    const std::string p = absl::StrCat(prefix, "/env", e);
+    blobs[p + "/sim"] = slot.env->SaveState();
+    blobs[p + "/noise"] = slot.noise.Serialize();
+    blobs[p + "/state"] = internal::EncodeDoubles(slot.state);
+    const double episode_return[1] = {slot.episode_return};
+    blobs[p + "/return"] = internal::EncodeDoubles(episode_return);
+  }
+}
+
+absl::Status ActorCore::LoadFrom(const std::string& prefix,
+                                 const proto::Checkpoint& checkpoint) {
+  ASSIGN_OR_RETURN(const std::vector<int64_t> header,
+                   internal::GetWords(checkpoint, prefix + "/header", 3));
+  if (header[2] != num_envs()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        prefix, " has ", header[2], " environments, expected ", num_envs()));
+  }
+  const int sd = task_->spec().model_state_dim();
+  for (int e = 0; e < num_envs(); ++e) {
+    Slot& slot = slots_[e];
+    const std::string p = absl::StrCat(prefix, "/env", e);
+    ASSIGN_OR_RETURN(const std::string sim,
+                     internal::GetBlob(checkpoint, p + "/sim"));
+    RETURN_IF_ERROR(slot.env->RestoreState(sim));
+    ASSIGN_OR_RETURN(const std::string noise,
+                     internal::GetBlob(checkpoint, p + "/noise"));
+    RETURN_IF_ERROR(slot.noise.Deserialize(noise));
+    ASSIGN_OR_RETURN(slot.state,
+                     internal::GetDoubles(checkpoint, p + "/state", sd));
+    ASSIGN_OR_RETURN(const std::vector<double> ret,
+                     internal::GetDoubles(checkpoint, p + "/return", 1));
+    slot.episode_return = ret[0];
+  }
+  version_ = header[0];
+  failed_steps_ = header[1];
+  pending_.clear();
+  for (int e = 0; e < num_envs(); ++e) OpenChunk(slots_[e], e);
+  return absl::OkStatus();
 }
 
 }  // namespace shrinkrl

@@ -14,6 +14,7 @@
 #define SHRINKRL_ACTOR_ACTOR_CORE_H_
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -23,6 +24,7 @@
 #include "common/policy_snapshot.h"
 #include "common/random.h"
 #include "common/trajectory.h"
+#include "proto/checkpoint.pb.h"
 
 namespace shrinkrl {
 
@@ -46,6 +48,14 @@ class ActorCore {
   // and returns the chunks completed meanwhile, including those cut at the
   // end so that every returned step belongs to the current version.
   std::vector<TrajectoryChunk> Collect(int steps_per_env);
+
+  // Exact state between Collect calls (environments, RNG streams, current
+  // states, episode returns, version), as blobs named "<prefix>/..." in
+  // `checkpoint`; an ActorCore of the same task and options restored from it
+  // continues bit for bit. Errors name the missing or malformed entry.
+  void SaveTo(const std::string& prefix, proto::Checkpoint* checkpoint) const;
+  absl::Status LoadFrom(const std::string& prefix,
+                        const proto::Checkpoint& checkpoint);
 
   int64_t policy_version() const { return version_; }
   // Steps that failed inside MuJoCo (the env was reset; see env.h).

@@ -1,11 +1,13 @@
 // Evaluation of a policy snapshot: the deterministic (mean) policy on fresh
-// environments for a budget of environment steps (DESIGN.md §4
-// "Evaluation"). Self-contained; thread-safe across calls.
+// environments, either for a budget of environment steps (DESIGN.md §4
+// "Evaluation") or for a number of whole episodes (`shrinkrl eval`).
+// Self-contained; thread-safe across calls.
 #ifndef SHRINKRL_ACTOR_EVALUATE_H_
 #define SHRINKRL_ACTOR_EVALUATE_H_
 
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "common/envs/env.h"
@@ -19,6 +21,9 @@ struct EvalResult {
   int episodes = 0;         // Finished episodes (an unfinished last one is
                             // not counted, unless none finished).
   int64_t steps = 0;
+  // Per counted episode, in the order they ran.
+  std::vector<double> returns;
+  std::vector<int> lengths;
 };
 
 // Runs episodes one after another until `num_steps` environment steps are
@@ -26,6 +31,15 @@ struct EvalResult {
 absl::StatusOr<EvalResult> EvaluatePolicy(
     std::shared_ptr<const LoadedTask> task, const PolicySnapshot& snapshot,
     int64_t num_steps, uint64_t seed);
+
+// Runs exactly `num_episodes` (>= 1) whole episodes. An episode ends when the
+// task terminates or truncates it, on a simulator failure, or after
+// `max_episode_steps` steps when that is > 0 (it can only shorten the task's
+// own limit). Same seed, same resets: the result is a function of
+// (snapshot, seed).
+absl::StatusOr<EvalResult> EvaluateEpisodes(
+    std::shared_ptr<const LoadedTask> task, const PolicySnapshot& snapshot,
+    int num_episodes, uint64_t seed, int max_episode_steps = 0);
 
 }  // namespace shrinkrl
 

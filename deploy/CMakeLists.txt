@@ -11,3 +11,10 @@ target_compile_definitions(shrinkrl_cli PUBLIC SHRINKRL_VERSION="${PROJECT_VERSI
 add_executable(shrinkrl cli/main.cc)
 target_link_libraries(shrinkrl PRIVATE shrinkrl::cli shrinkrl_warnings)
 install(TARGETS shrinkrl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# `shrinkrl plot` runs plot_run.py: installed beside the binary, or from the
+# source tree in a build directory.
+target_compile_definitions(shrinkrl_cli PRIVATE
+  SHRINKRL_PLOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  SHRINKRL_PLOT_INSTALL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shrinkrl")
+install(FILES plot_run.py DESTINATION ${CMAKE_INSTALL_DATADIR}/shrinkrl)

@@ -1,17 +1,24 @@
 #include "learner/in_process.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <memory>
 #include <vector>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "actor/actor_core.h"
 #include "actor/evaluate.h"
 #include "common/checkpoint.h"
 #include "common/file_util.h"
+#include "common/state_codec.h"
 #include "common/status_macros.h"
 #include "learner/learner.h"
 #include "learner/run_dir.h"
@@ -42,34 +49,103 @@ std::string Opt(const std::optional<double>& v) {
   return v ? CsvNumber(*v) : std::string();
 }
 
+// Counters of the loop itself, checkpointed with the components.
+struct RunnerState {
+  int64_t iteration = 0;  // The next iteration to run.
+  int64_t env_steps = 0;
+  int64_t next_eval = 0;
+  int64_t fallbacks = 0;
+  double wall_offset_s = 0.0;  // Wall time of earlier processes of the run.
+};
+
+std::string CheckpointPath(const std::string& dir, const char* kind,
+                           int64_t iteration) {
+  return absl::StrFormat("%s/checkpoints/%s-%06d.ckpt", dir, kind, iteration);
+}
+
+// The newest readable main checkpoint of the run, or NOT_FOUND.
+absl::StatusOr<proto::Checkpoint> LatestCheckpoint(const std::string& dir) {
+  std::vector<std::string> paths;
+  std::error_code ec;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(dir + "/checkpoints", ec)) {
+    const std::string file = entry.path().filename().string();
+    if (file.starts_with("ckpt-") && file.ends_with(".ckpt")) {
+      paths.push_back(entry.path().string());
+    }
+  }
+  std::sort(paths.rbegin(), paths.rend());
+  std::string errors;
+  for (const std::string& path : paths) {
+    absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(path);
+    if (c.ok()) return c;
+    absl::StrAppend(&errors, "; ", c.status().message());
+  }
+  return absl::NotFoundError(absl::StrCat(
+      "--resume: no readable checkpoint in '", dir, "/checkpoints'", errors));
+}
+
+// The resumed run must be the same experiment: every resolved setting but
+// the step budget equal to the stored config.json.
+absl::Status CheckSameConfig(const std::string& dir,
+                             const TrainConfig& config) {
+  ASSIGN_OR_RETURN(const std::string stored, ReadFile(dir + "/config.json"));
+  TrainConfig same = config;
+  const std::vector<std::string> want = absl::StrSplit(stored, '\n');
+  for (const std::string& line : want) {
+    int64_t steps = 0;
+    if (absl::StartsWith(line, "  \"steps\": ") &&
+        absl::SimpleAtoi(absl::StripSuffix(line.substr(11), ","), &steps)) {
+      same.steps = steps;
+    }
+  }
+  const std::vector<std::string> have =
+      absl::StrSplit(ConfigToJson(same), '\n');
+  for (size_t i = 0; i < std::max(want.size(), have.size()); ++i) {
+    const std::string w = i < want.size() ? want[i] : "";
+    const std::string h = i < have.size() ? have[i] : "";
+    if (w != h) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "--resume: the flags differ from the run's config.json (stored ",
+          absl::StripAsciiWhitespace(w), " vs now ",
+          absl::StripAsciiWhitespace(h), "); give the run's own flags"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Drops CSV rows of iterations after `last` (written after the checkpoint
+// a resumed run continues from).
+absl::Status TruncateCsv(const std::string& path, int64_t last) {
+  ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
+  std::string kept;
+  bool header = true;
+  for (absl::string_view line : absl::StrSplit(text, '\n', absl::SkipEmpty())) {
+    int64_t iteration = 0;
+    const absl::string_view first = line.substr(0, line.find(','));
+    if (header || (absl::SimpleAtoi(first, &iteration) && iteration <= last)) {
+      absl::StrAppend(&kept, line, "\n");
+    }
+    header = false;
+  }
+  return WriteFileAtomically(path, kept);
+}
+
 }  // namespace
 
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   RETURN_IF_ERROR(ValidateConfig(config));
   ASSIGN_OR_RETURN(std::shared_ptr<const LoadedTask> task,
                    LoadedTask::Load(config.env));
-  const std::string name =
-      config.name.empty() ? DefaultRunName(config) : config.name;
-  const std::string dir = (std::filesystem::path(config.out) / name).string();
-  if (config.resume) {
-    return absl::UnimplementedError(
-        "--resume is not implemented yet for --in-process runs");
-  }
-  RETURN_IF_ERROR(PrepareRunDirectory(dir, config.resume));
   TrainConfig resolved = config;
-  resolved.name = name;
-  RETURN_IF_ERROR(
-      WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
-  ASSIGN_OR_RETURN(auto metrics,
-                   CsvWriter::Open(dir + "/metrics.csv", MetricsColumns()));
-  ASSIGN_OR_RETURN(
-      auto evals,
-      CsvWriter::Open(dir + "/eval.csv",
-                      {"iteration", "env_steps", "wall_s", "eval_return_mean",
-                       "eval_return_std", "episodes"}));
+  resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
+  const std::string dir =
+      (std::filesystem::path(config.out) / resolved.name).string();
+  RETURN_IF_ERROR(PrepareRunDirectory(dir, config.resume));
+  if (config.resume) RETURN_IF_ERROR(CheckSameConfig(dir, resolved));
+
   ASSIGN_OR_RETURN(std::unique_ptr<Learner> learner,
                    Learner::Create(resolved, task));
-
   // The model server runs in sync mode here, so the run is deterministic.
   std::unique_ptr<ModelServer> model_server;
   if (config.algo == Algo::kPpoMbs) {
@@ -78,9 +154,6 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
     options.seed = Rng(config.seed).Fork(0x5E4).Next();
     ASSIGN_OR_RETURN(model_server, ModelServer::Create(task, options));
   }
-  bool fallback_said = false;
-  int fallbacks = 0;
-
   std::vector<std::unique_ptr<ActorCore>> actors;
   for (int a = 0; a < config.actors; ++a) {
     actors.push_back(std::make_unique<ActorCore>(
@@ -90,16 +163,55 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
                            .reset_noise_scale = config.reset_noise,
                            .chunk_length = config.chunk_length}));
   }
+
+  RunnerState run{.next_eval = config.eval_every_steps};
+  if (config.resume) {
+    ASSIGN_OR_RETURN(const proto::Checkpoint c, LatestCheckpoint(dir));
+    RETURN_IF_ERROR(learner->LoadFrom(c));
+    for (int a = 0; a < config.actors; ++a) {
+      RETURN_IF_ERROR(actors[a]->LoadFrom(absl::StrCat("actor", a), c));
+    }
+    ASSIGN_OR_RETURN(const std::vector<int64_t> words,
+                     internal::GetWords(c, "runner", 4));
+    ASSIGN_OR_RETURN(const std::vector<double> wall,
+                     internal::GetDoubles(c, "runner_wall", 1));
+    run = {.iteration = words[0] + 1,
+           .env_steps = words[1],
+           .next_eval = words[2],
+           .fallbacks = words[3],
+           .wall_offset_s = wall[0]};
+    if (model_server != nullptr) {
+      ASSIGN_OR_RETURN(const proto::Checkpoint m,
+                       ReadCheckpoint(CheckpointPath(dir, "model", words[0])));
+      RETURN_IF_ERROR(model_server->FromCheckpoint(m));
+    }
+    RETURN_IF_ERROR(TruncateCsv(dir + "/metrics.csv", words[0]));
+    RETURN_IF_ERROR(TruncateCsv(dir + "/eval.csv", words[0]));
+    if (progress != nullptr) {
+      std::fprintf(progress, "resuming %s after iteration %lld (%lld steps)\n",
+                   dir.c_str(), static_cast<long long>(words[0]),
+                   static_cast<long long>(run.env_steps));
+    }
+  }
+  RETURN_IF_ERROR(
+      WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
+  ASSIGN_OR_RETURN(auto metrics,
+                   CsvWriter::Open(dir + "/metrics.csv", MetricsColumns()));
+  ASSIGN_OR_RETURN(
+      auto evals,
+      CsvWriter::Open(dir + "/eval.csv",
+                      {"iteration", "env_steps", "wall_s", "eval_return_mean",
+                       "eval_return_std", "episodes"}));
+
   // Flow control of DESIGN.md §4: each actor's quota per version.
   const int per_actor =
       (config.batch_steps + config.actors - 1) / config.actors;
   const int per_env =
       (per_actor + config.envs_per_actor - 1) / config.envs_per_actor;
-
+  bool fallback_said = false;
   const Clock::time_point start = Clock::now();
-  int64_t env_steps = 0;
-  int64_t next_eval = config.eval_every_steps;
-  for (int iteration = 0; env_steps < config.steps; ++iteration) {
+  for (; run.env_steps < config.steps; ++run.iteration) {
+    const int64_t iteration = run.iteration;
     const PolicySnapshot snapshot = learner->Snapshot();
     const Clock::time_point t0 = Clock::now();
     std::vector<TrajectoryChunk> batch;
@@ -124,7 +236,7 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
       if (rollouts.ok()) {
         imagined = std::move(*rollouts);
       } else if (absl::IsFailedPrecondition(rollouts.status())) {
-        ++fallbacks;
+        ++run.fallbacks;
         if (!fallback_said && progress != nullptr) {
           std::fprintf(progress, "PPO-MBS falls back to PPO: %s\n",
                        std::string(rollouts.status().message()).c_str());
@@ -154,12 +266,12 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
       if (status.has_model) model_val_loss = CsvNumber(status.val_loss);
     }
     const double model_s = Seconds(t_model);
-    env_steps += stats.batch_steps;
-    const double wall = Seconds(start);
+    run.env_steps += stats.batch_steps;
+    const double wall = run.wall_offset_s + Seconds(start);
 
     RETURN_IF_ERROR(metrics->Append(
         {absl::StrCat(iteration),
-         absl::StrCat(env_steps),
+         absl::StrCat(run.env_steps),
          CsvNumber(wall),
          stats.train_episodes > 0 ? CsvNumber(stats.train_return) : "",
          absl::StrCat(stats.train_episodes),
@@ -174,51 +286,87 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
          Opt(stats.distance),
          absl::StrCat(stats.imagined_steps),
          stats.fallback ? "1" : "0",
-         "",
+         model_val_loss,
          CsvNumber(stats.approx_kl),
          CsvNumber(stats.clip_frac),
          CsvNumber(stats.ratio_dev_first),
          CsvNumber(stats.policy_loss),
          CsvNumber(stats.value_loss),
          CsvNumber(stats.entropy),
-         CsvNumber(env_steps / std::max(wall, 1e-9)),
+         CsvNumber(run.env_steps / std::max(wall, 1e-9)),
          CsvNumber(collect_s),
          CsvNumber(update_s),
          CsvNumber(imagine_s),
          CsvNumber(model_s)}));
 
-    const bool last = env_steps >= config.steps;
+    const bool last = run.env_steps >= config.steps;
     std::string eval_text;
-    if (config.eval_steps > 0 && (env_steps >= next_eval || last)) {
-      while (next_eval <= env_steps) next_eval += config.eval_every_steps;
+    if (config.eval_steps > 0 && (run.env_steps >= run.next_eval || last)) {
+      while (run.next_eval <= run.env_steps) {
+        run.next_eval += config.eval_every_steps;
+      }
       const uint64_t eval_seed =
           Rng(config.seed).Fork(1'000'000 + iteration).Next();
       ASSIGN_OR_RETURN(const EvalResult eval,
                        EvaluatePolicy(task, learner->Snapshot(),
                                       config.eval_steps, eval_seed));
       RETURN_IF_ERROR(evals->Append(
-          {absl::StrCat(iteration), absl::StrCat(env_steps),
-           CsvNumber(Seconds(start)), CsvNumber(eval.return_mean),
-           CsvNumber(eval.return_std), absl::StrCat(eval.episodes)}));
+          {absl::StrCat(iteration), absl::StrCat(run.env_steps),
+           CsvNumber(run.wall_offset_s + Seconds(start)),
+           CsvNumber(eval.return_mean), CsvNumber(eval.return_std),
+           absl::StrCat(eval.episodes)}));
       eval_text = absl::StrFormat(" eval %.1f", eval.return_mean);
     }
-    proto::Checkpoint checkpoint;
-    learner->SaveTo(&checkpoint);
-    checkpoint.set_iteration(iteration);
-    checkpoint.set_env_steps(env_steps);
-    RETURN_IF_ERROR(
-        WriteCheckpoint(dir + "/checkpoints/latest.ckpt", checkpoint));
+
+    // Checkpoint: the model server's file first, then the main file, which
+    // commits the iteration; the last kKeep of each are kept.
+    constexpr int kKeep = 3;
+    if (model_server != nullptr) {
+      proto::Checkpoint m;
+      model_server->ToCheckpoint(&m);
+      RETURN_IF_ERROR(
+          WriteCheckpoint(CheckpointPath(dir, "model", iteration), m));
+    }
+    proto::Checkpoint c;
+    learner->SaveTo(&c);
+    for (int a = 0; a < config.actors; ++a) {
+      actors[a]->SaveTo(absl::StrCat("actor", a), &c);
+    }
+    const int64_t words[4] = {iteration, run.env_steps, run.next_eval,
+                              run.fallbacks};
+    const double wall_now[1] = {run.wall_offset_s + Seconds(start)};
+    (*c.mutable_blobs())["runner"] = internal::EncodeWords(words);
+    (*c.mutable_blobs())["runner_wall"] = internal::EncodeDoubles(wall_now);
+    c.set_iteration(iteration);
+    c.set_env_steps(run.env_steps);
+    RETURN_IF_ERROR(WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
+    RETURN_IF_ERROR(WriteFileAtomically(dir + "/checkpoints/latest",
+                                        absl::StrCat(iteration)));
+    std::error_code ec;
+    std::filesystem::remove(CheckpointPath(dir, "ckpt", iteration - kKeep), ec);
+    std::filesystem::remove(CheckpointPath(dir, "model", iteration - kKeep),
+                            ec);
+
     if (progress != nullptr) {
       std::fprintf(
-          progress, "iter %d steps %lld (%.0f/s) return %s alpha %s%s%s\n",
-          iteration, static_cast<long long>(env_steps),
-          env_steps / std::max(wall, 1e-9),
+          progress, "iter %lld steps %lld (%.0f/s) return %s alpha %s%s%s\n",
+          static_cast<long long>(iteration),
+          static_cast<long long>(run.env_steps),
+          run.env_steps / std::max(wall, 1e-9),
           stats.train_episodes > 0 ? CsvNumber(stats.train_return).c_str()
                                    : "-",
           stats.alpha ? CsvNumber(*stats.alpha).c_str() : "-",
           stats.fallback ? " (MBS fallback)" : "", eval_text.c_str());
       std::fflush(progress);
     }
+  }
+  if (progress != nullptr && model_server != nullptr &&
+      run.fallbacks > 0.05 * run.iteration) {
+    std::fprintf(progress,
+                 "warning: PPO-MBS fell back to PPO on %lld of %lld "
+                 "iterations (more than 5 %%)\n",
+                 static_cast<long long>(run.fallbacks),
+                 static_cast<long long>(run.iteration));
   }
   return absl::OkStatus();
 }

@@ -381,6 +381,7 @@ absl::StatusOr<IterationStats> Learner::Update(
 
 void Learner::SaveTo(proto::Checkpoint* c) const {
   c->set_kind("learner");
+  (*c->mutable_blobs())["env"] = task_->spec().id;
   *c->add_tensors() = MakeTensor("policy", policy_.FlatParams());
   *c->add_tensors() = MakeTensor("value", value_.params());
   *c->add_adam() = policy_adam_.ToProto("policy");

@@ -58,6 +58,8 @@ class Learner {
   // The current version's policy (what actors must act with).
   PolicySnapshot Snapshot() const;
   int64_t version() const { return version_; }
+  // Read-only view of the PPO-STS gradient history (tests, diagnostics).
+  const GradientSmoother& sts_history() const { return smoother_; }
 
   // One policy iteration. `batch`: chunks of the current version (the
   // caller filtered stale ones); `imagined`: the imaginary chunks for

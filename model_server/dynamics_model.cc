@@ -8,7 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/check.h"
 #include "common/status_macros.h"
-#include "model_server/state_codec.h"
+#include "common/state_codec.h"
 
 namespace shrinkrl {
 namespace {

@@ -11,7 +11,7 @@
 #include "common/envs/tasks.h"
 #include "common/gaussian_policy.h"
 #include "common/status_macros.h"
-#include "model_server/state_codec.h"
+#include "common/state_codec.h"
 
 namespace shrinkrl {
 namespace {

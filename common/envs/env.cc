@@ -6,6 +6,7 @@
 #include <cstring>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -75,6 +76,90 @@ Env::Env(std::shared_ptr<const LoadedTask> task, uint64_t seed,
 }
 
 Env::~Env() { mj_deleteData(data_); }
+
+namespace {
+
+// Appends / reads raw bytes of trivially copyable values.
+template <typename T>
+void Put(std::string& out, const T* values, size_t n) {
+  out.append(reinterpret_cast<const char*>(values), n * sizeof(T));
+}
+
+template <typename T>
+bool Get(const std::string& in, size_t& offset, T* values, size_t n) {
+  const size_t bytes = n * sizeof(T);
+  if (offset + bytes > in.size()) return false;
+  std::memcpy(values, in.data() + offset, bytes);
+  offset += bytes;
+  return true;
+}
+
+}  // namespace
+
+std::string Env::SaveState() const {
+  const mjModel* m = task_->model();
+  std::string out;
+  const int32_t sizes[4] = {m->nq, m->nv, m->na, m->nu};
+  Put(out, sizes, 4);
+  Put(out, data_->qpos, m->nq);
+  Put(out, data_->qvel, m->nv);
+  Put(out, data_->act, m->na);
+  Put(out, data_->qacc_warmstart, m->nv);
+  Put(out, data_->ctrl, m->nu);
+  Put(out, &data_->time, 1);
+  const int32_t counters[2] = {elapsed_steps_, needs_reset_ ? 1 : 0};
+  Put(out, counters, 2);
+  // The model state the next step's reward starts from (it may hold
+  // quantities as the last mj_step left them, which mj_forward would not
+  // reproduce).
+  Put(out, state_before_.data(), state_before_.size());
+  const std::string rng = rng_.Serialize();
+  out += rng;
+  return out;
+}
+
+absl::Status Env::RestoreState(const std::string& bytes) {
+  const mjModel* m = task_->model();
+  size_t offset = 0;
+  int32_t sizes[4];
+  if (!Get(bytes, offset, sizes, 4) || sizes[0] != m->nq || sizes[1] != m->nv ||
+      sizes[2] != m->na || sizes[3] != m->nu) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("environment state does not fit task '", spec().id, "'"));
+  }
+  std::vector<mjtNum> qpos(m->nq), qvel(m->nv), act(m->na), warm(m->nv),
+      ctrl(m->nu);
+  mjtNum time;
+  int32_t counters[2];
+  std::vector<double> before(state_before_.size());
+  if (!Get(bytes, offset, qpos.data(), qpos.size()) ||
+      !Get(bytes, offset, qvel.data(), qvel.size()) ||
+      !Get(bytes, offset, act.data(), act.size()) ||
+      !Get(bytes, offset, warm.data(), warm.size()) ||
+      !Get(bytes, offset, ctrl.data(), ctrl.size()) ||
+      !Get(bytes, offset, &time, 1) || !Get(bytes, offset, counters, 2) ||
+      !Get(bytes, offset, before.data(), before.size())) {
+    return absl::InvalidArgumentError("environment state is truncated");
+  }
+  Rng rng;
+  RETURN_IF_ERROR(rng.Deserialize(bytes.substr(offset)));
+  std::copy(qpos.begin(), qpos.end(), data_->qpos);
+  std::copy(qvel.begin(), qvel.end(), data_->qvel);
+  std::copy(act.begin(), act.end(), data_->act);
+  std::copy(warm.begin(), warm.end(), data_->qacc_warmstart);
+  std::copy(ctrl.begin(), ctrl.end(), data_->ctrl);
+  data_->time = time;
+  elapsed_steps_ = counters[0];
+  needs_reset_ = counters[1] != 0;
+  rng_ = rng;
+  state_before_ = std::move(before);
+  // Derived quantities (positions, contacts) for readers of data(); the
+  // next mj_step recomputes them from the restored state anyway. mj_forward
+  // may touch the warm start, so it is restored again afterwards.
+  mj_forward(m, data_);
+  std::copy(warm.begin(), warm.end(), data_->qacc_warmstart);
+  return absl::OkStatus();
+}
 
 void Env::Reset(std::span<double> state) {
   const TaskSpec& spec = this->spec();

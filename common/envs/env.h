@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -80,6 +81,12 @@ class Env {
   // warning, or a call before Reset gives a non-OK status (and the Env
   // refuses to step until the next Reset).
   StepResult Step(std::span<const double> action, std::span<double> next_state);
+
+  // The simulator and episode state (qpos, qvel, act, warm start, time,
+  // ctrl, RNG, step counter), for checkpoints: an Env restored from it
+  // continues bit for bit. Restore rejects state of another model's shape.
+  std::string SaveState() const;
+  absl::Status RestoreState(const std::string& bytes);
 
   const LoadedTask& loaded_task() const { return *task_; }
   const TaskSpec& spec() const { return task_->spec(); }

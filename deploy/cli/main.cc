@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   shrinkrl::cli::AddEnvsCommand(app, &exit_code);
   shrinkrl::cli::AddReplayCommand(app, &exit_code);
   shrinkrl::cli::AddTrainCommand(app, &exit_code);
+  shrinkrl::cli::AddEvalCommand(app, &exit_code);
+  shrinkrl::cli::AddPlotCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,6 +1,7 @@
 #include "tests/support/run_binary.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <fstream>
@@ -32,6 +33,25 @@ RunResult RunShrinkrl(const std::string& args, const std::string& input,
   result.out = ReadTextFile(io + "/out");
   result.err = ReadTextFile(io + "/err");
   return result;
+}
+
+int StartShrinkrl(const std::string& args, const std::string& workdir,
+                  const std::string& log_name) {
+  const std::string command =
+      absl::StrCat("cd '", workdir, "' && exec '", BinaryDir(),
+                   "/deploy/shrinkrl' ", args, " > '", log_name, "' 2>&1");
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+int WaitFor(int pid) {
+  int status = 0;
+  if (waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace shrinkrl::testing

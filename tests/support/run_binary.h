@@ -18,6 +18,13 @@ struct RunResult {
 RunResult RunShrinkrl(const std::string& args, const std::string& input = "",
                       const std::string& workdir = "");
 
+// Starts `shrinkrl <args>` in `workdir` without waiting (output to
+// workdir/<log_name>); returns its pid, or -1. Reap it with WaitFor.
+int StartShrinkrl(const std::string& args, const std::string& workdir,
+                  const std::string& log_name);
+// Waits for `pid`; its exit code, or -1 when a signal ended it.
+int WaitFor(int pid);
+
 // The whole file, or "" when it cannot be read.
 std::string ReadTextFile(const std::string& path);
 

@@ -1,9 +1,9 @@
-// Helpers that put the model server's state into a proto::Checkpoint and
-// read it back: flat tensors and small blobs of int64/double words (stored
-// bit-exactly, little-endian). Errors name the entry and what was expected.
-// Stateless; thread-safe.
-#ifndef SHRINKRL_MODEL_SERVER_STATE_CODEC_H_
-#define SHRINKRL_MODEL_SERVER_STATE_CODEC_H_
+// Helpers that put component state (model server, actors) into a
+// proto::Checkpoint and read it back: flat tensors and small blobs of
+// int64/double words (stored bit-exactly, little-endian). Errors name the entry
+// and what was expected. Stateless; thread-safe.
+#ifndef SHRINKRL_COMMON_STATE_CODEC_H_
+#define SHRINKRL_COMMON_STATE_CODEC_H_
 
 #include <cstdint>
 #include <span>
@@ -43,4 +43,4 @@ absl::StatusOr<std::string> GetBlob(const proto::Checkpoint& checkpoint,
 
 }  // namespace shrinkrl::internal
 
-#endif  // SHRINKRL_MODEL_SERVER_STATE_CODEC_H_
+#endif  // SHRINKRL_COMMON_STATE_CODEC_H_

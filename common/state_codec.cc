@@ -1,4 +1,4 @@
-#include "model_server/state_codec.h"
+#include "common/state_codec.h"
 
 #include <cstring>
 

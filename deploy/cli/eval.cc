@@ -1,0 +1,223 @@
+// `shrinkrl eval`: loads the policy of a learner checkpoint (a run
+// directory's newest checkpoint or an explicit file) and runs the
+// deterministic mean policy for whole episodes on the task the checkpoint
+// was trained on. Prints a summary line, then one line per episode.
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "actor/evaluate.h"
+#include "common/checkpoint.h"
+#include "common/envs/env.h"
+#include "common/envs/tasks.h"
+#include "common/file_util.h"
+#include "common/gaussian_policy.h"
+#include "common/policy_snapshot.h"
+#include "common/status_macros.h"
+#include "deploy/cli/commands.h"
+
+namespace shrinkrl::cli {
+namespace {
+
+struct EvalOptions {
+  std::string path;
+  int episodes = 10;
+  uint64_t seed = 0;
+  int steps_limit = 0;
+};
+
+// The newest learner checkpoint of the run directory `dir`, or "" when there
+// is none. Follows checkpoints/latest (the iteration number of the newest
+// ckpt-NNNNNN.ckpt), then falls back to checkpoints/latest.ckpt and to the
+// highest-numbered ckpt-*.ckpt, so that a run whose pointer was lost still
+// evaluates.
+std::string LatestInRunDir(const std::string& dir) {
+  namespace fs = std::filesystem;
+  const fs::path checkpoints = fs::path(dir) / "checkpoints";
+  std::error_code ec;
+  if (absl::StatusOr<std::string> latest =
+          ReadFile((checkpoints / "latest").string());
+      latest.ok()) {
+    int64_t iteration = 0;
+    if (absl::SimpleAtoi(absl::StripAsciiWhitespace(*latest), &iteration)) {
+      const fs::path file =
+          checkpoints / absl::StrFormat("ckpt-%06d.ckpt", iteration);
+      if (fs::is_regular_file(file, ec)) return file.string();
+    }
+  }
+  if (fs::is_regular_file(checkpoints / "latest.ckpt", ec)) {
+    return (checkpoints / "latest.ckpt").string();
+  }
+  std::vector<std::string> numbered;
+  for (const auto& entry : fs::directory_iterator(checkpoints, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.starts_with("ckpt-") && name.ends_with(".ckpt")) {
+      numbered.push_back(entry.path().string());
+    }
+  }
+  if (numbered.empty()) return "";
+  return *std::max_element(numbered.begin(), numbered.end());
+}
+
+// The checkpoint file `path` names: itself, or a run directory's newest.
+absl::StatusOr<std::string> ResolveCheckpoint(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status)) {
+    return absl::NotFoundError(
+        absl::StrCat("no such file or directory '", path,
+                     "' (expected a run directory or a checkpoint file)"));
+  }
+  if (!fs::is_directory(status)) return path;
+  std::string latest = LatestInRunDir(path);
+  if (latest.empty()) {
+    return absl::NotFoundError(absl::StrCat(
+        "'", path,
+        "' is a directory without checkpoints (looked for checkpoints/latest, "
+        "checkpoints/latest.ckpt and checkpoints/ckpt-*.ckpt; expected a run "
+        "directory written by `shrinkrl train`, or a checkpoint file)"));
+  }
+  return latest;
+}
+
+// The policy snapshot stored in a learner checkpoint for `spec`'s sizes.
+absl::StatusOr<PolicySnapshot> SnapshotFromCheckpoint(
+    const proto::Checkpoint& checkpoint, const TaskSpec& spec,
+    const std::string& file) {
+  const GaussianPolicy<float> shape(spec.obs_dim, spec.act_dim);
+  PolicySnapshot snapshot;
+  snapshot.obs_dim = spec.obs_dim;
+  snapshot.act_dim = spec.act_dim;
+  const auto& blobs = checkpoint.blobs();
+  if (auto it = blobs.find("version"); it != blobs.end()) {
+    if (!absl::SimpleAtoi(it->second, &snapshot.version)) {
+      return absl::InvalidArgumentError(absl::StrCat("checkpoint '", file,
+                                                     "': version '", it->second,
+                                                     "' is not an integer"));
+    }
+  }
+  absl::StatusOr<Eigen::VectorXd> params =
+      FindTensor(checkpoint, "policy", shape.num_params());
+  if (!params.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint '", file, "': ", params.status().message(),
+                     " (task '", spec.id, "')"));
+  }
+  snapshot.params.resize(params->size());
+  for (Eigen::Index i = 0; i < params->size(); ++i) {
+    snapshot.params[i] = static_cast<float>((*params)(i));
+  }
+  auto obs = checkpoint.normalizers().find("obs");
+  if (obs == checkpoint.normalizers().end()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint '", file, "' has no 'obs' normalizer"));
+  }
+  snapshot.obs_normalizer = obs->second;
+  return snapshot;
+}
+
+// Everything between the command line and the printed result.
+int RunEval(const EvalOptions& options) {
+  auto fail = [](const std::string& message, int code) {
+    std::fprintf(stderr, "shrinkrl eval: %s\n", message.c_str());
+    return code;
+  };
+  absl::StatusOr<std::string> file = ResolveCheckpoint(options.path);
+  if (!file.ok()) return fail(std::string(file.status().message()), kExitUsage);
+  // Read and decode errors (missing, truncated, foreign) name the file.
+  absl::StatusOr<proto::Checkpoint> checkpoint = ReadCheckpoint(*file);
+  if (!checkpoint.ok()) {
+    return fail(std::string(checkpoint.status().message()), kExitUsage);
+  }
+  if (checkpoint->kind() != "learner") {
+    return fail(
+        absl::StrCat("checkpoint '", *file, "' is of kind '",
+                     checkpoint->kind(), "', expected a learner checkpoint"),
+        kExitUsage);
+  }
+  auto env = checkpoint->blobs().find("env");
+  if (env == checkpoint->blobs().end()) {
+    return fail(
+        absl::StrCat("checkpoint '", *file, "' names no task (no 'env' entry)"),
+        kExitUsage);
+  }
+  if (absl::StatusOr<const Task*> task = FindTask(env->second); !task.ok()) {
+    return fail(
+        absl::StrCat("checkpoint '", *file, "': ", task.status().message()),
+        kExitUsage);
+  }
+  absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
+      LoadedTask::Load(env->second);
+  if (!task.ok()) {
+    // The id is known: a missing or broken model file is an installation
+    // problem, not the user's input.
+    return fail(std::string(task.status().message()), kExitFailure);
+  }
+  absl::StatusOr<PolicySnapshot> snapshot =
+      SnapshotFromCheckpoint(*checkpoint, (*task)->spec(), *file);
+  if (!snapshot.ok()) {
+    return fail(std::string(snapshot.status().message()), kExitUsage);
+  }
+  absl::StatusOr<EvalResult> result = EvaluateEpisodes(
+      *task, *snapshot, options.episodes, options.seed, options.steps_limit);
+  if (!result.ok()) {
+    return fail(std::string(result.status().message()), kExitFailure);
+  }
+  std::printf(
+      "checkpoint %s env %s version %lld iteration %lld env_steps %lld\n",
+      file->c_str(), env->second.c_str(),
+      static_cast<long long>(snapshot->version),
+      static_cast<long long>(checkpoint->iteration()),
+      static_cast<long long>(checkpoint->env_steps()));
+  std::printf("episodes %d return_mean %.6f return_std %.6f steps %lld\n",
+              result->episodes, result->return_mean, result->return_std,
+              static_cast<long long>(result->steps));
+  for (int i = 0; i < result->episodes; ++i) {
+    std::printf("episode %d return %.6f length %d\n", i, result->returns[i],
+                result->lengths[i]);
+  }
+  std::fflush(stdout);
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddEvalCommand(CLI::App& app, int* exit_code) {
+  auto options = std::make_shared<EvalOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval",
+      "Run the deterministic (mean) policy of a checkpoint for whole "
+      "episodes on the task it was trained on, and print `episodes N "
+      "return_mean X return_std Y steps S` then `episode i return R length "
+      "L` per episode");
+  cmd->add_option("run_or_checkpoint", options->path,
+                  "A run directory (uses its newest checkpoint) or a "
+                  "checkpoint file")
+      ->required();
+  cmd->add_option("--episodes", options->episodes, "Episodes to run")
+      ->check(CLI::Range(1, 1'000'000))
+      ->capture_default_str();
+  cmd->add_option("--seed", options->seed,
+                  "Seed of the reset noise (same seed, same episodes)")
+      ->capture_default_str();
+  cmd->add_option("--steps-limit", options->steps_limit,
+                  "Cut each episode after this many steps (0 = the task's "
+                  "own episode limit; it can only shorten episodes)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->callback([options, exit_code] { *exit_code = RunEval(*options); });
+}
+
+}  // namespace shrinkrl::cli

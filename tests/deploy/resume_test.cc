@@ -1,0 +1,124 @@
+// Resume after a real SIGKILL: an in-process run killed mid-way and resumed
+// in a new process writes metrics.csv and eval.csv rows equal, byte for
+// byte apart from wall-clock columns, to those of an uninterrupted run —
+// for each algorithm.
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
+#include "absl/strings/str_split.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/run_binary.h"
+#include "tests/support/test_paths.h"
+
+namespace shrinkrl {
+namespace {
+
+using testing::ReadTextFile;
+
+// The CSV without columns named *_s / *_per_s.
+std::string WithoutWallClock(const std::string& csv) {
+  std::vector<std::string> lines = absl::StrSplit(csv, '\n', absl::SkipEmpty());
+  if (lines.empty()) return "";
+  const std::vector<std::string> header = absl::StrSplit(lines[0], ',');
+  std::string out;
+  for (const std::string& line : lines) {
+    const std::vector<std::string> fields = absl::StrSplit(line, ',');
+    for (size_t i = 0; i < fields.size() && i < header.size(); ++i) {
+      if (!header[i].ends_with("_s") && !header[i].ends_with("_per_s")) {
+        absl::StrAppend(&out, fields[i], ",");
+      }
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+int Rows(const std::string& path) {
+  const std::vector<std::string> lines =
+      absl::StrSplit(ReadTextFile(path), '\n', absl::SkipEmpty());
+  return static_cast<int>(lines.size()) - 1;
+}
+
+class ResumeTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ResumeTest, KilledAndResumedRunMatchesUninterruptedRun) {
+  const std::string dir = testing::MakeTempDir("resume");
+  const std::string args = absl::StrCat(
+      "train --in-process --env hopper --algo ", GetParam(),
+      " --steps 7000 --batch-steps 500 --inner-iters 3 --subbatches 4 "
+      "--eval-every-steps 1500 --eval-steps 300 --mbs-horizon 10 --seed 4");
+  ASSERT_EQ(testing::RunShrinkrl(args + " --name full", "", dir).exit_code, 0);
+
+  // Kill the second run with SIGKILL once it has written 4 iterations;
+  // where exactly it dies (mid-update, mid-checkpoint) is up to the race.
+  const int pid = testing::StartShrinkrl(args + " --name cut", dir, "cut.log");
+  ASSERT_GT(pid, 0);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (Rows(dir + "/runs/cut/metrics.csv") < 4 &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  EXPECT_EQ(testing::WaitFor(pid), -1);  // It died of the signal.
+  ASSERT_LT(Rows(dir + "/runs/cut/metrics.csv"), 14)
+      << "finished before the kill";
+
+  const testing::RunResult resumed =
+      testing::RunShrinkrl(args + " --name cut --resume", "", dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err << resumed.out;
+  EXPECT_THAT(resumed.out, ::testing::HasSubstr("resuming"));
+  for (const char* file : {"metrics.csv", "eval.csv"}) {
+    const std::string full =
+        WithoutWallClock(ReadTextFile(dir + "/runs/full/" + file));
+    EXPECT_FALSE(full.empty());
+    EXPECT_EQ(WithoutWallClock(ReadTextFile(dir + "/runs/cut/" + file)), full)
+        << file;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryAlgorithm, ResumeTest,
+                         ::testing::Values("ppo", "ppo-sts", "ppo-mbs"),
+                         [](const auto& info) {
+                           std::string name = info.param;
+                           std::erase(name, '-');
+                           return name;
+                         });
+
+TEST(ResumeFlagsTest, ResumeWithOtherFlagsIsRefusedNamingTheSetting) {
+  const std::string dir = testing::MakeTempDir("resume");
+  const std::string args =
+      "train --in-process --env inverted_pendulum --steps 1000 --batch-steps "
+      "500 "
+      "--inner-iters 2 --eval-steps 0 --name r";
+  ASSERT_EQ(testing::RunShrinkrl(args, "", dir).exit_code, 0);
+  const testing::RunResult other =
+      testing::RunShrinkrl(args + " --resume --sts-rho 0.97", "", dir);
+  EXPECT_EQ(other.exit_code, 2);
+  EXPECT_THAT(other.err, ::testing::HasSubstr("sts_rho"));
+  // A larger step budget is allowed: the run continues.
+  const testing::RunResult longer = testing::RunShrinkrl(
+      absl::StrReplaceAll(args, {{"--steps 1000", "--steps 2000"}}) +
+          " --resume",
+      "", dir);
+  EXPECT_EQ(longer.exit_code, 0) << longer.err;
+  EXPECT_EQ(Rows(dir + "/runs/r/metrics.csv"), 4);
+}
+
+TEST(ResumeFlagsTest, ResumingAMissingRunIsAnError) {
+  const testing::RunResult run = testing::RunShrinkrl(
+      "train --in-process --env hopper --name nothing --resume");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, ::testing::HasSubstr("does not exist"));
+}
+
+}  // namespace
+}  // namespace shrinkrl
