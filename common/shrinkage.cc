@@ -130,4 +130,58 @@ Eigen::VectorXd FixedAlphaCombine(const Eigen::VectorXd& x,
   return target + alpha * (x - target);
 }
 
+std::vector<ShrinkageBlock> MergeSmallBlocks(std::vector<ShrinkageBlock> blocks,
+                                             int min_size) {
+  std::vector<ShrinkageBlock> merged;
+  for (const ShrinkageBlock& b : blocks) {
+    if (!merged.empty() &&
+        (b.size < min_size || merged.back().size < min_size)) {
+      merged.back().size += b.size;
+    } else {
+      merged.push_back(b);
+    }
+  }
+  return merged;
+}
+
+BlockwiseShrinkageResult BlockwiseJamesSteinShrink(
+    const Eigen::VectorXd& x, const Eigen::VectorXd& target,
+    const Eigen::VectorXd& q_diag, const std::vector<ShrinkageBlock>& blocks,
+    const ShrinkageOptions& options) {
+  SHRINKRL_CHECK(x.size() == target.size() && x.size() == q_diag.size(),
+                 "blockwise shrinkage: size mismatch");
+  BlockwiseShrinkageResult out;
+  out.combined.resize(x.size());
+  out.alpha = out.alpha0 = 0.0;
+  double ell = 0.0;
+  int covered = 0;
+  for (const ShrinkageBlock& b : blocks) {
+    SHRINKRL_CHECK(b.offset == covered && b.size > 0,
+                   "blockwise shrinkage: blocks must tile the vector in order");
+    ShrinkageResult r = JamesSteinShrink(
+        x.segment(b.offset, b.size), target.segment(b.offset, b.size),
+        q_diag.segment(b.offset, b.size), options);
+    out.combined.segment(b.offset, b.size) = r.combined;
+    r.combined.resize(0);
+    const double w = static_cast<double>(b.size) / x.size();
+    out.alpha += w * r.alpha;
+    out.alpha0 += w * r.alpha0;
+    ell += r.ell;
+    out.c += r.c;
+    out.p_tilde += r.p_tilde;
+    out.clamped_low_fraction += r.clamped_low ? 1.0 : 0.0;
+    out.clamped_high_fraction += r.clamped_high ? 1.0 : 0.0;
+    out.blocks.push_back(std::move(r));
+    covered += b.size;
+  }
+  SHRINKRL_CHECK(covered == x.size(), "blockwise shrinkage: blocks too short");
+  out.ell_over_p = ell / std::max<Eigen::Index>(x.size(), 1);
+  out.clamped_low_fraction /= std::max<size_t>(blocks.size(), 1);
+  out.clamped_high_fraction /= std::max<size_t>(blocks.size(), 1);
+  const double norm = x.norm();
+  out.relative_change = norm > 0 ? (out.combined - x).norm() / norm : 0.0;
+  out.distance = (x - target).norm();
+  return out;
+}
+
 }  // namespace shrinkrl

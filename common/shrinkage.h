@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <string_view>
+#include <vector>
 
 #include "absl/status/statusor.h"
 
@@ -79,6 +80,43 @@ ShrinkageResult JamesSteinShrink(const Eigen::VectorXd& x,
                                  const Eigen::VectorXd& target,
                                  const Eigen::VectorXd& q_diag,
                                  const ShrinkageOptions& options);
+
+// A contiguous range of coordinates shrunk with its own α (one parameter
+// tensor: a layer's weights, its bias, the log-std).
+struct ShrinkageBlock {
+  int offset = 0;
+  int size = 0;
+};
+
+// Blocks smaller than `min_size` are merged into the block before them (the
+// first into the one after), so no block is too small for James–Stein to
+// act on (a block of p ≤ 2 would always keep x).
+std::vector<ShrinkageBlock> MergeSmallBlocks(std::vector<ShrinkageBlock> blocks,
+                                             int min_size);
+
+struct BlockwiseShrinkageResult {
+  Eigen::VectorXd combined;
+  std::vector<ShrinkageResult> blocks;  // Per block (combined left empty).
+  // Aggregates for the per-iteration log: α and α0 weighted by block size,
+  // ℓ/p = Σℓ / Σp, the fraction of blocks clamped at 0 / 1, and the
+  // relative change and distance of the whole vectors.
+  double alpha = 1.0;
+  double alpha0 = 1.0;
+  double ell_over_p = 0.0;
+  double c = 0.0;        // Σ c over blocks.
+  double p_tilde = 0.0;  // Σ p̃ over blocks.
+  double clamped_low_fraction = 0.0;
+  double clamped_high_fraction = 0.0;
+  double relative_change = 0.0;
+  double distance = 0.0;
+};
+
+// JamesSteinShrink on each block separately (`--js-blockwise`). REQUIRES:
+// the blocks tile [0, x.size()) in order.
+BlockwiseShrinkageResult BlockwiseJamesSteinShrink(
+    const Eigen::VectorXd& x, const Eigen::VectorXd& target,
+    const Eigen::VectorXd& q_diag, const std::vector<ShrinkageBlock>& blocks,
+    const ShrinkageOptions& options);
 
 // target + alpha·(x − target). REQUIRES: equal sizes, finite alpha.
 Eigen::VectorXd FixedAlphaCombine(const Eigen::VectorXd& x,

@@ -14,6 +14,9 @@
 
 namespace shrinkrl {
 
+// Smallest block --js-blockwise shrinks on its own.
+constexpr int kMinShrinkageBlock = 16;
+
 // A batch flattened in (actor, env, step) order, with GAE done.
 struct Learner::Prepared {
   PpoBatch<float> batch;        // Normalized obs, advantages normalized.
@@ -60,6 +63,16 @@ Learner::Learner(const TrainConfig& config,
   Rng init = Rng(config.seed).Fork(0x1417);
   policy_.Init(init);
   value_.OrthogonalInit(init, std::sqrt(2.0), 1.0);
+  // One block per weight matrix, bias and the log-std; biases of the output
+  // layer and the log-std (act_dim entries) are too small on their own.
+  const Mlp<float>& net = policy_.mean_net();
+  for (int l = 0; l < net.num_layers(); ++l) {
+    blocks_.push_back(
+        {net.weight_offset(l), net.sizes()[l] * net.sizes()[l + 1]});
+    blocks_.push_back({net.bias_offset(l), net.sizes()[l + 1]});
+  }
+  blocks_.push_back({policy_.log_std_offset(), policy_.act_dim()});
+  blocks_ = MergeSmallBlocks(std::move(blocks_), kMinShrinkageBlock);
 }
 
 absl::StatusOr<std::unique_ptr<Learner>> Learner::Create(
@@ -218,6 +231,22 @@ void Learner::ShrinkInto(const PolicyGradientStats& stats,
   ShrinkageOptions options{.constant = config_.js_c,
                            .c_scale = config_.js_c_scale,
                            .num_subbatches = stats.num_subbatches};
+  if (config_.js_blockwise) {
+    const BlockwiseShrinkageResult r = BlockwiseJamesSteinShrink(
+        stats.gradient, target, stats.variance, blocks_, options);
+    *combined = r.combined;
+    acc(out->alpha, r.alpha);
+    acc(out->ell_over_p, r.ell_over_p);
+    acc(out->js_c, r.c);
+    acc(out->p_tilde, r.p_tilde);
+    acc(out->alpha0, r.alpha0);
+    acc(out->clamped_low_frac, r.clamped_low_fraction);
+    acc(out->clamped_high_frac, r.clamped_high_fraction);
+    acc(out->relative_change, r.relative_change);
+    acc(out->distance, r.distance);
+    ++*shrunk_steps;
+    return;
+  }
   const ShrinkageResult r =
       JamesSteinShrink(stats.gradient, target, stats.variance, options);
   *combined = r.combined;

@@ -23,6 +23,7 @@
 #include "common/normalizer.h"
 #include "common/policy_snapshot.h"
 #include "common/ppo.h"
+#include "common/shrinkage.h"
 #include "common/trajectory.h"
 #include "learner/config.h"
 #include "proto/checkpoint.pb.h"
@@ -99,6 +100,8 @@ class Learner {
   Rng rng_;  // Minibatch shuffling.
   int64_t version_ = 0;
   PpoWorkspace<float> workspace_;
+  // Parameter tensors of the policy, small ones merged (--js-blockwise).
+  std::vector<ShrinkageBlock> blocks_;
 };
 
 }  // namespace shrinkrl

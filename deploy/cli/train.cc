@@ -154,6 +154,8 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--js-c-scale", c.js_c_scale, "Multiplier of the JS constant")
       ->capture_default_str();
+  cmd->add_flag("--js-blockwise", c.js_blockwise,
+                "One James-Stein alpha per parameter tensor");
   cmd->add_option("--fixed-alpha", flags->fixed_alpha,
                   "Fixed combination t + A (g_c - t) instead of James-Stein");
   cmd->add_option("--sts-rho", c.sts_rho, "STS recency weight")

@@ -372,3 +372,57 @@ TEST(JamesSteinShrinkTest, WhitenedKeepsXWhenTargetIsThreeSigmaOff) {
 
 }  // namespace
 }  // namespace shrinkrl
+
+namespace shrinkrl {
+namespace {
+
+TEST(BlockwiseShrinkTest, OneBlockEqualsPlainJamesStein) {
+  Rng rng(21);
+  const int p = 40;
+  Eigen::VectorXd x(p), t(p), q(p);
+  for (int i = 0; i < p; ++i) {
+    q(i) = 0.5 + rng.Uniform();
+    x(i) = rng.Normal();
+    t(i) = x(i) + 0.3 * rng.Normal();
+  }
+  const ShrinkageResult plain = JamesSteinShrink(x, t, q, {});
+  const BlockwiseShrinkageResult blocks =
+      BlockwiseJamesSteinShrink(x, t, q, {{0, p}}, {});
+  EXPECT_EQ(blocks.combined, plain.combined);
+  EXPECT_DOUBLE_EQ(blocks.alpha, plain.alpha);
+  EXPECT_DOUBLE_EQ(blocks.ell_over_p, plain.ell / p);
+}
+
+// Block 0's target is exact up to noise (alpha small); block 1's target is
+// 10 standard deviations off (alpha 1): each block gets its own alpha.
+TEST(BlockwiseShrinkTest, EachBlockGetsItsOwnAlpha) {
+  Rng rng(22);
+  const int p = 200;
+  Eigen::VectorXd x(2 * p), t(2 * p), q = Eigen::VectorXd::Ones(2 * p);
+  for (int i = 0; i < 2 * p; ++i) {
+    const double mean = rng.Normal();
+    x(i) = mean + rng.Normal();
+    t(i) = i < p ? mean : mean + 10.0;
+  }
+  const BlockwiseShrinkageResult r =
+      BlockwiseJamesSteinShrink(x, t, q, {{0, p}, {p, p}}, {});
+  ASSERT_EQ(r.blocks.size(), 2u);
+  EXPECT_LT(r.blocks[0].alpha, 0.2);
+  EXPECT_GT(r.blocks[1].alpha, 0.98);
+  EXPECT_NEAR(r.alpha, 0.5 * (r.blocks[0].alpha + r.blocks[1].alpha), 1e-12);
+  EXPECT_EQ(r.combined.tail(p),
+            FixedAlphaCombine(x.tail(p), t.tail(p), r.blocks[1].alpha));
+}
+
+TEST(BlockwiseShrinkTest, SmallBlocksJoinTheirNeighbour) {
+  const std::vector<ShrinkageBlock> merged =
+      MergeSmallBlocks({{0, 3}, {3, 100}, {103, 50}, {153, 6}}, 16);
+  ASSERT_EQ(merged.size(), 2u);
+  EXPECT_EQ(merged[0].offset, 0);
+  EXPECT_EQ(merged[0].size, 103);  // The tiny first block joined the next.
+  EXPECT_EQ(merged[1].offset, 103);
+  EXPECT_EQ(merged[1].size, 56);  // The tiny last block joined the previous.
+}
+
+}  // namespace
+}  // namespace shrinkrl
