@@ -58,25 +58,10 @@ struct RunnerState {
   double wall_offset_s = 0.0;  // Wall time of earlier processes of the run.
 };
 
-std::string CheckpointPath(const std::string& dir, const char* kind,
-                           int64_t iteration) {
-  return absl::StrFormat("%s/checkpoints/%s-%06d.ckpt", dir, kind, iteration);
-}
-
 // The newest readable main checkpoint of the run, or NOT_FOUND.
 absl::StatusOr<proto::Checkpoint> LatestCheckpoint(const std::string& dir) {
-  std::vector<std::string> paths;
-  std::error_code ec;
-  for (const auto& entry :
-       std::filesystem::directory_iterator(dir + "/checkpoints", ec)) {
-    const std::string file = entry.path().filename().string();
-    if (file.starts_with("ckpt-") && file.ends_with(".ckpt")) {
-      paths.push_back(entry.path().string());
-    }
-  }
-  std::sort(paths.rbegin(), paths.rend());
   std::string errors;
-  for (const std::string& path : paths) {
+  for (const std::string& path : MainCheckpoints(dir)) {
     absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(path);
     if (c.ok()) return c;
     absl::StrAppend(&errors, "; ", c.status().message());
@@ -340,8 +325,6 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
     c.set_iteration(iteration);
     c.set_env_steps(run.env_steps);
     RETURN_IF_ERROR(WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
-    RETURN_IF_ERROR(WriteFileAtomically(dir + "/checkpoints/latest",
-                                        absl::StrCat(iteration)));
     std::error_code ec;
     std::filesystem::remove(CheckpointPath(dir, "ckpt", iteration - kKeep), ec);
     std::filesystem::remove(CheckpointPath(dir, "model", iteration - kKeep),

@@ -1,5 +1,6 @@
 #include "learner/run_dir.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <system_error>
 
@@ -59,6 +60,26 @@ absl::Status PrepareRunDirectory(const std::string& dir, bool resume) {
                                             dir, "': ", ec.message()));
   }
   return absl::OkStatus();
+}
+
+std::string CheckpointPath(const std::string& dir, const std::string& kind,
+                           int64_t iteration) {
+  return absl::StrFormat("%s/checkpoints/%s-%06d.ckpt", dir, kind, iteration);
+}
+
+std::vector<std::string> MainCheckpoints(const std::string& dir) {
+  std::vector<std::string> paths;
+  std::error_code ec;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(dir + "/checkpoints", ec)) {
+    const std::string file = entry.path().filename().string();
+    if (file.starts_with("ckpt-") && file.ends_with(".ckpt")) {
+      paths.push_back(entry.path().string());
+    }
+  }
+  // Zero-padded iterations sort as numbers.
+  std::sort(paths.rbegin(), paths.rend());
+  return paths;
 }
 
 std::string CsvNumber(double v) { return absl::StrFormat("%.10g", v); }

@@ -4,6 +4,7 @@
 #ifndef SHRINKRL_LEARNER_RUN_DIR_H_
 #define SHRINKRL_LEARNER_RUN_DIR_H_
 
+#include <cstdint>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -34,6 +35,14 @@ class CsvWriter {
 // Creates `dir` (and checkpoints/); FAILED_PRECONDITION naming it when it
 // already exists and `resume` is false, NOT_FOUND when resuming a missing one.
 absl::Status PrepareRunDirectory(const std::string& dir, bool resume);
+
+// Checkpoint files of a run: <dir>/checkpoints/<kind>-<iteration>.ckpt,
+// kind "ckpt" (the main file, which commits an iteration) or "model" (the
+// model server's state of the same iteration).
+std::string CheckpointPath(const std::string& dir, const std::string& kind,
+                           int64_t iteration);
+// The run's main checkpoint files, newest first.
+std::vector<std::string> MainCheckpoints(const std::string& dir);
 
 // Formats a double for a deterministic CSV column (%.10g; "" for unset).
 std::string CsvNumber(double v);

@@ -26,6 +26,7 @@
 #include "common/policy_snapshot.h"
 #include "common/status_macros.h"
 #include "deploy/cli/commands.h"
+#include "learner/run_dir.h"
 
 namespace shrinkrl::cli {
 namespace {
@@ -36,39 +37,6 @@ struct EvalOptions {
   uint64_t seed = 0;
   int steps_limit = 0;
 };
-
-// The newest learner checkpoint of the run directory `dir`, or "" when there
-// is none. Follows checkpoints/latest (the iteration number of the newest
-// ckpt-NNNNNN.ckpt), then falls back to checkpoints/latest.ckpt and to the
-// highest-numbered ckpt-*.ckpt, so that a run whose pointer was lost still
-// evaluates.
-std::string LatestInRunDir(const std::string& dir) {
-  namespace fs = std::filesystem;
-  const fs::path checkpoints = fs::path(dir) / "checkpoints";
-  std::error_code ec;
-  if (absl::StatusOr<std::string> latest =
-          ReadFile((checkpoints / "latest").string());
-      latest.ok()) {
-    int64_t iteration = 0;
-    if (absl::SimpleAtoi(absl::StripAsciiWhitespace(*latest), &iteration)) {
-      const fs::path file =
-          checkpoints / absl::StrFormat("ckpt-%06d.ckpt", iteration);
-      if (fs::is_regular_file(file, ec)) return file.string();
-    }
-  }
-  if (fs::is_regular_file(checkpoints / "latest.ckpt", ec)) {
-    return (checkpoints / "latest.ckpt").string();
-  }
-  std::vector<std::string> numbered;
-  for (const auto& entry : fs::directory_iterator(checkpoints, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.starts_with("ckpt-") && name.ends_with(".ckpt")) {
-      numbered.push_back(entry.path().string());
-    }
-  }
-  if (numbered.empty()) return "";
-  return *std::max_element(numbered.begin(), numbered.end());
-}
 
 // The checkpoint file `path` names: itself, or a run directory's newest.
 absl::StatusOr<std::string> ResolveCheckpoint(const std::string& path) {
@@ -81,15 +49,15 @@ absl::StatusOr<std::string> ResolveCheckpoint(const std::string& path) {
                      "' (expected a run directory or a checkpoint file)"));
   }
   if (!fs::is_directory(status)) return path;
-  std::string latest = LatestInRunDir(path);
-  if (latest.empty()) {
+  const std::vector<std::string> checkpoints = MainCheckpoints(path);
+  if (checkpoints.empty()) {
     return absl::NotFoundError(absl::StrCat(
         "'", path,
-        "' is a directory without checkpoints (looked for checkpoints/latest, "
-        "checkpoints/latest.ckpt and checkpoints/ckpt-*.ckpt; expected a run "
-        "directory written by `shrinkrl train`, or a checkpoint file)"));
+        "' is a directory without checkpoints (looked for "
+        "checkpoints/ckpt-*.ckpt; expected a run directory written by "
+        "`shrinkrl train`, or a checkpoint file)"));
   }
-  return latest;
+  return checkpoints.front();
 }
 
 // The policy snapshot stored in a learner checkpoint for `spec`'s sizes.
