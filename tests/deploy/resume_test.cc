@@ -22,24 +22,7 @@ namespace shrinkrl {
 namespace {
 
 using testing::ReadTextFile;
-
-// The CSV without columns named *_s / *_per_s.
-std::string WithoutWallClock(const std::string& csv) {
-  std::vector<std::string> lines = absl::StrSplit(csv, '\n', absl::SkipEmpty());
-  if (lines.empty()) return "";
-  const std::vector<std::string> header = absl::StrSplit(lines[0], ',');
-  std::string out;
-  for (const std::string& line : lines) {
-    const std::vector<std::string> fields = absl::StrSplit(line, ',');
-    for (size_t i = 0; i < fields.size() && i < header.size(); ++i) {
-      if (!header[i].ends_with("_s") && !header[i].ends_with("_per_s")) {
-        absl::StrAppend(&out, fields[i], ",");
-      }
-    }
-    out += "\n";
-  }
-  return out;
-}
+using testing::WithoutWallClock;
 
 int Rows(const std::string& path) {
   const std::vector<std::string> lines =

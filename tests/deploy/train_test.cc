@@ -17,24 +17,7 @@ namespace {
 using ::testing::HasSubstr;
 using testing::ReadTextFile;
 using testing::RunShrinkrl;
-
-// metrics.csv without its wall-clock columns (names ending in _s / _per_s).
-std::string DeterministicColumns(const std::string& csv) {
-  std::vector<std::string> lines = absl::StrSplit(csv, '\n', absl::SkipEmpty());
-  if (lines.empty()) return "";
-  const std::vector<std::string> header = absl::StrSplit(lines[0], ',');
-  std::string out;
-  for (const std::string& line : lines) {
-    const std::vector<std::string> fields = absl::StrSplit(line, ',');
-    for (size_t i = 0; i < fields.size() && i < header.size(); ++i) {
-      const std::string& h = header[i];
-      const bool wall = h.ends_with("_s") || h.ends_with("_per_s");
-      if (!wall) out += fields[i] + ",";
-    }
-    out += "\n";
-  }
-  return out;
-}
+using testing::WithoutWallClock;
 
 constexpr char kSmallRun[] =
     "train --in-process --env hopper --algo ppo-sts --steps 1200 "
@@ -63,9 +46,9 @@ TEST(TrainTest, SameSeedGivesIdenticalMetricsApartFromWallClock) {
   ASSERT_EQ(RunShrinkrl(kSmallRun, "", a).exit_code, 0);
   ASSERT_EQ(RunShrinkrl(kSmallRun, "", b).exit_code, 0);
   const std::string ma =
-      DeterministicColumns(ReadTextFile(a + "/runs/r/metrics.csv"));
+      WithoutWallClock(ReadTextFile(a + "/runs/r/metrics.csv"));
   EXPECT_FALSE(ma.empty());
-  EXPECT_EQ(ma, DeterministicColumns(ReadTextFile(b + "/runs/r/metrics.csv")));
+  EXPECT_EQ(ma, WithoutWallClock(ReadTextFile(b + "/runs/r/metrics.csv")));
 }
 
 TEST(TrainTest, ExistingRunDirectoryIsRefusedWithoutResume) {

@@ -6,8 +6,11 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "tests/support/test_paths.h"
 
 namespace shrinkrl::testing {
@@ -33,6 +36,24 @@ RunResult RunShrinkrl(const std::string& args, const std::string& input,
   result.out = ReadTextFile(io + "/out");
   result.err = ReadTextFile(io + "/err");
   return result;
+}
+
+std::string WithoutWallClock(const std::string& csv) {
+  const std::vector<std::string> lines =
+      absl::StrSplit(csv, '\n', absl::SkipEmpty());
+  if (lines.empty()) return "";
+  const std::vector<std::string> header = absl::StrSplit(lines[0], ',');
+  std::string out;
+  for (const std::string& line : lines) {
+    const std::vector<std::string> fields = absl::StrSplit(line, ',');
+    for (size_t i = 0; i < fields.size() && i < header.size(); ++i) {
+      if (!header[i].ends_with("_s") && !header[i].ends_with("_per_s")) {
+        absl::StrAppend(&out, fields[i], ",");
+      }
+    }
+    out += "\n";
+  }
+  return out;
 }
 
 int StartShrinkrl(const std::string& args, const std::string& workdir,

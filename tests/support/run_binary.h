@@ -25,6 +25,10 @@ int StartShrinkrl(const std::string& args, const std::string& workdir,
 // Waits for `pid`; its exit code, or -1 when a signal ended it.
 int WaitFor(int pid);
 
+// A CSV text without its wall-clock columns (header names ending in _s or
+// _per_s): what two runs with the same seed must agree on.
+std::string WithoutWallClock(const std::string& csv);
+
 // The whole file, or "" when it cannot be read.
 std::string ReadTextFile(const std::string& path);
 
