@@ -21,6 +21,7 @@
 #include "common/state_codec.h"
 #include "common/status_macros.h"
 #include "learner/learner.h"
+#include "learner/provenance.h"
 #include "learner/run_dir.h"
 #include "model_server/model_server.h"
 
@@ -120,6 +121,13 @@ absl::Status TruncateCsv(const std::string& path, int64_t last) {
 
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   RETURN_IF_ERROR(ValidateConfig(config));
+  if (config.mbs_strict) {
+    // In one process the first model exists only after iteration 0's
+    // training, so waiting for it would wait forever.
+    return absl::InvalidArgumentError(
+        "--mbs-strict needs the distributed runtime (a model server to wait "
+        "for); --in-process runs fall back to PPO until the first model");
+  }
   ASSIGN_OR_RETURN(std::shared_ptr<const LoadedTask> task,
                    LoadedTask::Load(config.env));
   TrainConfig resolved = config;
@@ -180,6 +188,8 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   }
   RETURN_IF_ERROR(
       WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
+  RETURN_IF_ERROR(
+      WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
   ASSIGN_OR_RETURN(auto metrics,
                    CsvWriter::Open(dir + "/metrics.csv", MetricsColumns()));
   ASSIGN_OR_RETURN(
@@ -194,6 +204,8 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   const int per_env =
       (per_actor + config.envs_per_actor - 1) / config.envs_per_actor;
   bool fallback_said = false;
+  double alpha0_sum = 0.0;
+  int alpha0_count = 0;
   const Clock::time_point start = Clock::now();
   for (; run.env_steps < config.steps; ++run.iteration) {
     const int64_t iteration = run.iteration;
@@ -252,6 +264,10 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
     }
     const double model_s = Seconds(t_model);
     run.env_steps += stats.batch_steps;
+    if (stats.alpha0) {
+      alpha0_sum += *stats.alpha0;
+      ++alpha0_count;
+    }
     const double wall = run.wall_offset_s + Seconds(start);
 
     RETURN_IF_ERROR(metrics->Append(
@@ -342,6 +358,13 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
           stats.fallback ? " (MBS fallback)" : "", eval_text.c_str());
       std::fflush(progress);
     }
+  }
+  if (progress != nullptr && alpha0_count > 0 &&
+      alpha0_sum / alpha0_count > 0.9) {
+    std::fprintf(progress,
+                 "warning: mean alpha0 %.3f > 0.9 this process: the shrinkage "
+                 "cannot act with this constant (see --js-c)\n",
+                 alpha0_sum / alpha0_count);
   }
   if (progress != nullptr && model_server != nullptr &&
       run.fallbacks > 0.05 * run.iteration) {

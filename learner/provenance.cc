@@ -1,0 +1,62 @@
+#include "learner/provenance.h"
+
+#include <mujoco/mujoco.h>
+
+#include <Eigen/Core>
+#include <fstream>
+#include <string>
+
+#include "absl/base/config.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "google/protobuf/stubs/common.h"
+#include "grpcpp/grpcpp.h"
+
+namespace shrinkrl {
+namespace {
+
+std::string CpuModel() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const size_t colon = line.find(':');
+      if (colon != std::string::npos) return line.substr(colon + 2);
+    }
+  }
+  return "unknown";
+}
+
+std::string Quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+std::string ProvenanceJson() {
+  std::string j = "{\n";
+  auto add = [&](const char* key, const std::string& value, bool last = false) {
+    absl::StrAppend(&j, "  ", Quote(key), ": ", Quote(value),
+                    last ? "\n" : ",\n");
+  };
+  add("git_commit_at_configure", SHRINKRL_GIT_COMMIT);
+  add("build_type", SHRINKRL_BUILD_TYPE);
+  add("cxx_flags", SHRINKRL_CXX_FLAGS);
+  add("compiler", __VERSION__);
+  add("cpu", CpuModel());
+  add("mujoco", mj_versionString());
+  add("eigen", absl::StrFormat("%d.%d.%d", EIGEN_WORLD_VERSION,
+                               EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION));
+  add("protobuf",
+      google::protobuf::internal::VersionString(GOOGLE_PROTOBUF_VERSION));
+  add("abseil", absl::StrCat(ABSL_LTS_RELEASE_VERSION));
+  add("grpc", grpc::Version(), /*last=*/true);
+  return j + "}\n";
+}
+
+}  // namespace shrinkrl

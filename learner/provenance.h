@@ -1,0 +1,18 @@
+// Provenance of a run: the source commit, build flags, compiler, CPU and
+// library versions, written to runs/<name>/provenance.json so every figure
+// can be traced to what produced it. Thread-safe (reads /proc only).
+#ifndef SHRINKRL_LEARNER_PROVENANCE_H_
+#define SHRINKRL_LEARNER_PROVENANCE_H_
+
+#include <string>
+
+namespace shrinkrl {
+
+// A JSON object with keys git_commit_at_configure (the source commit when
+// CMake last configured the build), build_type, cxx_flags, compiler, cpu,
+// mujoco, eigen, protobuf, abseil, grpc.
+std::string ProvenanceJson();
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_LEARNER_PROVENANCE_H_
