@@ -26,15 +26,15 @@ void Adam::Step(Eigen::Ref<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> params,
   const double b1 = options_.beta1, b2 = options_.beta2;
   const double correction1 = 1.0 - std::pow(b1, static_cast<double>(t_));
   const double correction2 = 1.0 - std::pow(b2, static_cast<double>(t_));
-  for (int i = 0; i < dim(); ++i) {
-    const double g = scale * grad(i);
-    m_(i) = b1 * m_(i) + (1.0 - b1) * g;
-    v_(i) = b2 * v_(i) + (1.0 - b2) * g * g;
-    const double m_hat = m_(i) / correction1;
-    const double v_hat = v_(i) / correction2;
-    params(i) -= static_cast<Scalar>(options_.learning_rate * m_hat /
-                                     (std::sqrt(v_hat) + options_.epsilon));
-  }
+  // Vectorized over the whole vector (the same arithmetic per element).
+  const Eigen::VectorXd g = scale * grad;
+  m_ = b1 * m_ + (1.0 - b1) * g;
+  v_ = b2 * v_ + (1.0 - b2) * g.cwiseAbs2();
+  const double lr = options_.learning_rate;
+  params -= (lr * (m_ / correction1).array() /
+             ((v_ / correction2).array().sqrt() + options_.epsilon))
+                .matrix()
+                .template cast<Scalar>();
 }
 
 template void Adam::Step<float>(Eigen::Ref<Eigen::VectorXf>,

@@ -1,7 +1,8 @@
 """PyTorch reference for tests/bench/numerics_bench.cc: the same MLP
-forward+backward (5 000 x 17 -> 64 -> 64 -> 6, tanh, float32) and the same
+forward+backward (5 000 x 17 -> 64 -> 64 -> 6, tanh, float32), the same
 PPO clipped-surrogate gradient with K sub-batch statistics (one forward, one
-backward per sub-batch via autograd), on one thread. Prints one line per case:
+backward per sub-batch via autograd), and the same dynamics-model training
+step (tests/bench/model_server_bench.cc), on one thread. Prints one line per case:
 `name ms_per_iteration`.
 
 Run with Debian's interpreter: /usr/bin/python3 tests/bench/numerics_torch.py
@@ -77,11 +78,30 @@ def bench_ppo(k):
     return timeit(step)
 
 
+def bench_dynamics_train_step():
+    # Hopper's dynamics model: (17 state inputs without root x + 3 actions)
+    # -> 512 -> 512 -> 18 deltas, ReLU, MSE, Adam 3e-4, batch 512.
+    net = torch.nn.Sequential(
+        torch.nn.Linear(20, 512), torch.nn.ReLU(),
+        torch.nn.Linear(512, 512), torch.nn.ReLU(),
+        torch.nn.Linear(512, 18))
+    opt = torch.optim.Adam(net.parameters(), lr=3e-4)
+    x = torch.randn(512, 20)
+    y = torch.randn(512, 18)
+
+    def step():
+        opt.zero_grad(set_to_none=False)
+        ((net(x) - y) ** 2).mean().backward()
+        opt.step()
+    return timeit(step)
+
+
 def main():
     print(f"torch {torch.__version__} threads {torch.get_num_threads()}")
     print(f"mlp_forward_backward {bench_mlp():.4f}")
     for k in (1, 16):
         print(f"ppo_gradient_k{k} {bench_ppo(k):.4f}")
+    print(f"dynamics_train_step {bench_dynamics_train_step():.4f}")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs the numerics benchmark and its PyTorch reference in the same run, on
+# Runs the numerics benchmarks (learner and dynamics model) and their PyTorch
+# reference in the same run, on
 # one core each, and prints ms/iteration side by side with the ratio
 # (PyTorch time / shrinkrl time: > 1 means shrinkrl is faster).
 #
@@ -9,7 +10,9 @@ build=${1:-build}
 bench="$build/tests/bench_numerics_bench"
 [ -x "$bench" ] || { echo "missing $bench: build first" >&2; exit 1; }
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores"
-ours=$(taskset -c 0 "$bench" --benchmark_format=csv --benchmark_min_time=2 2>/dev/null)
+ours=$(taskset -c 0 "$bench" --benchmark_format=csv --benchmark_min_time=2 2>/dev/null
+  taskset -c 0 "$build/tests/bench_model_server_bench" --benchmark_filter=BM_DynamicsTrainStep \
+    --benchmark_format=csv --benchmark_min_time=2 2>/dev/null | tail -n +2)
 # The CSV columns: name,iterations,real_time,cpu_time,time_unit,...
 ms() { echo "$ours" | awk -F, -v n="\"$1\"" '$1 == n {print $3}'; }
 # OpenBLAS variables set on some machines slow current PyTorch; unset here only.
@@ -26,3 +29,4 @@ row() {
 row BM_MlpForwardBackward mlp_forward_backward
 row BM_PpoGradientWithSubBatchStats/1 ppo_gradient_k1
 row BM_PpoGradientWithSubBatchStats/16 ppo_gradient_k16
+row BM_DynamicsTrainStep dynamics_train_step
