@@ -3,12 +3,13 @@
 // assets/ant.xml. Model state = [qpos[2:] (13) | qvel (14) | torso x, y]:
 // the forward reward needs the absolute torso position, which the
 // observation omits; both are translations.
-#include <cmath>
+#include <algorithm>
 #include <memory>
 #include <span>
 
 #include "common/check.h"
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 #include "common/random.h"
 
@@ -56,10 +57,8 @@ class AntTask final : public Task {
     const double a = kResetNoise * noise_scale;
     // As Gym: the noise goes on the quaternion too (MuJoCo normalises it
     // where it is used).
-    for (int i = 0; i < kNq; ++i) {
-      data->qpos[i] = model->qpos0[i] + rng.Uniform(-a, a);
-    }
-    for (int i = 0; i < kNv; ++i) data->qvel[i] = a * rng.Normal();
+    internal::SetQposUniformNoise(model, data, kNq, a, rng);
+    internal::SetQvelNormalNoise(data, kNv, a, rng);
     mj_forward(model, data);
   }
 
@@ -67,12 +66,12 @@ class AntTask final : public Task {
                         std::span<double> state) const override {
     SHRINKRL_CHECK(state.size() == static_cast<size_t>(kObsDim + kExtraDim),
                    "ant: wrong model-state size");
-    for (int i = 2; i < kNq; ++i) state[i - 2] = data->qpos[i];
-    for (int i = 0; i < kNv; ++i) state[kNq - 2 + i] = data->qvel[i];
+    std::copy_n(data->qpos + 2, kNq - 2, state.begin());
+    std::copy_n(data->qvel, kNv, state.begin() + (kNq - 2));
     // Gym's forward velocity differences get_body_com("torso") = xpos, as
     // mj_step leaves it (from the last forward pass inside the step).
-    const int torso = mj_name2id(model, mjOBJ_BODY, "torso");
-    SHRINKRL_CHECK(torso >= 0, "ant: model has no body torso");
+    const int torso = internal::RequireObjectId(model, mjOBJ_BODY, "torso",
+                                                "ant: model has no body torso");
     state[kTorsoX] = data->xpos[3 * torso + 0];
     state[kTorsoY] = data->xpos[3 * torso + 1];
   }
@@ -81,17 +80,14 @@ class AntTask final : public Task {
   // on every step, the terminating one included (as Gym).
   double Reward(std::span<const double> s, std::span<const double> a,
                 std::span<const double> s_next, double dt) const override {
-    const double x_vel = (s_next[kTorsoX] - s[kTorsoX]) / dt;
-    double ctrl = 0.0;
-    for (double v : a) ctrl += v * v;
+    const double x_vel = internal::StepVelocity(s, s_next, kTorsoX, dt);
+    const double ctrl = internal::SquaredNorm(a);
     return x_vel + kHealthyReward - kCtrlCostWeight * ctrl;
   }
 
   // Unhealthy: any non-finite entry, or torso z outside [0.2, 1.0].
   bool Terminated(std::span<const double> s_next) const override {
-    for (double v : s_next) {
-      if (!std::isfinite(v)) return true;
-    }
+    if (internal::AnyNonFinite(s_next)) return true;
     const double z = s_next[0];
     return !(kMinZ <= z && z <= kMaxZ);
   }

@@ -9,6 +9,7 @@
 #include <span>
 
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 
 namespace shrinkrl {
@@ -22,6 +23,7 @@ constexpr int kQvel = 12;
 constexpr double kCtrlCostWeight = 1e-3;
 constexpr double kHealthyReward = 1.0;
 constexpr double kResetNoise = 5e-3;
+constexpr double kVelClip = 10.0;
 
 class HopperTask : public Task {
  public:
@@ -45,28 +47,23 @@ class HopperTask : public Task {
   void Reset(const mjModel* model, mjData* data, double noise_scale,
              Rng& rng) const override {
     const double h = kResetNoise * noise_scale;
-    for (int i = 0; i < model->nq; ++i) {
-      data->qpos[i] = model->qpos0[i] + rng.Uniform(-h, h);
-    }
-    for (int i = 0; i < model->nv; ++i) data->qvel[i] = rng.Uniform(-h, h);
+    internal::SetQposUniformNoise(model, data, model->nq, h, rng);
+    internal::SetQvelUniformNoise(data, model->nv, h, rng);
     mj_forward(model, data);
   }
 
   void EncodeModelState(const mjModel* model, const mjData* data,
                         std::span<double> s) const override {
-    for (int i = 1; i < kNq; ++i) s[i - 1] = data->qpos[i];
-    for (int i = 0; i < kNv; ++i) {
-      s[kNq - 1 + i] = std::clamp(data->qvel[i], -10.0, 10.0);
-      s[kQvel + i] = data->qvel[i];
-    }
+    std::copy_n(data->qpos + 1, kNq - 1, s.begin());
+    internal::CopyClipped(data->qvel, kVelClip, s.subspan(kNq - 1, kNv));
     s[kRootX] = data->qpos[0];
+    std::copy_n(data->qvel, kNv, s.begin() + kQvel);
   }
 
   double Reward(std::span<const double> s, std::span<const double> a,
                 std::span<const double> s_next, double dt) const override {
-    const double x_velocity = (s_next[kRootX] - s[kRootX]) / dt;
-    double ctrl = 0.0;
-    for (double ai : a) ctrl += ai * ai;
+    const double x_velocity = internal::StepVelocity(s, s_next, kRootX, dt);
+    const double ctrl = internal::SquaredNorm(a);
     // Gym v3 pays the healthy reward on the terminating step too
     // (terminate_when_unhealthy).
     return x_velocity + kHealthyReward - kCtrlCostWeight * ctrl;

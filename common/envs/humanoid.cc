@@ -16,6 +16,7 @@
 
 #include "common/check.h"
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 #include "common/random.h"
 
@@ -117,10 +118,8 @@ class HumanoidTask final : public Task {
                    "humanoid: model does not match the task");
     mj_resetData(model, data);
     const double a = kResetNoise * noise_scale;
-    for (int i = 0; i < kNq; ++i) {
-      data->qpos[i] = model->qpos0[i] + rng.Uniform(-a, a);
-    }
-    for (int i = 0; i < kNv; ++i) data->qvel[i] = rng.Uniform(-a, a);
+    internal::SetQposUniformNoise(model, data, kNq, a, rng);
+    internal::SetQvelUniformNoise(data, kNv, a, rng);
     mj_forward(model, data);
   }
 
@@ -128,8 +127,8 @@ class HumanoidTask final : public Task {
                         std::span<double> state) const override {
     SHRINKRL_CHECK(state.size() == static_cast<size_t>(kObsDim + kExtraDim),
                    "humanoid: wrong model-state size");
-    for (int i = 2; i < kNq; ++i) state[i - 2] = data->qpos[i];
-    for (int i = 0; i < kNv; ++i) state[kNq - 2 + i] = data->qvel[i];
+    std::copy_n(data->qpos + 2, kNq - 2, state.begin());
+    std::copy_n(data->qvel, kNv, state.begin() + (kNq - 2));
     std::copy_n(data->cinert, 10 * kNbody, state.begin() + kCinert);
     std::copy_n(data->cvel, 6 * kNbody, state.begin() + kCvel);
     std::copy_n(data->qfrc_actuator, kNv, state.begin() + kQfrcAct);
@@ -151,9 +150,8 @@ class HumanoidTask final : public Task {
   // control cost reads data.ctrl, which is the clipped action.
   double Reward(std::span<const double> s, std::span<const double> a,
                 std::span<const double> s_next, double dt) const override {
-    const double x_vel = (s_next[kComX] - s[kComX]) / dt;
-    double ctrl = 0.0;
-    for (double v : a) ctrl += v * v;
+    const double x_vel = internal::StepVelocity(s, s_next, kComX, dt);
+    const double ctrl = internal::SquaredNorm(a);
     double contact = 0.0;
     for (int i = kCfrcExt; i < kObsDim; ++i) contact += s_next[i] * s_next[i];
     const double contact_cost =

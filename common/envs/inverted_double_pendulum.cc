@@ -3,13 +3,13 @@
 // Model state = [obs (11) | tip x, tip z, qvel[1], qvel[2]]: the reward and
 // termination need the tip site's world position and the unclipped hinge
 // velocities, which the (clipped) observation lacks.
-#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <span>
 
 #include "common/check.h"
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 #include "common/random.h"
 
@@ -56,10 +56,8 @@ class InvertedDoublePendulumTask final : public Task {
                    "inverted_double_pendulum: model does not match the task");
     mj_resetData(model, data);
     const double a = kResetNoise * noise_scale;
-    for (int i = 0; i < kNq; ++i) {
-      data->qpos[i] = model->qpos0[i] + rng.Uniform(-a, a);
-    }
-    for (int i = 0; i < kNv; ++i) data->qvel[i] = a * rng.Normal();
+    internal::SetQposUniformNoise(model, data, kNq, a, rng);
+    internal::SetQvelNormalNoise(data, kNv, a, rng);
     mj_forward(model, data);
   }
 
@@ -73,10 +71,8 @@ class InvertedDoublePendulumTask final : public Task {
     state[2] = std::sin(qpos[2]);
     state[3] = std::cos(qpos[1]);
     state[4] = std::cos(qpos[2]);
-    for (int i = 0; i < kNv; ++i) {
-      state[5 + i] = std::clamp(data->qvel[i], -kClip, kClip);
-      state[8 + i] = std::clamp(data->qfrc_constraint[i], -kClip, kClip);
-    }
+    internal::CopyClipped(data->qvel, kClip, state.subspan(5, kNv));
+    internal::CopyClipped(data->qfrc_constraint, kClip, state.subspan(8, kNv));
     // Gym reads site_xpos as mj_step leaves it (from the last forward pass
     // inside the step), so do we.
     const int tip = TipSite(model);
@@ -105,9 +101,9 @@ class InvertedDoublePendulumTask final : public Task {
 
  private:
   static int TipSite(const mjModel* model) {
-    const int id = mj_name2id(model, mjOBJ_SITE, "tip");
-    SHRINKRL_CHECK(id >= 0, "inverted_double_pendulum: model has no site tip");
-    return id;
+    return internal::RequireObjectId(
+        model, mjOBJ_SITE, "tip",
+        "inverted_double_pendulum: model has no site tip");
   }
 
   TaskSpec spec_;

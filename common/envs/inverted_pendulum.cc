@@ -2,12 +2,14 @@
 // pole upright on a cart. Model file assets/inverted_pendulum.xml.
 // Model state = observation = [qpos (2) | qvel (2)]; no extras, because the
 // reward is a constant and termination reads only the pole angle.
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <span>
 
 #include "common/check.h"
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 #include "common/random.h"
 
@@ -45,10 +47,8 @@ class InvertedPendulumTask final : public Task {
                    "inverted_pendulum: model does not match the task");
     mj_resetData(model, data);
     const double a = kResetNoise * noise_scale;
-    for (int i = 0; i < kNq; ++i) {
-      data->qpos[i] = model->qpos0[i] + rng.Uniform(-a, a);
-    }
-    for (int i = 0; i < kNv; ++i) data->qvel[i] = rng.Uniform(-a, a);
+    internal::SetQposUniformNoise(model, data, kNq, a, rng);
+    internal::SetQvelUniformNoise(data, kNv, a, rng);
     mj_forward(model, data);
   }
 
@@ -56,8 +56,8 @@ class InvertedPendulumTask final : public Task {
                         std::span<double> state) const override {
     SHRINKRL_CHECK(state.size() == static_cast<size_t>(kNq + kNv),
                    "inverted_pendulum: wrong model-state size");
-    for (int i = 0; i < kNq; ++i) state[i] = data->qpos[i];
-    for (int i = 0; i < kNv; ++i) state[kNq + i] = data->qvel[i];
+    std::copy_n(data->qpos, kNq, state.begin());
+    std::copy_n(data->qvel, kNv, state.begin() + kNq);
   }
 
   // +1 for every step, the terminating one included (as Gym).
@@ -68,9 +68,7 @@ class InvertedPendulumTask final : public Task {
   }
 
   bool Terminated(std::span<const double> s_next) const override {
-    for (double v : s_next) {
-      if (!std::isfinite(v)) return true;
-    }
+    if (internal::AnyNonFinite(s_next)) return true;
     return !(std::abs(s_next[1]) <= kMaxAngle);
   }
 

@@ -9,6 +9,7 @@
 
 #include "common/check.h"
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 #include "common/random.h"
 
@@ -66,7 +67,7 @@ class PusherTask final : public Task {
     data->qpos[9] = 0.0;  // The goal stays at its body position.
     data->qpos[10] = 0.0;
     const double va = kQvelNoise * noise_scale;
-    for (int i = 0; i < kNv; ++i) data->qvel[i] = rng.Uniform(-va, va);
+    internal::SetQvelUniformNoise(data, kNv, va, rng);
     for (int i = kArm; i < kNv; ++i) data->qvel[i] = 0.0;
     mj_forward(model, data);
   }
@@ -99,8 +100,7 @@ class PusherTask final : public Task {
       near += dn * dn;
       dist += dd * dd;
     }
-    double ctrl = 0.0;
-    for (double v : a) ctrl += v * v;
+    const double ctrl = internal::SquaredNorm(a);
     return -std::sqrt(dist) - 0.1 * ctrl - 0.5 * std::sqrt(near);
   }
 
@@ -111,8 +111,8 @@ class PusherTask final : public Task {
  private:
   static void CopyBodyPos(const mjModel* model, const mjData* data,
                           const char* name, std::span<double> out) {
-    const int id = mj_name2id(model, mjOBJ_BODY, name);
-    SHRINKRL_CHECK(id >= 0, "pusher: model lacks a body the task reads");
+    const int id = internal::RequireObjectId(
+        model, mjOBJ_BODY, name, "pusher: model lacks a body the task reads");
     for (int k = 0; k < 3; ++k) out[k] = data->xpos[3 * id + k];
   }
 

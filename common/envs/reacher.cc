@@ -9,6 +9,7 @@
 
 #include "common/check.h"
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 #include "common/random.h"
 
@@ -53,9 +54,7 @@ class ReacherTask final : public Task {
     mj_resetData(model, data);
     const double qa = kQposNoise * noise_scale;
     const double va = kQvelNoise * noise_scale;
-    for (int i = 0; i < kNq; ++i) {
-      data->qpos[i] = model->qpos0[i] + rng.Uniform(-qa, qa);
-    }
+    internal::SetQposUniformNoise(model, data, kNq, qa, rng);
     double gx = 0.0;
     double gy = 0.0;
     do {
@@ -66,7 +65,7 @@ class ReacherTask final : public Task {
     // coordinates are the target's world x, y.
     data->qpos[2] = gx;
     data->qpos[3] = gy;
-    for (int i = 0; i < kNv; ++i) data->qvel[i] = rng.Uniform(-va, va);
+    internal::SetQvelUniformNoise(data, kNv, va, rng);
     data->qvel[2] = 0.0;
     data->qvel[3] = 0.0;
     mj_forward(model, data);
@@ -100,9 +99,7 @@ class ReacherTask final : public Task {
     const double dist =
         std::sqrt(s[kDelta] * s[kDelta] + s[kDelta + 1] * s[kDelta + 1] +
                   s[kDelta + 2] * s[kDelta + 2]);
-    double ctrl = 0.0;
-    for (double v : a) ctrl += v * v;
-    return -dist - ctrl;
+    return -dist - internal::SquaredNorm(a);
   }
 
   bool Terminated(std::span<const double> /*s_next*/) const override {
@@ -111,9 +108,8 @@ class ReacherTask final : public Task {
 
  private:
   static int BodyId(const mjModel* model, const char* name) {
-    const int id = mj_name2id(model, mjOBJ_BODY, name);
-    SHRINKRL_CHECK(id >= 0, "reacher: model lacks a body the task reads");
-    return id;
+    return internal::RequireObjectId(
+        model, mjOBJ_BODY, name, "reacher: model lacks a body the task reads");
   }
 
   TaskSpec spec_;

@@ -3,10 +3,12 @@
 //   s[3:8]  qvel       (unclipped)
 //   s[8]    qpos[0]    (x of the front tip; a translation coordinate)
 // Never terminates; episodes end at the 1000-step limit.
+#include <algorithm>
 #include <memory>
 #include <span>
 
 #include "common/envs/task.h"
+#include "common/envs/task_util.h"
 #include "common/envs/tasks.h"
 
 namespace shrinkrl {
@@ -41,25 +43,22 @@ class SwimmerTask : public Task {
   void Reset(const mjModel* model, mjData* data, double noise_scale,
              Rng& rng) const override {
     const double h = kResetNoise * noise_scale;
-    for (int i = 0; i < model->nq; ++i) {
-      data->qpos[i] = model->qpos0[i] + rng.Uniform(-h, h);
-    }
-    for (int i = 0; i < model->nv; ++i) data->qvel[i] = rng.Uniform(-h, h);
+    internal::SetQposUniformNoise(model, data, model->nq, h, rng);
+    internal::SetQvelUniformNoise(data, model->nv, h, rng);
     mj_forward(model, data);
   }
 
   void EncodeModelState(const mjModel* model, const mjData* data,
                         std::span<double> s) const override {
-    for (int i = 2; i < kNq; ++i) s[i - 2] = data->qpos[i];
-    for (int i = 0; i < kNv; ++i) s[kNq - 2 + i] = data->qvel[i];
+    std::copy_n(data->qpos + 2, kNq - 2, s.begin());
+    std::copy_n(data->qvel, kNv, s.begin() + (kNq - 2));
     s[kRootX] = data->qpos[0];
   }
 
   double Reward(std::span<const double> s, std::span<const double> a,
                 std::span<const double> s_next, double dt) const override {
-    const double x_velocity = (s_next[kRootX] - s[kRootX]) / dt;
-    double ctrl = 0.0;
-    for (double ai : a) ctrl += ai * ai;
+    const double x_velocity = internal::StepVelocity(s, s_next, kRootX, dt);
+    const double ctrl = internal::SquaredNorm(a);
     return x_velocity - kCtrlCostWeight * ctrl;
   }
 

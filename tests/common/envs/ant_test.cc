@@ -4,7 +4,6 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -14,6 +13,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -23,17 +23,7 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 29;
 
-std::shared_ptr<const LoadedTask> LoadAnt() {
-  auto loaded = LoadedTask::Load("ant");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
-std::array<double, 8> Action(int t) {
-  std::array<double, 8> a;
-  for (int j = 0; j < 8; ++j) a[j] = 1.3 * std::sin(0.3 * t * (j + 1) + j);
-  return a;
-}
+std::vector<double> Action(int t) { return testing::SineAction(t, 8, 1.3); }
 
 bool SimHealthy(const mjModel* m, const mjData* d) {
   for (int i = 0; i < m->nq; ++i) {
@@ -46,7 +36,7 @@ bool SimHealthy(const mjModel* m, const mjData* d) {
 }
 
 TEST(AntTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadAnt();
+  auto task = testing::LoadTaskOrFail("ant");
   ASSERT_NE(task, nullptr);
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.obs_dim, 27);
@@ -72,22 +62,17 @@ TEST(AntTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(AntTest, StepsWithoutMujocoWarningsOrErrors) {
-  auto task = LoadAnt();
+  auto task = testing::LoadTaskOrFail("ant");
   ASSERT_NE(task, nullptr);
-  Env env(task, 7, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
-  for (int t = 0; t < 400; ++t) {
-    StepResult r = env.Step(Action(t), s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    if (r.terminated || r.truncated) env.Reset(s);
-  }
+  const std::vector<testing::RecordedStep> steps =
+      testing::RecordSteps(task, 7, 1.0, 400, Action);
+  EXPECT_EQ(steps.size(), 400u);
 }
 
 // x_vel (torso xpos before/after, as Gym's get_body_com) + 1 - 0.5|clip a|^2
 // and the healthy test, recomputed from mjData.
 TEST(AntTest, RewardAndTerminationMatchSimulatorState) {
-  auto task = LoadAnt();
+  auto task = testing::LoadTaskOrFail("ant");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   const int torso = mj_name2id(m, mjOBJ_BODY, "torso");
@@ -97,9 +82,8 @@ TEST(AntTest, RewardAndTerminationMatchSimulatorState) {
   for (int t = 0; t < 200; ++t) {
     const double x_before = env.data()->xpos[3 * torso];
     const auto a = Action(t);
-    double ctrl = 0.0;
-    for (double v : a)
-      ctrl += std::clamp(v, -1.0, 1.0) * std::clamp(v, -1.0, 1.0);
+    const double ctrl =
+        testing::SumOfSquares(testing::ClipToActionRange(task->spec(), a));
     StepResult r = env.Step(a, s);
     ASSERT_TRUE(r.status.ok()) << r.status;
     const mjData* d = env.data();
@@ -114,7 +98,7 @@ TEST(AntTest, RewardAndTerminationMatchSimulatorState) {
 
 // The torso too low (fallen) or too high (jumped) is unhealthy.
 TEST(AntTest, TerminatesWhenTorsoLeavesHealthyZRange) {
-  auto task = LoadAnt();
+  auto task = testing::LoadTaskOrFail("ant");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   mjData* d = mj_makeData(m);
@@ -139,22 +123,19 @@ TEST(AntTest, TerminatesWhenTorsoLeavesHealthyZRange) {
 }
 
 TEST(AntTest, RestingAntIsTruncatedAtStep1000) {
-  auto task = LoadAnt();
+  auto task = testing::LoadTaskOrFail("ant");
   ASSERT_NE(task, nullptr);
-  Env env(task, 11, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
-  const std::array<double, 8> zero{};
+  const std::vector<testing::RecordedStep> steps = testing::RecordSteps(
+      task, 11, 1.0, 1000, [](int) { return std::vector<double>(8, 0.0); });
+  ASSERT_EQ(steps.size(), 1000u);
   for (int t = 1; t <= 1000; ++t) {
-    StepResult r = env.Step(zero, s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    ASSERT_FALSE(r.terminated) << "step " << t;
-    ASSERT_EQ(r.truncated, t == 1000) << "step " << t;
+    ASSERT_FALSE(steps[t - 1].result.terminated) << "step " << t;
+    ASSERT_EQ(steps[t - 1].result.truncated, t == 1000) << "step " << t;
   }
 }
 
 TEST(AntTest, ResetNoiseFollowsGymDistribution) {
-  auto task = LoadAnt();
+  auto task = testing::LoadTaskOrFail("ant");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   Env env(task, 5, 1.0);
@@ -180,33 +161,13 @@ TEST(AntTest, ResetNoiseFollowsGymDistribution) {
   }
   EXPECT_GT(max_q, 0.099);
   EXPECT_NEAR(sum_v2 / (m->nv * n), 0.01, 0.001);  // 0.1 N(0, 1).
-  Env quiet(task, 5, 0.0);
-  quiet.Reset(s);
-  for (int i = 0; i < m->nq; ++i) EXPECT_EQ(quiet.data()->qpos[i], m->qpos0[i]);
-  for (int i = 0; i < m->nv; ++i) EXPECT_EQ(quiet.data()->qvel[i], 0.0);
+  testing::ExpectZeroNoiseResetIsExact(task);
 }
 
 TEST(AntTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadAnt();
+  auto task = testing::LoadTaskOrFail("ant");
   ASSERT_NE(task, nullptr);
-  Env a(task, 42, 1.0);
-  Env b(task, 42, 1.0);
-  std::vector<double> sa(kStateDim);
-  std::vector<double> sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  ASSERT_EQ(sa, sb);
-  for (int t = 0; t < 100; ++t) {
-    StepResult ra = a.Step(Action(t), sa);
-    StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    ASSERT_EQ(ra.terminated, rb.terminated);
-    if (ra.terminated) {
-      a.Reset(sa);
-      b.Reset(sb);
-    }
-  }
+  testing::ExpectBitIdenticalTrajectories(task, 42, 100, Action);
 }
 
 }  // namespace

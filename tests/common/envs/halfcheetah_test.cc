@@ -12,6 +12,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -20,20 +21,10 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 18;
 
-std::shared_ptr<const LoadedTask> LoadCheetah() {
-  auto loaded = LoadedTask::Load("halfcheetah");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
-std::vector<double> Action(int t) {
-  std::vector<double> a(6);
-  for (int j = 0; j < 6; ++j) a[j] = 1.2 * std::sin(0.3 * t * (j + 1) + j);
-  return a;
-}
+std::vector<double> Action(int t) { return testing::SineAction(t, 6, 1.2); }
 
 TEST(HalfCheetahTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadCheetah();
+  auto task = testing::LoadTaskOrFail("halfcheetah");
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.gym_id, "HalfCheetah-v3");
   EXPECT_EQ(spec.obs_dim, 17);
@@ -56,7 +47,7 @@ TEST(HalfCheetahTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(HalfCheetahTest, ModelStateIsQposUnclippedQvelAndRootX) {
-  Env env(LoadCheetah(), 5, 1.0);
+  Env env(testing::LoadTaskOrFail("halfcheetah"), 5, 1.0);
   std::vector<double> s(kStateDim);
   env.Reset(s);
   bool beyond_ten = false;
@@ -74,7 +65,7 @@ TEST(HalfCheetahTest, ModelStateIsQposUnclippedQvelAndRootX) {
 }
 
 TEST(HalfCheetahTest, RewardMatchesTheSimulatorAndNeverTerminates) {
-  auto task = LoadCheetah();
+  auto task = testing::LoadTaskOrFail("halfcheetah");
   const Task& cheetah = task->task();
   Env env(task, 11, 1.0);
   std::vector<double> s(kStateDim), s_next(kStateDim);
@@ -84,12 +75,9 @@ TEST(HalfCheetahTest, RewardMatchesTheSimulatorAndNeverTerminates) {
     const double x_before = env.data()->qpos[0];
     const StepResult r = env.Step(a, s_next);
     ASSERT_TRUE(r.status.ok()) << r.status;
-    std::vector<double> clipped(6);
-    double ctrl = 0;
-    for (int j = 0; j < 6; ++j) {
-      clipped[j] = std::clamp(a[j], -1.0, 1.0);
-      ctrl += clipped[j] * clipped[j];
-    }
+    const std::vector<double> clipped =
+        testing::ClipToActionRange(task->spec(), a);
+    const double ctrl = testing::SumOfSquares(clipped);
     const double expected =
         (env.data()->qpos[0] - x_before) / 0.05 - 0.1 * ctrl;
     ASSERT_NEAR(r.reward, expected, 1e-9) << "step " << t;
@@ -102,7 +90,7 @@ TEST(HalfCheetahTest, RewardMatchesTheSimulatorAndNeverTerminates) {
 }
 
 TEST(HalfCheetahTest, ResetNoiseIsUniformOnQposAndNormalOnQvel) {
-  auto task = LoadCheetah();
+  auto task = testing::LoadTaskOrFail("halfcheetah");
   const mjModel* m = task->model();
   double largest = 0.0, sum = 0.0, sum_sq = 0.0;
   int n = 0;
@@ -130,17 +118,8 @@ TEST(HalfCheetahTest, ResetNoiseIsUniformOnQposAndNormalOnQvel) {
 }
 
 TEST(HalfCheetahTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadCheetah();
-  Env a(task, 9, 1.0), b(task, 9, 1.0);
-  std::vector<double> sa(kStateDim), sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  for (int t = 0; t < 300; ++t) {
-    const StepResult ra = a.Step(Action(t), sa);
-    const StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-  }
+  testing::ExpectBitIdenticalTrajectories(
+      testing::LoadTaskOrFail("halfcheetah"), 9, 300, Action);
 }
 
 }  // namespace

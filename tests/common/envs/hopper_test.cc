@@ -13,6 +13,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -21,17 +22,7 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 18;
 
-std::shared_ptr<const LoadedTask> LoadHopper() {
-  auto loaded = LoadedTask::Load("hopper");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
-std::vector<double> Action(int t) {
-  std::vector<double> a(3);
-  for (int j = 0; j < 3; ++j) a[j] = 1.2 * std::sin(0.3 * t * (j + 1) + j);
-  return a;
-}
+std::vector<double> Action(int t) { return testing::SineAction(t, 3, 1.2); }
 
 // Gym v3's is_healthy, from the simulator state.
 bool SimHealthy(const mjData* d) {
@@ -45,7 +36,7 @@ bool SimHealthy(const mjData* d) {
 }
 
 TEST(HopperTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadHopper();
+  auto task = testing::LoadTaskOrFail("hopper");
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.gym_id, "Hopper-v3");
   EXPECT_EQ(spec.obs_dim, 11);
@@ -76,7 +67,7 @@ void ExpectStateMatchesData(const std::vector<double>& s, const mjData* d) {
 }
 
 TEST(HopperTest, ModelStateIsQposClippedQvelRootXAndRawQvel) {
-  auto task = LoadHopper();
+  auto task = testing::LoadTaskOrFail("hopper");
   Env env(task, 5, 1.0);
   std::vector<double> s(kStateDim);
   env.Reset(s);
@@ -89,7 +80,7 @@ TEST(HopperTest, ModelStateIsQposClippedQvelRootXAndRawQvel) {
 
 TEST(HopperTest, ObservationClipsVelocitiesAtTen) {
   // Reset noise of +-20 puts velocities beyond the clip.
-  Env env(LoadHopper(), 5, 4000.0);
+  Env env(testing::LoadTaskOrFail("hopper"), 5, 4000.0);
   std::vector<double> s(kStateDim);
   env.Reset(s);
   ExpectStateMatchesData(s, env.data());
@@ -101,7 +92,7 @@ TEST(HopperTest, ObservationClipsVelocitiesAtTen) {
 // r(s, a, s') and done(s') on the encoded model states agree with Gym's
 // formulas evaluated on mjData, over several episodes with terminations.
 TEST(HopperTest, RewardAndTerminationMatchTheSimulator) {
-  auto task = LoadHopper();
+  auto task = testing::LoadTaskOrFail("hopper");
   const Task& hopper = task->task();
   Env env(task, 11, 1.0);
   std::vector<double> s(kStateDim), s_next(kStateDim);
@@ -113,12 +104,11 @@ TEST(HopperTest, RewardAndTerminationMatchTheSimulator) {
     const StepResult r = env.Step(a, s_next);
     ASSERT_TRUE(r.status.ok()) << r.status;
     const mjData* d = env.data();
-    double ctrl = 0;
-    for (double ai : a) ctrl += std::pow(std::clamp(ai, -1.0, 1.0), 2);
+    const std::vector<double> clipped =
+        testing::ClipToActionRange(task->spec(), a);
+    const double ctrl = testing::SumOfSquares(clipped);
     const double expected = (d->qpos[0] - x_before) / 0.008 + 1.0 - 1e-3 * ctrl;
     ASSERT_NEAR(r.reward, expected, 1e-9) << "step " << t;
-    std::vector<double> clipped(3);
-    for (int j = 0; j < 3; ++j) clipped[j] = std::clamp(a[j], -1.0, 1.0);
     ASSERT_NEAR(hopper.Reward(s, clipped, s_next, task->dt()), expected, 1e-9);
     ASSERT_EQ(r.terminated, !SimHealthy(d)) << "step " << t;
     ASSERT_EQ(hopper.Terminated(s_next), !SimHealthy(d));
@@ -155,7 +145,7 @@ TEST(HopperTest, DoneFiresOnEachUnhealthyCondition) {
 }
 
 TEST(HopperTest, TruncatesAt1000StepsWhenHeldUpright) {
-  auto task = LoadHopper();
+  auto task = testing::LoadTaskOrFail("hopper");
   Env env(task, 0, 0.0);
   std::vector<double> s(kStateDim);
   env.Reset(s);
@@ -171,44 +161,13 @@ TEST(HopperTest, TruncatesAt1000StepsWhenHeldUpright) {
 }
 
 TEST(HopperTest, ResetNoiseIsUniformWithinItsBounds) {
-  auto task = LoadHopper();
-  const mjModel* m = task->model();
-  for (double scale : {1.0, 3.0}) {
-    const double bound = 5e-3 * scale;
-    double largest = 0.0;
-    for (uint64_t seed = 0; seed < 100; ++seed) {
-      Env env(task, seed, scale);
-      std::vector<double> s(kStateDim);
-      env.Reset(s);
-      for (int i = 0; i < m->nq; ++i) {
-        const double dev = std::abs(env.data()->qpos[i] - m->qpos0[i]);
-        ASSERT_LE(dev, bound);
-        largest = std::max(largest, dev);
-      }
-      for (int i = 0; i < m->nv; ++i) {
-        ASSERT_LE(std::abs(env.data()->qvel[i]), bound);
-      }
-    }
-    EXPECT_GT(largest, 0.95 * bound) << "noise scale not applied";
-  }
+  testing::ExpectUniformResetNoiseWithin(testing::LoadTaskOrFail("hopper"),
+                                         5e-3, {1.0, 3.0});
 }
 
 TEST(HopperTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadHopper();
-  Env a(task, 9, 1.0), b(task, 9, 1.0);
-  std::vector<double> sa(kStateDim), sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  for (int t = 0; t < 300; ++t) {
-    const StepResult ra = a.Step(Action(t), sa);
-    const StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    if (ra.terminated) {
-      a.Reset(sa);
-      b.Reset(sb);
-    }
-  }
+  testing::ExpectBitIdenticalTrajectories(testing::LoadTaskOrFail("hopper"), 9,
+                                          300, Action);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -25,17 +26,7 @@ constexpr int kObsDim = 376;
 constexpr int kStateDim = 378;
 constexpr int kCfrcExt = 292;
 
-std::shared_ptr<const LoadedTask> LoadHumanoid() {
-  auto loaded = LoadedTask::Load("humanoid");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
-std::array<double, 17> Action(int t) {
-  std::array<double, 17> a;
-  for (int j = 0; j < 17; ++j) a[j] = 0.5 * std::sin(0.3 * t * (j + 1) + j);
-  return a;
-}
+std::vector<double> Action(int t) { return testing::SineAction(t, 17, 0.5); }
 
 // cfrc_ext as MuJoCo itself computes it, on a copy of the simulator state.
 std::vector<double> ReferenceCfrcExt(const mjModel* m, const mjData* d) {
@@ -58,7 +49,7 @@ double ComX(const mjModel* m, const mjData* d) {
 }
 
 TEST(HumanoidTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadHumanoid();
+  auto task = testing::LoadTaskOrFail("humanoid");
   ASSERT_NE(task, nullptr);
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.obs_dim, kObsDim);
@@ -84,22 +75,17 @@ TEST(HumanoidTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(HumanoidTest, StepsWithoutMujocoWarningsOrErrors) {
-  auto task = LoadHumanoid();
+  auto task = testing::LoadTaskOrFail("humanoid");
   ASSERT_NE(task, nullptr);
-  Env env(task, 7, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
-  for (int t = 0; t < 300; ++t) {
-    StepResult r = env.Step(Action(t), s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    if (r.terminated || r.truncated) env.Reset(s);
-  }
+  const std::vector<testing::RecordedStep> steps =
+      testing::RecordSteps(task, 7, 1.0, 300, Action);
+  EXPECT_EQ(steps.size(), 300u);
 }
 
 // The observation's cfrc_ext (computed by the task from the contacts) is
 // what mj_rnePostConstraint gives, while the feet and body touch the floor.
 TEST(HumanoidTest, ObservationMatchesSimulatorIncludingContactForces) {
-  auto task = LoadHumanoid();
+  auto task = testing::LoadTaskOrFail("humanoid");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   Env env(task, 3, 1.0);
@@ -131,7 +117,7 @@ TEST(HumanoidTest, ObservationMatchesSimulatorIncludingContactForces) {
 // 1.25 com_x_vel + 5 - 0.1|ctrl|^2 - min(5e-7|cfrc_ext|^2, 10) and
 // 1 < z < 2, recomputed from mjData (cfrc_ext via mj_rnePostConstraint).
 TEST(HumanoidTest, RewardAndTerminationMatchSimulatorState) {
-  auto task = LoadHumanoid();
+  auto task = testing::LoadTaskOrFail("humanoid");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   Env env(task, 5, 1.0);
@@ -163,7 +149,7 @@ TEST(HumanoidTest, RewardAndTerminationMatchSimulatorState) {
 // Without control the humanoid collapses: the episode ends at the first
 // step whose torso z is at most 1.
 TEST(HumanoidTest, FallingHumanoidTerminatesWhenTorsoDropsToHeightOne) {
-  auto task = LoadHumanoid();
+  auto task = testing::LoadTaskOrFail("humanoid");
   ASSERT_NE(task, nullptr);
   Env env(task, 11, 1.0);
   std::vector<double> s(kStateDim);
@@ -186,7 +172,7 @@ TEST(HumanoidTest, FallingHumanoidTerminatesWhenTorsoDropsToHeightOne) {
 }
 
 TEST(HumanoidTest, ResetNoiseStaysWithinGymBounds) {
-  auto task = LoadHumanoid();
+  auto task = testing::LoadTaskOrFail("humanoid");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   Env env(task, 5, 1.0);
@@ -205,32 +191,13 @@ TEST(HumanoidTest, ResetNoiseStaysWithinGymBounds) {
     }
   }
   EXPECT_GT(max_v, 0.0099);
-  Env quiet(task, 5, 0.0);
-  quiet.Reset(s);
-  for (int i = 0; i < m->nq; ++i) EXPECT_EQ(quiet.data()->qpos[i], m->qpos0[i]);
-  for (int i = 0; i < m->nv; ++i) EXPECT_EQ(quiet.data()->qvel[i], 0.0);
+  testing::ExpectZeroNoiseResetIsExact(task);
 }
 
 TEST(HumanoidTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadHumanoid();
+  auto task = testing::LoadTaskOrFail("humanoid");
   ASSERT_NE(task, nullptr);
-  Env a(task, 42, 1.0);
-  Env b(task, 42, 1.0);
-  std::vector<double> sa(kStateDim);
-  std::vector<double> sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  ASSERT_EQ(sa, sb);
-  for (int t = 0; t < 60; ++t) {
-    StepResult ra = a.Step(Action(t), sa);
-    StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    if (ra.terminated) {
-      a.Reset(sa);
-      b.Reset(sb);
-    }
-  }
+  testing::ExpectBitIdenticalTrajectories(task, 42, 60, Action);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -21,14 +22,8 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 15;
 
-std::shared_ptr<const LoadedTask> LoadIdp() {
-  auto loaded = LoadedTask::Load("inverted_double_pendulum");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
 TEST(InvertedDoublePendulumTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadIdp();
+  auto task = testing::LoadTaskOrFail("inverted_double_pendulum");
   ASSERT_NE(task, nullptr);
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.obs_dim, 11);
@@ -51,23 +46,18 @@ TEST(InvertedDoublePendulumTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(InvertedDoublePendulumTest, StepsWithoutMujocoWarningsOrErrors) {
-  auto task = LoadIdp();
+  auto task = testing::LoadTaskOrFail("inverted_double_pendulum");
   ASSERT_NE(task, nullptr);
-  Env env(task, 7, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
-  for (int t = 0; t < 300; ++t) {
-    const double a = std::sin(0.37 * t);
-    StepResult r = env.Step({&a, 1}, s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    if (r.terminated || r.truncated) env.Reset(s);
-  }
+  const std::vector<testing::RecordedStep> steps = testing::RecordSteps(
+      task, 7, 1.0, 300,
+      [](int t) { return std::vector<double>{std::sin(0.37 * t)}; });
+  EXPECT_EQ(steps.size(), 300u);
 }
 
 // Reward and termination recomputed from mjData (site_xpos, qvel) after each
 // step agree with r(s, a, s') and done(s') on the model states.
 TEST(InvertedDoublePendulumTest, RewardAndTerminationMatchSimulatorState) {
-  auto task = LoadIdp();
+  auto task = testing::LoadTaskOrFail("inverted_double_pendulum");
   ASSERT_NE(task, nullptr);
   Env env(task, 3, 1.0);
   std::vector<double> s(kStateDim);
@@ -105,7 +95,7 @@ TEST(InvertedDoublePendulumTest, RewardAndTerminationMatchSimulatorState) {
 }
 
 TEST(InvertedDoublePendulumTest, TerminatesWhenTipAtOrBelowHeightOne) {
-  auto task = LoadIdp();
+  auto task = testing::LoadTaskOrFail("inverted_double_pendulum");
   ASSERT_NE(task, nullptr);
   std::vector<double> s(kStateDim, 0.0);
   s[12] = 1.0;
@@ -117,7 +107,7 @@ TEST(InvertedDoublePendulumTest, TerminatesWhenTipAtOrBelowHeightOne) {
 }
 
 TEST(InvertedDoublePendulumTest, ResetNoiseFollowsGymDistribution) {
-  auto task = LoadIdp();
+  auto task = testing::LoadTaskOrFail("inverted_double_pendulum");
   ASSERT_NE(task, nullptr);
   Env env(task, 5, 1.0);
   std::vector<double> s(kStateDim);
@@ -148,26 +138,11 @@ TEST(InvertedDoublePendulumTest, ResetNoiseFollowsGymDistribution) {
 
 TEST(InvertedDoublePendulumTest,
      SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadIdp();
+  auto task = testing::LoadTaskOrFail("inverted_double_pendulum");
   ASSERT_NE(task, nullptr);
-  Env a(task, 42, 1.0);
-  Env b(task, 42, 1.0);
-  std::vector<double> sa(kStateDim);
-  std::vector<double> sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  ASSERT_EQ(sa, sb);
-  for (int t = 0; t < 100; ++t) {
-    const double u = std::sin(0.2 * t);
-    StepResult ra = a.Step({&u, 1}, sa);
-    StepResult rb = b.Step({&u, 1}, sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    if (ra.terminated) {
-      a.Reset(sa);
-      b.Reset(sb);
-    }
-  }
+  testing::ExpectBitIdenticalTrajectories(task, 42, 100, [](int t) {
+    return std::vector<double>{std::sin(0.2 * t)};
+  });
 }
 
 }  // namespace

@@ -12,18 +12,13 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
 
 // Any MuJoCo error or warning callback fails the test.
 const auto* const kMujocoGuard = testing::InstallMujocoGuard();
-
-std::shared_ptr<const LoadedTask> LoadIp() {
-  auto loaded = LoadedTask::Load("inverted_pendulum");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
 
 // A hand-tuned linear state feedback that balances the pole for 1000 steps
 // from a small tilt (found by random search on this model).
@@ -32,7 +27,7 @@ double Balance(const std::vector<double>& s) {
 }
 
 TEST(InvertedPendulumTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadIp();
+  auto task = testing::LoadTaskOrFail("inverted_pendulum");
   ASSERT_NE(task, nullptr);
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.obs_dim, 4);
@@ -63,23 +58,19 @@ TEST(InvertedPendulumTest, FindsTaskByGymIdInAnyCase) {
 }
 
 TEST(InvertedPendulumTest, StepsWithoutMujocoWarningsOrErrors) {
-  auto task = LoadIp();
+  auto task = testing::LoadTaskOrFail("inverted_pendulum");
   ASSERT_NE(task, nullptr);
-  Env env(task, 7, 1.0);
-  std::vector<double> s(4);
-  env.Reset(s);
-  for (int t = 0; t < 300; ++t) {
-    const double a = 3.0 * std::sin(0.37 * t);  // Wild, drives it to fall.
-    StepResult r = env.Step({&a, 1}, s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    if (r.terminated || r.truncated) env.Reset(s);
-  }
+  // Wild actions, which drive the pole to fall again and again.
+  const std::vector<testing::RecordedStep> steps = testing::RecordSteps(
+      task, 7, 1.0, 300,
+      [](int t) { return std::vector<double>{3.0 * std::sin(0.37 * t)}; });
+  EXPECT_EQ(steps.size(), 300u);
 }
 
 // Reward is +1 on every step, the terminating one included; termination is
 // |qpos[1]| > 0.2 read from mjData, at exactly the step where it happens.
 TEST(InvertedPendulumTest, RewardAndTerminationMatchSimulatorState) {
-  auto task = LoadIp();
+  auto task = testing::LoadTaskOrFail("inverted_pendulum");
   ASSERT_NE(task, nullptr);
   Env env(task, 3, 1.0);
   std::vector<double> s(4);
@@ -104,7 +95,7 @@ TEST(InvertedPendulumTest, RewardAndTerminationMatchSimulatorState) {
 }
 
 TEST(InvertedPendulumTest, NonFiniteStateTerminates) {
-  auto task = LoadIp();
+  auto task = testing::LoadTaskOrFail("inverted_pendulum");
   ASSERT_NE(task, nullptr);
   EXPECT_FALSE(task->task().Terminated(std::vector<double>{0.5, 0.1, 3, -2}));
   EXPECT_TRUE(task->task().Terminated(std::vector<double>{0, -0.21, 0, 0}));
@@ -113,7 +104,7 @@ TEST(InvertedPendulumTest, NonFiniteStateTerminates) {
 }
 
 TEST(InvertedPendulumTest, BalancedEpisodeIsTruncatedAtStep1000) {
-  auto task = LoadIp();
+  auto task = testing::LoadTaskOrFail("inverted_pendulum");
   ASSERT_NE(task, nullptr);
   Env env(task, 11, 1.0);
   std::vector<double> s(4);
@@ -134,7 +125,7 @@ TEST(InvertedPendulumTest, BalancedEpisodeIsTruncatedAtStep1000) {
 }
 
 TEST(InvertedPendulumTest, ResetNoiseStaysWithinGymBounds) {
-  auto task = LoadIp();
+  auto task = testing::LoadTaskOrFail("inverted_pendulum");
   ASSERT_NE(task, nullptr);
   Env env(task, 5, 1.0);
   std::vector<double> s(4);
@@ -153,32 +144,18 @@ TEST(InvertedPendulumTest, ResetNoiseStaysWithinGymBounds) {
 }
 
 TEST(InvertedPendulumTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadIp();
+  auto task = testing::LoadTaskOrFail("inverted_pendulum");
   ASSERT_NE(task, nullptr);
+  testing::ExpectBitIdenticalTrajectories(task, 42, 100, [](int t) {
+    return std::vector<double>{2.5 * std::sin(0.2 * t)};
+  });
+  // Another seed starts elsewhere.
   Env a(task, 42, 1.0);
-  Env b(task, 42, 1.0);
-  std::vector<double> sa(4);
-  std::vector<double> sb(4);
-  a.Reset(sa);
-  b.Reset(sb);
-  ASSERT_EQ(sa, sb);
-  for (int t = 0; t < 100; ++t) {
-    const double u = 2.5 * std::sin(0.2 * t);
-    StepResult ra = a.Step({&u, 1}, sa);
-    StepResult rb = b.Step({&u, 1}, sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    ASSERT_EQ(ra.terminated, rb.terminated);
-    if (ra.terminated) {
-      a.Reset(sa);
-      b.Reset(sb);
-      ASSERT_EQ(sa, sb);
-    }
-  }
   Env c(task, 43, 1.0);
+  std::vector<double> sa(4);
   std::vector<double> sc(4);
-  c.Reset(sc);
   a.Reset(sa);
+  c.Reset(sc);
   EXPECT_NE(sa, sc);
 }
 

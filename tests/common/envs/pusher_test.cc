@@ -3,7 +3,6 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -13,6 +12,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -22,18 +22,8 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 23;
 
-std::shared_ptr<const LoadedTask> LoadPusher() {
-  auto loaded = LoadedTask::Load("pusher");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
 // Exceeds the +-2 range at times, to exercise clipping.
-std::array<double, 7> Action(int t) {
-  std::array<double, 7> a;
-  for (int j = 0; j < 7; ++j) a[j] = 2.5 * std::sin(0.3 * t * (j + 1) + j);
-  return a;
-}
+std::vector<double> Action(int t) { return testing::SineAction(t, 7, 2.5); }
 
 double Dist(const double* p, const double* q) {
   return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) +
@@ -42,7 +32,7 @@ double Dist(const double* p, const double* q) {
 }
 
 TEST(PusherTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadPusher();
+  auto task = testing::LoadTaskOrFail("pusher");
   ASSERT_NE(task, nullptr);
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.obs_dim, 23);
@@ -67,23 +57,20 @@ TEST(PusherTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(PusherTest, StepsWithoutMujocoWarningsOrErrors) {
-  auto task = LoadPusher();
+  auto task = testing::LoadTaskOrFail("pusher");
   ASSERT_NE(task, nullptr);
-  Env env(task, 7, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
-  for (int t = 0; t < 300; ++t) {
-    StepResult r = env.Step(Action(t), s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    EXPECT_FALSE(r.terminated);
-    if (r.truncated) env.Reset(s);
+  const std::vector<testing::RecordedStep> steps =
+      testing::RecordSteps(task, 7, 1.0, 300, Action);
+  EXPECT_EQ(steps.size(), 300u);
+  for (const testing::RecordedStep& step : steps) {
+    EXPECT_FALSE(step.result.terminated);
   }
 }
 
 // -|obj - goal| - 0.1|clip a|^2 - 0.5|obj - tip| with body positions read
 // from mjData BEFORE the step, as Gym computes it.
 TEST(PusherTest, RewardUsesSimulatorStateBeforeTheStep) {
-  auto task = LoadPusher();
+  auto task = testing::LoadTaskOrFail("pusher");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   const int tip = mj_name2id(m, mjOBJ_BODY, "tips_arm");
@@ -97,9 +84,8 @@ TEST(PusherTest, RewardUsesSimulatorStateBeforeTheStep) {
     const double near = Dist(d->xpos + 3 * obj, d->xpos + 3 * tip);
     const double dist = Dist(d->xpos + 3 * obj, d->xpos + 3 * goal);
     const auto a = Action(t);
-    double ctrl = 0.0;
-    for (double v : a)
-      ctrl += std::clamp(v, -2.0, 2.0) * std::clamp(v, -2.0, 2.0);
+    const double ctrl =
+        testing::SumOfSquares(testing::ClipToActionRange(task->spec(), a));
     StepResult r = env.Step(a, s);
     ASSERT_TRUE(r.status.ok()) << r.status;
     EXPECT_NEAR(r.reward, -dist - 0.1 * ctrl - 0.5 * near, 1e-9)
@@ -118,16 +104,14 @@ TEST(PusherTest, RewardUsesSimulatorStateBeforeTheStep) {
 }
 
 TEST(PusherTest, NeverTerminatesAndTruncatesAtStep100) {
-  auto task = LoadPusher();
+  auto task = testing::LoadTaskOrFail("pusher");
   ASSERT_NE(task, nullptr);
-  Env env(task, 9, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
+  const std::vector<testing::RecordedStep> steps = testing::RecordSteps(
+      task, 9, 1.0, 100, [](int t) { return Action(t + 1); });
+  ASSERT_EQ(steps.size(), 100u);
   for (int t = 1; t <= 100; ++t) {
-    StepResult r = env.Step(Action(t), s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    EXPECT_FALSE(r.terminated);
-    EXPECT_EQ(r.truncated, t == 100) << "step " << t;
+    EXPECT_FALSE(steps[t - 1].result.terminated);
+    EXPECT_EQ(steps[t - 1].result.truncated, t == 100) << "step " << t;
   }
 }
 
@@ -135,7 +119,7 @@ TEST(PusherTest, NeverTerminatesAndTruncatesAtStep100) {
 // (U(-0.3, 0), U(-0.2, 0.2)) at least 0.17 from the origin; goal at rest at
 // its body position.
 TEST(PusherTest, ResetFollowsGymDistribution) {
-  auto task = LoadPusher();
+  auto task = testing::LoadTaskOrFail("pusher");
   ASSERT_NE(task, nullptr);
   Env env(task, 5, 1.0);
   std::vector<double> s(kStateDim);
@@ -164,7 +148,7 @@ TEST(PusherTest, ResetFollowsGymDistribution) {
 
 // Noise 0: the arm at rest; the object placement is still drawn.
 TEST(PusherTest, ZeroNoiseStopsArmButStillPlacesObject) {
-  auto task = LoadPusher();
+  auto task = testing::LoadTaskOrFail("pusher");
   ASSERT_NE(task, nullptr);
   Env a(task, 1, 0.0);
   Env b(task, 2, 0.0);
@@ -180,25 +164,9 @@ TEST(PusherTest, ZeroNoiseStopsArmButStillPlacesObject) {
 }
 
 TEST(PusherTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadPusher();
+  auto task = testing::LoadTaskOrFail("pusher");
   ASSERT_NE(task, nullptr);
-  Env a(task, 42, 1.0);
-  Env b(task, 42, 1.0);
-  std::vector<double> sa(kStateDim);
-  std::vector<double> sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  ASSERT_EQ(sa, sb);
-  for (int t = 0; t < 150; ++t) {
-    StepResult ra = a.Step(Action(t), sa);
-    StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    if (ra.truncated) {
-      a.Reset(sa);
-      b.Reset(sb);
-    }
-  }
+  testing::ExpectBitIdenticalTrajectories(task, 42, 150, Action);
 }
 
 }  // namespace

@@ -3,7 +3,6 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -13,6 +12,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -22,19 +22,13 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 11;
 
-std::shared_ptr<const LoadedTask> LoadReacher() {
-  auto loaded = LoadedTask::Load("reacher");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
 // Deliberately exceeds the action range at times, to exercise clipping.
-std::array<double, 2> Action(int t) {
+std::vector<double> Action(int t) {
   return {1.4 * std::sin(0.3 * t), 1.2 * std::cos(0.45 * t + 1)};
 }
 
 TEST(ReacherTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadReacher();
+  auto task = testing::LoadTaskOrFail("reacher");
   ASSERT_NE(task, nullptr);
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.obs_dim, 11);
@@ -59,24 +53,20 @@ TEST(ReacherTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(ReacherTest, StepsWithoutMujocoWarningsOrErrors) {
-  auto task = LoadReacher();
+  auto task = testing::LoadTaskOrFail("reacher");
   ASSERT_NE(task, nullptr);
-  Env env(task, 7, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
-  for (int t = 0; t < 300; ++t) {
-    const auto a = Action(t);
-    StepResult r = env.Step(a, s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    EXPECT_FALSE(r.terminated);
-    if (r.truncated) env.Reset(s);
+  const std::vector<testing::RecordedStep> steps =
+      testing::RecordSteps(task, 7, 1.0, 300, Action);
+  EXPECT_EQ(steps.size(), 300u);
+  for (const testing::RecordedStep& step : steps) {
+    EXPECT_FALSE(step.result.terminated);
   }
 }
 
 // -|fingertip - target| - |clip(a)|^2 with the distance read from mjData
 // BEFORE the step, as Gym computes it.
 TEST(ReacherTest, RewardUsesSimulatorStateBeforeTheStep) {
-  auto task = LoadReacher();
+  auto task = testing::LoadTaskOrFail("reacher");
   ASSERT_NE(task, nullptr);
   const mjModel* m = task->model();
   const int tip = mj_name2id(m, mjOBJ_BODY, "fingertip");
@@ -93,16 +83,14 @@ TEST(ReacherTest, RewardUsesSimulatorStateBeforeTheStep) {
       EXPECT_NEAR(s[8 + k], dk, 1e-15);
     }
     const auto a = Action(t);
-    double ctrl = 0.0;
-    for (double v : a)
-      ctrl += std::clamp(v, -1.0, 1.0) * std::clamp(v, -1.0, 1.0);
+    const std::vector<double> clipped =
+        testing::ClipToActionRange(task->spec(), a);
+    const double ctrl = testing::SumOfSquares(clipped);
     const std::vector<double> before = s;
     StepResult r = env.Step(a, s);
     ASSERT_TRUE(r.status.ok()) << r.status;
     EXPECT_NEAR(r.reward, -std::sqrt(dist2) - ctrl, 1e-9) << "step " << t;
     // r(s, a, s') ignores s'.
-    std::vector<double> clipped = {std::clamp(a[0], -1.0, 1.0),
-                                   std::clamp(a[1], -1.0, 1.0)};
     EXPECT_EQ(task->task().Reward(before, clipped,
                                   std::vector<double>(kStateDim, 9.0), 0.02),
               r.reward);
@@ -116,21 +104,19 @@ TEST(ReacherTest, RewardUsesSimulatorStateBeforeTheStep) {
 }
 
 TEST(ReacherTest, NeverTerminatesAndTruncatesAtStep50) {
-  auto task = LoadReacher();
+  auto task = testing::LoadTaskOrFail("reacher");
   ASSERT_NE(task, nullptr);
-  Env env(task, 9, 1.0);
-  std::vector<double> s(kStateDim);
-  env.Reset(s);
+  const std::vector<testing::RecordedStep> steps = testing::RecordSteps(
+      task, 9, 1.0, 50, [](int t) { return Action(t + 1); });
+  ASSERT_EQ(steps.size(), 50u);
   for (int t = 1; t <= 50; ++t) {
-    StepResult r = env.Step(Action(t), s);
-    ASSERT_TRUE(r.status.ok()) << r.status;
-    EXPECT_FALSE(r.terminated);
-    EXPECT_EQ(r.truncated, t == 50) << "step " << t;
+    EXPECT_FALSE(steps[t - 1].result.terminated);
+    EXPECT_EQ(steps[t - 1].result.truncated, t == 50) << "step " << t;
   }
 }
 
 TEST(ReacherTest, ResetKeepsArmNoiseInBoundsAndGoalInDisc) {
-  auto task = LoadReacher();
+  auto task = testing::LoadTaskOrFail("reacher");
   ASSERT_NE(task, nullptr);
   Env env(task, 5, 1.0);
   std::vector<double> s(kStateDim);
@@ -156,7 +142,7 @@ TEST(ReacherTest, ResetKeepsArmNoiseInBoundsAndGoalInDisc) {
 
 // Noise 0 puts the arm exactly at qpos0, at rest; the goal is still drawn.
 TEST(ReacherTest, ZeroNoiseResetsArmExactlyButStillDrawsGoal) {
-  auto task = LoadReacher();
+  auto task = testing::LoadTaskOrFail("reacher");
   ASSERT_NE(task, nullptr);
   Env a(task, 1, 0.0);
   Env b(task, 2, 0.0);
@@ -175,25 +161,9 @@ TEST(ReacherTest, ZeroNoiseResetsArmExactlyButStillDrawsGoal) {
 }
 
 TEST(ReacherTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadReacher();
+  auto task = testing::LoadTaskOrFail("reacher");
   ASSERT_NE(task, nullptr);
-  Env a(task, 42, 1.0);
-  Env b(task, 42, 1.0);
-  std::vector<double> sa(kStateDim);
-  std::vector<double> sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  ASSERT_EQ(sa, sb);
-  for (int t = 0; t < 120; ++t) {
-    StepResult ra = a.Step(Action(t), sa);
-    StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    if (ra.truncated) {
-      a.Reset(sa);
-      b.Reset(sb);
-    }
-  }
+  testing::ExpectBitIdenticalTrajectories(task, 42, 120, Action);
 }
 
 }  // namespace

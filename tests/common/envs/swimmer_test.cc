@@ -3,8 +3,6 @@
 // distribution, determinism.
 #include <mujoco/mujoco.h>
 
-#include <algorithm>
-#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -12,6 +10,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 
 namespace shrinkrl {
 namespace {
@@ -20,20 +19,10 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 9;
 
-std::shared_ptr<const LoadedTask> LoadSwimmer() {
-  auto loaded = LoadedTask::Load("swimmer");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
-std::vector<double> Action(int t) {
-  std::vector<double> a(2);
-  for (int j = 0; j < 2; ++j) a[j] = 1.2 * std::sin(0.3 * t * (j + 1) + j);
-  return a;
-}
+std::vector<double> Action(int t) { return testing::SineAction(t, 2, 1.2); }
 
 TEST(SwimmerTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadSwimmer();
+  auto task = testing::LoadTaskOrFail("swimmer");
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.gym_id, "Swimmer-v3");
   EXPECT_EQ(spec.obs_dim, 8);
@@ -55,7 +44,7 @@ TEST(SwimmerTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(SwimmerTest, ModelStateIsQposWithoutXyQvelAndX) {
-  Env env(LoadSwimmer(), 5, 1.0);
+  Env env(testing::LoadTaskOrFail("swimmer"), 5, 1.0);
   std::vector<double> s(kStateDim);
   env.Reset(s);
   for (int t = 0; t < 200; ++t) {
@@ -68,7 +57,7 @@ TEST(SwimmerTest, ModelStateIsQposWithoutXyQvelAndX) {
 }
 
 TEST(SwimmerTest, SwimsWithoutContacts) {
-  Env env(LoadSwimmer(), 5, 1.0);
+  Env env(testing::LoadTaskOrFail("swimmer"), 5, 1.0);
   std::vector<double> s(kStateDim);
   env.Reset(s);
   for (int t = 0; t < 100; ++t) {
@@ -78,7 +67,7 @@ TEST(SwimmerTest, SwimsWithoutContacts) {
 }
 
 TEST(SwimmerTest, RewardMatchesTheSimulatorAndNeverTerminates) {
-  auto task = LoadSwimmer();
+  auto task = testing::LoadTaskOrFail("swimmer");
   const Task& swimmer = task->task();
   Env env(task, 11, 1.0);
   std::vector<double> s(kStateDim), s_next(kStateDim);
@@ -88,12 +77,9 @@ TEST(SwimmerTest, RewardMatchesTheSimulatorAndNeverTerminates) {
     const double x_before = env.data()->qpos[0];
     const StepResult r = env.Step(a, s_next);
     ASSERT_TRUE(r.status.ok()) << r.status;
-    std::vector<double> clipped(2);
-    double ctrl = 0;
-    for (int j = 0; j < 2; ++j) {
-      clipped[j] = std::clamp(a[j], -1.0, 1.0);
-      ctrl += clipped[j] * clipped[j];
-    }
+    const std::vector<double> clipped =
+        testing::ClipToActionRange(task->spec(), a);
+    const double ctrl = testing::SumOfSquares(clipped);
     const double expected =
         (env.data()->qpos[0] - x_before) / 0.04 - 1e-4 * ctrl;
     ASSERT_NEAR(r.reward, expected, 1e-9) << "step " << t;
@@ -106,40 +92,13 @@ TEST(SwimmerTest, RewardMatchesTheSimulatorAndNeverTerminates) {
 }
 
 TEST(SwimmerTest, ResetNoiseIsUniformWithinItsBounds) {
-  auto task = LoadSwimmer();
-  const mjModel* m = task->model();
-  for (double scale : {1.0, 0.5}) {
-    const double bound = 0.1 * scale;
-    double largest = 0.0;
-    for (uint64_t seed = 0; seed < 100; ++seed) {
-      Env env(task, seed, scale);
-      std::vector<double> s(kStateDim);
-      env.Reset(s);
-      for (int i = 0; i < m->nq; ++i) {
-        const double dev = std::abs(env.data()->qpos[i] - m->qpos0[i]);
-        ASSERT_LE(dev, bound);
-        largest = std::max(largest, dev);
-      }
-      for (int i = 0; i < m->nv; ++i) {
-        ASSERT_LE(std::abs(env.data()->qvel[i]), bound);
-      }
-    }
-    EXPECT_GT(largest, 0.95 * bound) << "noise scale not applied";
-  }
+  testing::ExpectUniformResetNoiseWithin(testing::LoadTaskOrFail("swimmer"),
+                                         0.1, {1.0, 0.5});
 }
 
 TEST(SwimmerTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadSwimmer();
-  Env a(task, 9, 1.0), b(task, 9, 1.0);
-  std::vector<double> sa(kStateDim), sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  for (int t = 0; t < 300; ++t) {
-    const StepResult ra = a.Step(Action(t), sa);
-    const StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-  }
+  testing::ExpectBitIdenticalTrajectories(testing::LoadTaskOrFail("swimmer"), 9,
+                                          300, Action);
 }
 
 }  // namespace

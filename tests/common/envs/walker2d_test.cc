@@ -17,6 +17,7 @@
 #include "common/envs/tasks.h"
 #include "gtest/gtest.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/task_test_util.h"
 #include "tests/support/test_paths.h"
 
 namespace shrinkrl {
@@ -26,17 +27,7 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 constexpr int kStateDim = 18;
 
-std::shared_ptr<const LoadedTask> LoadWalker() {
-  auto loaded = LoadedTask::Load("walker2d");
-  EXPECT_TRUE(loaded.ok()) << loaded.status();
-  return loaded.ok() ? *loaded : nullptr;
-}
-
-std::vector<double> Action(int t) {
-  std::vector<double> a(6);
-  for (int j = 0; j < 6; ++j) a[j] = 1.2 * std::sin(0.3 * t * (j + 1) + j);
-  return a;
-}
+std::vector<double> Action(int t) { return testing::SineAction(t, 6, 1.2); }
 
 bool SimHealthy(const mjData* d) {
   return d->qpos[1] > 0.8 && d->qpos[1] < 2.0 && d->qpos[2] > -1.0 &&
@@ -52,7 +43,7 @@ void ExpectStateMatchesData(const std::vector<double>& s, const mjData* d) {
 }
 
 TEST(Walker2dTest, SpecAndModelHaveGymDimensions) {
-  auto task = LoadWalker();
+  auto task = testing::LoadTaskOrFail("walker2d");
   const TaskSpec& spec = task->spec();
   EXPECT_EQ(spec.gym_id, "Walker2d-v3");
   EXPECT_EQ(spec.obs_dim, 17);
@@ -73,7 +64,7 @@ TEST(Walker2dTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(Walker2dTest, ModelStateIsQposClippedQvelAndRootX) {
-  auto task = LoadWalker();
+  auto task = testing::LoadTaskOrFail("walker2d");
   Env env(task, 5, 1.0);
   std::vector<double> s(kStateDim);
   env.Reset(s);
@@ -91,7 +82,7 @@ TEST(Walker2dTest, ModelStateIsQposClippedQvelAndRootX) {
 }
 
 TEST(Walker2dTest, RewardAndTerminationMatchTheSimulator) {
-  auto task = LoadWalker();
+  auto task = testing::LoadTaskOrFail("walker2d");
   const Task& walker = task->task();
   Env env(task, 11, 1.0);
   std::vector<double> s(kStateDim), s_next(kStateDim);
@@ -103,12 +94,9 @@ TEST(Walker2dTest, RewardAndTerminationMatchTheSimulator) {
     const StepResult r = env.Step(a, s_next);
     ASSERT_TRUE(r.status.ok()) << r.status;
     const mjData* d = env.data();
-    std::vector<double> clipped(6);
-    double ctrl = 0;
-    for (int j = 0; j < 6; ++j) {
-      clipped[j] = std::clamp(a[j], -1.0, 1.0);
-      ctrl += clipped[j] * clipped[j];
-    }
+    const std::vector<double> clipped =
+        testing::ClipToActionRange(task->spec(), a);
+    const double ctrl = testing::SumOfSquares(clipped);
     const double expected = (d->qpos[0] - x_before) / 0.008 + 1.0 - 1e-3 * ctrl;
     ASSERT_NEAR(r.reward, expected, 1e-9) << "step " << t;
     ASSERT_NEAR(walker.Reward(s, clipped, s_next, task->dt()), expected, 1e-9);
@@ -173,44 +161,13 @@ TEST(Walker2dTest, TruncatesAt1000StepsWhenItNeverFalls) {
 }
 
 TEST(Walker2dTest, ResetNoiseIsUniformWithinItsBounds) {
-  auto task = LoadWalker();
-  const mjModel* m = task->model();
-  for (double scale : {1.0, 3.0}) {
-    const double bound = 5e-3 * scale;
-    double largest = 0.0;
-    for (uint64_t seed = 0; seed < 100; ++seed) {
-      Env env(task, seed, scale);
-      std::vector<double> s(kStateDim);
-      env.Reset(s);
-      for (int i = 0; i < m->nq; ++i) {
-        const double dev = std::abs(env.data()->qpos[i] - m->qpos0[i]);
-        ASSERT_LE(dev, bound);
-        largest = std::max(largest, dev);
-      }
-      for (int i = 0; i < m->nv; ++i) {
-        ASSERT_LE(std::abs(env.data()->qvel[i]), bound);
-      }
-    }
-    EXPECT_GT(largest, 0.95 * bound) << "noise scale not applied";
-  }
+  testing::ExpectUniformResetNoiseWithin(testing::LoadTaskOrFail("walker2d"),
+                                         5e-3, {1.0, 3.0});
 }
 
 TEST(Walker2dTest, SameSeedAndActionsGiveBitIdenticalTrajectories) {
-  auto task = LoadWalker();
-  Env a(task, 9, 1.0), b(task, 9, 1.0);
-  std::vector<double> sa(kStateDim), sb(kStateDim);
-  a.Reset(sa);
-  b.Reset(sb);
-  for (int t = 0; t < 300; ++t) {
-    const StepResult ra = a.Step(Action(t), sa);
-    const StepResult rb = b.Step(Action(t), sb);
-    ASSERT_EQ(sa, sb) << "step " << t;
-    ASSERT_EQ(ra.reward, rb.reward);
-    if (ra.terminated) {
-      a.Reset(sa);
-      b.Reset(sb);
-    }
-  }
+  testing::ExpectBitIdenticalTrajectories(testing::LoadTaskOrFail("walker2d"),
+                                          9, 300, Action);
 }
 
 }  // namespace
