@@ -180,6 +180,7 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
     }
     RETURN_IF_ERROR(TruncateCsv(dir + "/metrics.csv", words[0]));
     RETURN_IF_ERROR(TruncateCsv(dir + "/eval.csv", words[0]));
+    RETURN_IF_ERROR(TruncateCsv(dir + "/inner.csv", words[0]));
     if (progress != nullptr) {
       std::fprintf(progress, "resuming %s after iteration %lld (%lld steps)\n",
                    dir.c_str(), static_cast<long long>(words[0]),
@@ -192,6 +193,12 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
       WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
   ASSIGN_OR_RETURN(auto metrics,
                    CsvWriter::Open(dir + "/metrics.csv", MetricsColumns()));
+  ASSIGN_OR_RETURN(
+      auto inner,
+      CsvWriter::Open(dir + "/inner.csv",
+                      {"iteration", "inner_step", "alpha", "ell_over_p",
+                       "alpha0", "rel_change", "target_dist", "approx_kl",
+                       "clip_frac", "policy_loss", "value_loss"}));
   ASSIGN_OR_RETURN(
       auto evals,
       CsvWriter::Open(dir + "/eval.csv",
@@ -300,6 +307,18 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
          CsvNumber(imagine_s),
          CsvNumber(model_s)}));
 
+    for (size_t k = 0; k < stats.inner.size(); ++k) {
+      const InnerStepStats& st = stats.inner[k];
+      const auto js = [&](double ShrinkStep::*field) {
+        return st.shrink ? CsvNumber((*st.shrink).*field) : std::string();
+      };
+      RETURN_IF_ERROR(inner->Append(
+          {absl::StrCat(iteration), absl::StrCat(k), js(&ShrinkStep::alpha),
+           js(&ShrinkStep::ell_over_p), js(&ShrinkStep::alpha0),
+           js(&ShrinkStep::relative_change), js(&ShrinkStep::distance),
+           CsvNumber(st.approx_kl), CsvNumber(st.clip_frac),
+           CsvNumber(st.policy_loss), CsvNumber(st.value_loss)}));
+    }
     const bool last = run.env_steps >= config.steps;
     std::string eval_text;
     if (config.eval_steps > 0 && (run.env_steps >= run.next_eval || last)) {

@@ -216,50 +216,42 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
   return p;
 }
 
-void Learner::ShrinkInto(const PolicyGradientStats& stats,
-                         const Eigen::VectorXd& target, IterationStats* out,
-                         Eigen::VectorXd* combined, int* shrunk_steps) {
-  auto acc = [](std::optional<double>& slot, double v) {
-    slot = slot.value_or(0.0) + v;
-  };
+ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
+                           const Eigen::VectorXd& target,
+                           Eigen::VectorXd* combined) {
   if (config_.fixed_alpha) {
     *combined = FixedAlphaCombine(stats.gradient, target, *config_.fixed_alpha);
-    acc(out->alpha, *config_.fixed_alpha);
-    ++*shrunk_steps;
-    return;
+    return {.alpha = *config_.fixed_alpha};
   }
-  ShrinkageOptions options{.constant = config_.js_c,
-                           .c_scale = config_.js_c_scale,
-                           .num_subbatches = stats.num_subbatches};
+  const ShrinkageOptions options{.constant = config_.js_c,
+                                 .c_scale = config_.js_c_scale,
+                                 .num_subbatches = stats.num_subbatches};
   if (config_.js_blockwise) {
-    const BlockwiseShrinkageResult r = BlockwiseJamesSteinShrink(
+    BlockwiseShrinkageResult r = BlockwiseJamesSteinShrink(
         stats.gradient, target, stats.variance, blocks_, options);
-    *combined = r.combined;
-    acc(out->alpha, r.alpha);
-    acc(out->ell_over_p, r.ell_over_p);
-    acc(out->js_c, r.c);
-    acc(out->p_tilde, r.p_tilde);
-    acc(out->alpha0, r.alpha0);
-    acc(out->clamped_low_frac, r.clamped_low_fraction);
-    acc(out->clamped_high_frac, r.clamped_high_fraction);
-    acc(out->relative_change, r.relative_change);
-    acc(out->distance, r.distance);
-    ++*shrunk_steps;
-    return;
+    *combined = std::move(r.combined);
+    return {.alpha = r.alpha,
+            .ell_over_p = r.ell_over_p,
+            .js_c = r.c,
+            .p_tilde = r.p_tilde,
+            .alpha0 = r.alpha0,
+            .clamped_low = r.clamped_low_fraction,
+            .clamped_high = r.clamped_high_fraction,
+            .relative_change = r.relative_change,
+            .distance = r.distance};
   }
-  const ShrinkageResult r =
+  ShrinkageResult r =
       JamesSteinShrink(stats.gradient, target, stats.variance, options);
-  *combined = r.combined;
-  acc(out->alpha, r.alpha);
-  acc(out->ell_over_p, r.ell / std::max(r.p, 1));
-  acc(out->js_c, r.c);
-  acc(out->p_tilde, r.p_tilde);
-  acc(out->alpha0, r.alpha0);
-  acc(out->clamped_low_frac, r.clamped_low ? 1.0 : 0.0);
-  acc(out->clamped_high_frac, r.clamped_high ? 1.0 : 0.0);
-  acc(out->relative_change, r.relative_change);
-  acc(out->distance, r.distance);
-  ++*shrunk_steps;
+  *combined = std::move(r.combined);
+  return {.alpha = r.alpha,
+          .ell_over_p = r.ell / std::max(r.p, 1),
+          .js_c = r.c,
+          .p_tilde = r.p_tilde,
+          .alpha0 = r.alpha0,
+          .clamped_low = r.clamped_low ? 1.0 : 0.0,
+          .clamped_high = r.clamped_high ? 1.0 : 0.0,
+          .relative_change = r.relative_change,
+          .distance = r.distance};
 }
 
 absl::StatusOr<IterationStats> Learner::Update(
@@ -316,7 +308,7 @@ absl::StatusOr<IterationStats> Learner::Update(
   std::iota(order.begin(), order.end(), 0);
   Eigen::VectorXd batch_gradient_sum =
       Eigen::VectorXd::Zero(policy_.num_params());
-  int inner_steps = 0, shrunk_steps = 0;
+  int inner_steps = 0;
   Prepared sub;
   for (int epoch = 0; epoch < config_.inner_iters; ++epoch) {
     if (mb > 1) {
@@ -342,19 +334,20 @@ absl::StatusOr<IterationStats> Learner::Update(
         out.ratio_dev_first = stats.max_ratio_deviation;
         out.clip_frac_first = stats.clip_fraction;
       }
-      out.approx_kl += stats.approx_kl;
-      out.clip_frac += stats.clip_fraction;
-      out.policy_loss += stats.loss;
+      InnerStepStats step{.shrink = std::nullopt,
+                          .approx_kl = stats.approx_kl,
+                          .clip_frac = stats.clip_fraction,
+                          .policy_loss = stats.loss};
       out.entropy += policy_.Entropy();
 
       Eigen::VectorXd combined = stats.gradient;
       if (config_.algo == Algo::kPpoSts && !smoother_.empty()) {
-        ShrinkInto(stats, smoother_.Target(), &out, &combined, &shrunk_steps);
+        step.shrink = Shrink(stats, smoother_.Target(), &combined);
       } else if (imag) {
         const Eigen::VectorXd g_mb =
             PpoPolicyGradient(policy_, imag->batch, ppo, 1, &workspace_)
                 .gradient;
-        ShrinkInto(stats, g_mb, &out, &combined, &shrunk_steps);
+        step.shrink = Shrink(stats, g_mb, &combined);
       }
       if (config_.algo == Algo::kPpoSts) {
         if (config_.sts_history == StsHistory::kInner) {
@@ -380,8 +373,9 @@ absl::StatusOr<IterationStats> Learner::Update(
           ValueLossAndGradient(value_, view->batch.obs, view->returns,
                                config_.value_clip ? &view->old_values : nullptr,
                                config_.clip_epsilon);
-      out.value_loss += vl.loss;
+      step.value_loss = vl.loss;
       value_adam_.Step<float>(value_.params(), vl.gradient);
+      out.inner.push_back(step);
       ++inner_steps;
     }
   }
@@ -390,19 +384,33 @@ absl::StatusOr<IterationStats> Learner::Update(
     smoother_.Add(batch_gradient_sum / inner_steps,
                   std::pow(config_.sts_rho, inner_steps));
   }
-  out.approx_kl /= inner_steps;
-  out.clip_frac /= inner_steps;
-  out.policy_loss /= inner_steps;
-  out.entropy /= inner_steps;
-  out.value_loss /= inner_steps;
-  if (shrunk_steps > 0) {
-    for (std::optional<double>* f :
-         {&out.alpha, &out.ell_over_p, &out.js_c, &out.p_tilde, &out.alpha0,
-          &out.clamped_low_frac, &out.clamped_high_frac, &out.relative_change,
-          &out.distance}) {
-      if (f->has_value()) **f /= shrunk_steps;
-    }
+  // Means over the inner steps (JS fields: over the steps that shrank).
+  int shrunk = 0;
+  for (const InnerStepStats& st : out.inner) {
+    out.approx_kl += st.approx_kl / inner_steps;
+    out.clip_frac += st.clip_frac / inner_steps;
+    out.policy_loss += st.policy_loss / inner_steps;
+    out.value_loss += st.value_loss / inner_steps;
+    if (st.shrink) ++shrunk;
   }
+  out.entropy /= inner_steps;
+  auto mean = [&](double ShrinkStep::*field) -> std::optional<double> {
+    if (shrunk == 0) return std::nullopt;
+    double sum = 0.0;
+    for (const InnerStepStats& st : out.inner) {
+      if (st.shrink) sum += (*st.shrink).*field;
+    }
+    return sum / shrunk;
+  };
+  out.alpha = mean(&ShrinkStep::alpha);
+  out.ell_over_p = mean(&ShrinkStep::ell_over_p);
+  out.js_c = mean(&ShrinkStep::js_c);
+  out.p_tilde = mean(&ShrinkStep::p_tilde);
+  out.alpha0 = mean(&ShrinkStep::alpha0);
+  out.clamped_low_frac = mean(&ShrinkStep::clamped_low);
+  out.clamped_high_frac = mean(&ShrinkStep::clamped_high);
+  out.relative_change = mean(&ShrinkStep::relative_change);
+  out.distance = mean(&ShrinkStep::distance);
   if (config_.normalize_obs) obs_normalizer_.Update(real.raw_obs);
   ++version_;
   return out;

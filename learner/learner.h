@@ -30,6 +30,28 @@
 
 namespace shrinkrl {
 
+// The James–Stein diagnostics of one inner step (DESIGN.md §4).
+struct ShrinkStep {
+  double alpha = 1.0;
+  double ell_over_p = 0.0;
+  double js_c = 0.0;
+  double p_tilde = 0.0;
+  double alpha0 = 1.0;
+  double clamped_low = 0.0;  // 1 when alpha+ hit 0 (a fraction, blockwise).
+  double clamped_high = 0.0;
+  double relative_change = 0.0;  // ||g_hat - g_c|| / ||g_c||
+  double distance = 0.0;         // ||g_c - t||
+};
+
+// One inner step, for the per-inner-step debug CSV.
+struct InnerStepStats {
+  std::optional<ShrinkStep> shrink;  // Unset without a target.
+  double approx_kl = 0.0;
+  double clip_frac = 0.0;
+  double policy_loss = 0.0;
+  double value_loss = 0.0;
+};
+
 // What one policy iteration did; averages are over its inner steps.
 struct IterationStats {
   int64_t version = 0;  // The version the batch was collected with.
@@ -49,6 +71,7 @@ struct IterationStats {
   double policy_loss = 0.0;
   double train_return = 0.0;  // Mean return of episodes ending in the batch.
   int train_episodes = 0;
+  std::vector<InnerStepStats> inner;  // Every inner step, in order.
 };
 
 class Learner {
@@ -82,9 +105,9 @@ class Learner {
 
   Prepared Prepare(const std::vector<TrajectoryChunk>& chunks,
                    bool update_reward_scaler, const Prepared* real);
-  void ShrinkInto(const PolicyGradientStats& stats,
-                  const Eigen::VectorXd& target, IterationStats* out,
-                  Eigen::VectorXd* combined, int* shrunk_steps);
+  // Combines g_c (in `stats`) with `target` into `combined`.
+  ShrinkStep Shrink(const PolicyGradientStats& stats,
+                    const Eigen::VectorXd& target, Eigen::VectorXd* combined);
 
   TrainConfig config_;
   std::shared_ptr<const LoadedTask> task_;

@@ -59,7 +59,7 @@ TEST_P(ResumeTest, KilledAndResumedRunMatchesUninterruptedRun) {
       testing::RunShrinkrl(args + " --name cut --resume", "", dir);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err << resumed.out;
   EXPECT_THAT(resumed.out, ::testing::HasSubstr("resuming"));
-  for (const char* file : {"metrics.csv", "eval.csv"}) {
+  for (const char* file : {"metrics.csv", "eval.csv", "inner.csv"}) {
     const std::string full =
         WithoutWallClock(ReadTextFile(dir + "/runs/full/" + file));
     EXPECT_FALSE(full.empty());
