@@ -113,6 +113,10 @@ absl::Status ValidateConfig(const TrainConfig& c) {
         std::pair{"--eval-every-steps", double(c.eval_every_steps)}}) {
     if (absl::Status s = positive(flag, v); !s.ok()) return s;
   }
+  if (c.checkpoint_every < 1) {
+    return Bad("--checkpoint-every",
+               absl::StrCat("must be at least 1, got ", c.checkpoint_every));
+  }
   if (c.max_grad_norm < 0)
     return Bad("--max-grad-norm", "must be >= 0 (0 = off)");
   if (c.entropy_coef < 0) return Bad("--entropy-coef", "must be >= 0");
@@ -189,6 +193,7 @@ std::string ConfigToJson(const TrainConfig& c) {
   add("mbs_imagined_steps", absl::StrCat(c.mbs_imagined_steps));
   add("mbs_strict", boolean(c.mbs_strict));
   add("sync_model", boolean(c.sync_model));
+  add("checkpoint_every", absl::StrCat(c.checkpoint_every));
   add("eval_every_steps", absl::StrCat(c.eval_every_steps));
   j += absl::StrCat("  \"eval_steps\": ", c.eval_steps, "\n}\n");
   return j;

@@ -68,6 +68,9 @@ struct TrainConfig {
   bool mbs_strict = false;
   bool sync_model = false;
 
+  // Checkpoint every this many iterations (and after the last).
+  int checkpoint_every = 1;
+
   // Evaluation.
   int64_t eval_every_steps = 50'000;
   int64_t eval_steps = 25'000;

@@ -339,31 +339,40 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
     }
 
     // Checkpoint: the model server's file first, then the main file, which
-    // commits the iteration; the last kKeep of each are kept.
-    constexpr int kKeep = 3;
-    if (model_server != nullptr) {
-      proto::Checkpoint m;
-      model_server->ToCheckpoint(&m);
+    // commits the iteration; the newest kKeep of each are kept.
+    if (last || iteration % config.checkpoint_every == 0) {
+      constexpr size_t kKeep = 3;
+      if (model_server != nullptr) {
+        proto::Checkpoint m;
+        model_server->ToCheckpoint(&m);
+        RETURN_IF_ERROR(
+            WriteCheckpoint(CheckpointPath(dir, "model", iteration), m));
+      }
+      proto::Checkpoint c;
+      learner->SaveTo(&c);
+      for (int a = 0; a < config.actors; ++a) {
+        actors[a]->SaveTo(absl::StrCat("actor", a), &c);
+      }
+      const int64_t words[4] = {iteration, run.env_steps, run.next_eval,
+                                run.fallbacks};
+      const double wall_now[1] = {run.wall_offset_s + Seconds(start)};
+      (*c.mutable_blobs())["runner"] = internal::EncodeWords(words);
+      (*c.mutable_blobs())["runner_wall"] = internal::EncodeDoubles(wall_now);
+      c.set_iteration(iteration);
+      c.set_env_steps(run.env_steps);
       RETURN_IF_ERROR(
-          WriteCheckpoint(CheckpointPath(dir, "model", iteration), m));
+          WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
+      const std::vector<std::string> old = MainCheckpoints(dir);
+      for (size_t i = kKeep; i < old.size(); ++i) {
+        std::error_code ec;
+        std::filesystem::remove(old[i], ec);
+        // The model file of the same iteration: ckpt-N.ckpt -> model-N.ckpt.
+        const std::filesystem::path path(old[i]);
+        std::filesystem::remove(
+            path.parent_path() / ("model" + path.filename().string().substr(4)),
+            ec);
+      }
     }
-    proto::Checkpoint c;
-    learner->SaveTo(&c);
-    for (int a = 0; a < config.actors; ++a) {
-      actors[a]->SaveTo(absl::StrCat("actor", a), &c);
-    }
-    const int64_t words[4] = {iteration, run.env_steps, run.next_eval,
-                              run.fallbacks};
-    const double wall_now[1] = {run.wall_offset_s + Seconds(start)};
-    (*c.mutable_blobs())["runner"] = internal::EncodeWords(words);
-    (*c.mutable_blobs())["runner_wall"] = internal::EncodeDoubles(wall_now);
-    c.set_iteration(iteration);
-    c.set_env_steps(run.env_steps);
-    RETURN_IF_ERROR(WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
-    std::error_code ec;
-    std::filesystem::remove(CheckpointPath(dir, "ckpt", iteration - kKeep), ec);
-    std::filesystem::remove(CheckpointPath(dir, "model", iteration - kKeep),
-                            ec);
 
     if (progress != nullptr) {
       std::fprintf(

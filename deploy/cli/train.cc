@@ -178,6 +178,9 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--eval-steps", c.eval_steps,
                   "Env steps per evaluation (0 = none)")
       ->capture_default_str();
+  cmd->add_option("--checkpoint-every", c.checkpoint_every,
+                  "Checkpoint every N iterations (and after the last)")
+      ->capture_default_str();
   cmd->add_option("--reset-noise", c.reset_noise,
                   "Scale of the reset distribution")
       ->capture_default_str();
