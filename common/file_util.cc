@@ -44,9 +44,8 @@ absl::Status WriteFileAtomically(const std::string& path,
   const std::filesystem::path target(path);
   const std::string dir =
       target.has_parent_path() ? target.parent_path().string() : ".";
-  std::string tmp = (std::filesystem::path(dir) /
-                     ("." + target.filename().string() + ".tmp.XXXXXX"))
-                        .string();
+  std::string tmp =
+      absl::StrCat(dir, "/.", target.filename().string(), ".tmp.XXXXXX");
   const int fd = ::mkstemp(tmp.data());
   if (fd < 0) return ErrnoError("cannot create a temporary file in", dir);
   absl::Status status = WriteAll(fd, contents, tmp);

@@ -7,8 +7,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/check.h"
-#include "common/status_macros.h"
 #include "common/state_codec.h"
+#include "common/status_macros.h"
 
 namespace shrinkrl {
 namespace {

@@ -10,8 +10,8 @@
 #include "common/check.h"
 #include "common/envs/tasks.h"
 #include "common/gaussian_policy.h"
-#include "common/status_macros.h"
 #include "common/state_codec.h"
+#include "common/status_macros.h"
 
 namespace shrinkrl {
 namespace {

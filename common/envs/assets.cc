@@ -37,8 +37,8 @@ absl::StatusOr<std::string> FindAsset(const std::string& name) {
     }
   }
   return absl::NotFoundError(
-      absl::StrCat("model file '", name, "' not found; searched: ",
-                   absl::StrJoin(dirs, ", "),
+      absl::StrCat("model file '", name,
+                   "' not found; searched: ", absl::StrJoin(dirs, ", "),
                    " (set SHRINKRL_ASSET_DIR to the folder holding it)"));
 }
 
