@@ -82,14 +82,15 @@ namespace {
 // Appends / reads raw bytes of trivially copyable values.
 template <typename T>
 void Put(std::string& out, const T* values, size_t n) {
-  out.append(reinterpret_cast<const char*>(values), n * sizeof(T));
+  // An empty range may come with a null pointer (e.g. act when na == 0).
+  if (n > 0) out.append(reinterpret_cast<const char*>(values), n * sizeof(T));
 }
 
 template <typename T>
 bool Get(const std::string& in, size_t& offset, T* values, size_t n) {
   const size_t bytes = n * sizeof(T);
   if (offset + bytes > in.size()) return false;
-  std::memcpy(values, in.data() + offset, bytes);
+  if (bytes > 0) std::memcpy(values, in.data() + offset, bytes);
   offset += bytes;
   return true;
 }
