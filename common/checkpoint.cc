@@ -63,19 +63,4 @@ absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path) {
   return DecodeCheckpoint(bytes, absl::StrCat("checkpoint '", path, "'"));
 }
 
-absl::StatusOr<Eigen::VectorXd> FindTensor(const proto::Checkpoint& checkpoint,
-                                           const std::string& name, int size) {
-  for (const proto::Tensor& tensor : checkpoint.tensors()) {
-    if (tensor.name() != name) continue;
-    if (tensor.values_size() != size) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("tensor '", name, "' has ", tensor.values_size(),
-                       " values, expected ", size));
-    }
-    return Eigen::Map<const Eigen::VectorXd>(tensor.values().data(), size);
-  }
-  return absl::NotFoundError(
-      absl::StrCat("checkpoint has no tensor '", name, "'"));
-}
-
 }  // namespace shrinkrl

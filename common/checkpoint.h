@@ -1,11 +1,11 @@
 // Parameter / optimizer-state files (proto/checkpoint.proto): a versioned,
 // checksummed envelope around a proto::Checkpoint, written atomically.
 // Loading a truncated, corrupted or foreign file is an error naming the
-// file, never a crash. Thread-safe (no shared state).
+// file, never a crash. Tensors and blobs inside it: common/state_codec.h.
+// Thread-safe (no shared state).
 #ifndef SHRINKRL_COMMON_CHECKPOINT_H_
 #define SHRINKRL_COMMON_CHECKPOINT_H_
 
-#include <Eigen/Dense>
 #include <string>
 
 #include "absl/status/status.h"
@@ -26,25 +26,6 @@ absl::StatusOr<proto::Checkpoint> DecodeCheckpoint(const std::string& bytes,
 absl::Status WriteCheckpoint(const std::string& path,
                              const proto::Checkpoint& checkpoint);
 absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path);
-
-// A named flat tensor (values stored as double, so float round-trips
-// bit-exactly).
-template <typename Derived>
-proto::Tensor MakeTensor(const std::string& name,
-                         const Eigen::DenseBase<Derived>& values) {
-  proto::Tensor tensor;
-  tensor.set_name(name);
-  tensor.add_shape(values.size());
-  for (Eigen::Index i = 0; i < values.size(); ++i) {
-    tensor.add_values(static_cast<double>(values(i)));
-  }
-  return tensor;
-}
-
-// The tensor called `name` in `checkpoint`, which must have `size` entries;
-// otherwise an error naming the tensor and the sizes.
-absl::StatusOr<Eigen::VectorXd> FindTensor(const proto::Checkpoint& checkpoint,
-                                           const std::string& name, int size);
 
 }  // namespace shrinkrl
 

@@ -12,15 +12,6 @@ absl::Status Bad(const char* flag, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat(flag, " ", what));
 }
 
-std::string Quote(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
-}
-
 }  // namespace
 
 const char* AlgoName(Algo algo) {
@@ -143,6 +134,15 @@ absl::Status ValidateConfig(const TrainConfig& c) {
   return absl::OkStatus();
 }
 
+std::string JsonQuote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
 std::string DefaultRunName(const TrainConfig& c) {
   return absl::StrCat(c.env, "-", AlgoName(c.algo), "-s", c.seed);
 }
@@ -150,16 +150,16 @@ std::string DefaultRunName(const TrainConfig& c) {
 std::string ConfigToJson(const TrainConfig& c) {
   std::string j = "{\n";
   auto add = [&](const char* key, const std::string& value) {
-    absl::StrAppend(&j, "  ", Quote(key), ": ", value, ",\n");
+    absl::StrAppend(&j, "  ", JsonQuote(key), ": ", value, ",\n");
   };
   auto num = [](double v) { return absl::StrFormat("%.17g", v); };
   auto boolean = [](bool v) { return std::string(v ? "true" : "false"); };
-  add("env", Quote(c.env));
-  add("algo", Quote(AlgoName(c.algo)));
-  add("preset", Quote(c.preset));
+  add("env", JsonQuote(c.env));
+  add("algo", JsonQuote(AlgoName(c.algo)));
+  add("preset", JsonQuote(c.preset));
   add("steps", absl::StrCat(c.steps));
   add("seed", absl::StrCat(c.seed));
-  add("name", Quote(c.name));
+  add("name", JsonQuote(c.name));
   add("actors", absl::StrCat(c.actors));
   add("envs_per_actor", absl::StrCat(c.envs_per_actor));
   add("batch_steps", absl::StrCat(c.batch_steps));
@@ -175,7 +175,7 @@ std::string ConfigToJson(const TrainConfig& c) {
   add("adam_eps", num(c.adam_eps));
   add("max_grad_norm", num(c.max_grad_norm));
   add("clip_epsilon", num(c.clip_epsilon));
-  add("ppo_form", Quote(c.kl_penalty ? "kl" : "clip"));
+  add("ppo_form", JsonQuote(c.kl_penalty ? "kl" : "clip"));
   add("kl_coef", num(c.kl_coef));
   add("value_clip", boolean(c.value_clip));
   add("entropy_coef", num(c.entropy_coef));
@@ -183,12 +183,12 @@ std::string ConfigToJson(const TrainConfig& c) {
   add("gae_lambda", num(c.gae_lambda));
   add("normalize_obs", boolean(c.normalize_obs));
   add("scale_reward", boolean(c.scale_reward));
-  add("js_c", Quote(std::string(JsConstantName(c.js_c))));
+  add("js_c", JsonQuote(std::string(JsConstantName(c.js_c))));
   add("js_c_scale", num(c.js_c_scale));
   add("js_blockwise", boolean(c.js_blockwise));
   add("fixed_alpha", c.fixed_alpha ? num(*c.fixed_alpha) : "null");
   add("sts_rho", num(c.sts_rho));
-  add("sts_history", Quote(StsHistoryName(c.sts_history)));
+  add("sts_history", JsonQuote(StsHistoryName(c.sts_history)));
   add("mbs_horizon", absl::StrCat(c.mbs_horizon));
   add("mbs_imagined_steps", absl::StrCat(c.mbs_imagined_steps));
   add("mbs_strict", boolean(c.mbs_strict));

@@ -92,6 +92,9 @@ absl::Status ValidateConfig(const TrainConfig& config);
 // The resolved configuration as a JSON object (stable key order).
 std::string ConfigToJson(const TrainConfig& config);
 
+// `s` as a JSON string literal (quotes and backslashes escaped).
+std::string JsonQuote(const std::string& s);
+
 // The run's name if none was given.
 std::string DefaultRunName(const TrainConfig& config);
 

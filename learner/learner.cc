@@ -10,6 +10,7 @@
 #include "common/checkpoint.h"
 #include "common/gae.h"
 #include "common/shrinkage.h"
+#include "common/state_codec.h"
 #include "common/status_macros.h"
 
 namespace shrinkrl {
@@ -419,8 +420,11 @@ absl::StatusOr<IterationStats> Learner::Update(
 void Learner::SaveTo(proto::Checkpoint* c) const {
   c->set_kind("learner");
   (*c->mutable_blobs())["env"] = task_->spec().id;
-  *c->add_tensors() = MakeTensor("policy", policy_.FlatParams());
-  *c->add_tensors() = MakeTensor("value", value_.params());
+  const Eigen::VectorXf policy = policy_.FlatParams();
+  const Eigen::VectorXf& value = value_.params();
+  internal::PutTensor<float>("policy", {policy.data(), size_t(policy.size())},
+                             c);
+  internal::PutTensor<float>("value", {value.data(), size_t(value.size())}, c);
   *c->add_adam() = policy_adam_.ToProto("policy");
   *c->add_adam() = value_adam_.ToProto("value");
   (*c->mutable_normalizers())["obs"] = obs_normalizer_.ToProto();
@@ -443,10 +447,10 @@ absl::Status Learner::LoadFrom(const proto::Checkpoint& c) {
     return absl::InvalidArgumentError(
         absl::StrCat("checkpoint is of kind '", c.kind(), "', not 'learner'"));
   }
-  ASSIGN_OR_RETURN(const Eigen::VectorXd policy,
-                   FindTensor(c, "policy", policy_.num_params()));
-  ASSIGN_OR_RETURN(const Eigen::VectorXd value,
-                   FindTensor(c, "value", value_.num_params()));
+  ASSIGN_OR_RETURN(const std::span<const double> policy,
+                   internal::GetTensor(c, "policy", policy_.num_params()));
+  ASSIGN_OR_RETURN(const std::span<const double> value,
+                   internal::GetTensor(c, "value", value_.num_params()));
   if (c.adam_size() != 2) {
     return absl::InvalidArgumentError("learner checkpoint needs 2 Adam states");
   }
@@ -492,8 +496,12 @@ absl::Status Learner::LoadFrom(const proto::Checkpoint& c) {
   if (!absl::SimpleAtoi(version, &version_) || version_ < 0) {
     return absl::InvalidArgumentError("learner checkpoint: bad version");
   }
-  policy_.SetFlatParams(policy.cast<float>());
-  value_.params() = value.cast<float>();
+  policy_.SetFlatParams(
+      Eigen::Map<const Eigen::VectorXd>(policy.data(), policy.size())
+          .cast<float>());
+  value_.params() =
+      Eigen::Map<const Eigen::VectorXd>(value.data(), value.size())
+          .cast<float>();
   return absl::OkStatus();
 }
 

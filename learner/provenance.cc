@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "google/protobuf/stubs/common.h"
 #include "grpcpp/grpcpp.h"
+#include "learner/config.h"
 
 namespace shrinkrl {
 namespace {
@@ -27,21 +28,12 @@ std::string CpuModel() {
   return "unknown";
 }
 
-std::string Quote(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
-}
-
 }  // namespace
 
 std::string ProvenanceJson() {
   std::string j = "{\n";
   auto add = [&](const char* key, const std::string& value, bool last = false) {
-    absl::StrAppend(&j, "  ", Quote(key), ": ", Quote(value),
+    absl::StrAppend(&j, "  ", JsonQuote(key), ": ", JsonQuote(value),
                     last ? "\n" : ",\n");
   };
   add("git_commit_at_configure", SHRINKRL_GIT_COMMIT);

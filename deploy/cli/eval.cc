@@ -24,6 +24,7 @@
 #include "common/file_util.h"
 #include "common/gaussian_policy.h"
 #include "common/policy_snapshot.h"
+#include "common/state_codec.h"
 #include "common/status_macros.h"
 #include "deploy/cli/commands.h"
 #include "learner/run_dir.h"
@@ -76,17 +77,14 @@ absl::StatusOr<PolicySnapshot> SnapshotFromCheckpoint(
                                                      "' is not an integer"));
     }
   }
-  absl::StatusOr<Eigen::VectorXd> params =
-      FindTensor(checkpoint, "policy", shape.num_params());
+  absl::StatusOr<std::span<const double>> params =
+      internal::GetTensor(checkpoint, "policy", shape.num_params());
   if (!params.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat("checkpoint '", file, "': ", params.status().message(),
                      " (task '", spec.id, "')"));
   }
-  snapshot.params.resize(params->size());
-  for (Eigen::Index i = 0; i < params->size(); ++i) {
-    snapshot.params[i] = static_cast<float>((*params)(i));
-  }
+  snapshot.params.assign(params->begin(), params->end());
   auto obs = checkpoint.normalizers().find("obs");
   if (obs == checkpoint.normalizers().end()) {
     return absl::InvalidArgumentError(

@@ -1,9 +1,11 @@
 #include "common/checkpoint.h"
 
+#include <Eigen/Dense>
 #include <filesystem>
 #include <fstream>
 
 #include "common/file_util.h"
+#include "common/state_codec.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_paths.h"
 
@@ -16,7 +18,7 @@ proto::Checkpoint Example() {
   c.set_iteration(7);
   Eigen::VectorXf w(3);
   w << 0.1f, -2.5e-7f, 3.4e38f;
-  *c.add_tensors() = MakeTensor("policy", w);
+  internal::PutTensor<float>("policy", {w.data(), 3}, &c);
   (*c.mutable_blobs())["rng"] = std::string("\x00\x01\xff", 3);
   return c;
 }
@@ -29,9 +31,10 @@ TEST(CheckpointTest, RoundTripIsBitExact) {
   absl::StatusOr<proto::Checkpoint> back = ReadCheckpoint(path);
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->SerializeAsString(), c.SerializeAsString());
-  absl::StatusOr<Eigen::VectorXd> w = FindTensor(*back, "policy", 3);
+  absl::StatusOr<std::span<const double>> w =
+      internal::GetTensor(*back, "policy", 3);
   ASSERT_TRUE(w.ok());
-  EXPECT_EQ(static_cast<float>((*w)(1)), -2.5e-7f);
+  EXPECT_EQ(static_cast<float>((*w)[1]), -2.5e-7f);
 }
 
 TEST(CheckpointTest, FlippedByteIsRejectedNamingTheFile) {
@@ -70,9 +73,9 @@ TEST(CheckpointTest, MissingFileIsNotFound) {
 }
 
 TEST(CheckpointTest, TensorOfWrongSizeIsAnError) {
-  EXPECT_EQ(FindTensor(Example(), "policy", 4).status().code(),
+  EXPECT_EQ(internal::GetTensor(Example(), "policy", 4).status().code(),
             absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(FindTensor(Example(), "value", 3).status().code(),
+  EXPECT_EQ(internal::GetTensor(Example(), "value", 3).status().code(),
             absl::StatusCode::kNotFound);
 }
 
