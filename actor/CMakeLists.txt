@@ -5,3 +5,4 @@ add_library(shrinkrl_actor ${_sources})
 add_library(shrinkrl::actor ALIAS shrinkrl_actor)
 target_link_libraries(shrinkrl_actor PUBLIC shrinkrl::envs
                       PRIVATE shrinkrl_warnings)
+add_subdirectory(rpc)

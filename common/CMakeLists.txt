@@ -25,3 +25,4 @@ target_link_libraries(shrinkrl_common PUBLIC
   $<TARGET_OBJECTS:shrinkrl_cpu_check>)
 
 add_subdirectory(envs)
+add_subdirectory(rpc)

@@ -1,5 +1,8 @@
 #include "common/checkpoint.h"
 
+#include <algorithm>
+#include <filesystem>
+
 #include "absl/strings/str_cat.h"
 #include "common/crc32c.h"
 #include "common/file_util.h"
@@ -61,6 +64,31 @@ absl::Status WriteCheckpoint(const std::string& path,
 absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path) {
   ASSIGN_OR_RETURN(const std::string bytes, ReadFile(path));
   return DecodeCheckpoint(bytes, absl::StrCat("checkpoint '", path, "'"));
+}
+
+std::vector<std::string> CheckpointFiles(const std::string& checkpoints,
+                                         const std::string& kind) {
+  std::vector<std::string> paths;
+  std::error_code ec;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(checkpoints, ec)) {
+    const std::string file = entry.path().filename().string();
+    if (file.starts_with(kind + "-") && file.ends_with(".ckpt")) {
+      paths.push_back(entry.path().string());
+    }
+  }
+  // Zero-padded iterations sort as numbers.
+  std::sort(paths.rbegin(), paths.rend());
+  return paths;
+}
+
+void PruneCheckpoints(const std::string& checkpoints, const std::string& kind,
+                      size_t keep) {
+  const std::vector<std::string> files = CheckpointFiles(checkpoints, kind);
+  for (size_t i = keep; i < files.size(); ++i) {
+    std::error_code ec;
+    std::filesystem::remove(files[i], ec);
+  }
 }
 
 }  // namespace shrinkrl

@@ -7,6 +7,7 @@
 #define SHRINKRL_COMMON_CHECKPOINT_H_
 
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -26,6 +27,14 @@ absl::StatusOr<proto::Checkpoint> DecodeCheckpoint(const std::string& bytes,
 absl::Status WriteCheckpoint(const std::string& path,
                              const proto::Checkpoint& checkpoint);
 absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path);
+
+// Files named <kind>-<zero-padded iteration>.ckpt in the folder
+// `checkpoints`, newest first.
+std::vector<std::string> CheckpointFiles(const std::string& checkpoints,
+                                         const std::string& kind);
+// Removes all but the newest `keep` of those files.
+void PruneCheckpoints(const std::string& checkpoints, const std::string& kind,
+                      size_t keep);
 
 }  // namespace shrinkrl
 

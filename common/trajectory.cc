@@ -1,6 +1,7 @@
 #include "common/trajectory.h"
 
 #include <cmath>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 
@@ -42,10 +43,20 @@ absl::Status ValidateChunk(const TrajectoryChunk& chunk, int state_dim,
   if (chunk.episode_steps.size() != t) {
     return wrong("episode_steps", chunk.episode_steps.size(), t);
   }
-  if (!AllFinite(chunk.states) || !AllFinite(chunk.actions) ||
-      !AllFinite(chunk.log_probs) || !AllFinite(chunk.rewards) ||
-      !std::isfinite(chunk.episode_return)) {
-    return absl::InvalidArgumentError("chunk holds a non-finite number");
+  const std::pair<const char*, const std::vector<double>*> fields[] = {
+      {"states", &chunk.states},
+      {"actions", &chunk.actions},
+      {"log_probs", &chunk.log_probs},
+      {"rewards", &chunk.rewards}};
+  for (const auto& [name, values] : fields) {
+    if (!AllFinite(*values)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("chunk field '", name, "' holds a non-finite number"));
+    }
+  }
+  if (!std::isfinite(chunk.episode_return)) {
+    return absl::InvalidArgumentError(
+        "chunk field 'episode_return' is not finite");
   }
   for (size_t i = 0; i < t; ++i) {
     if (chunk.episode_steps[i] < 0 ||

@@ -1,16 +1,26 @@
 # The `shrinkrl` front end: a thin main that dispatches subcommands to the
 # libraries. One file per subcommand under cli/.
 file(GLOB _cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
-list(FILTER _cli_sources EXCLUDE REGEX ".*/main\\.cc$")
+list(FILTER _cli_sources EXCLUDE REGEX ".*main\\.cc$")
 add_library(shrinkrl_cli ${_cli_sources})
 add_library(shrinkrl::cli ALIAS shrinkrl_cli)
-target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::learner CLI11::CLI11
+target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::learner_rpc
+                      shrinkrl::actor_rpc shrinkrl::model_server_rpc CLI11::CLI11
                       PRIVATE shrinkrl_warnings)
 target_compile_definitions(shrinkrl_cli PUBLIC SHRINKRL_VERSION="${PROJECT_VERSION}")
 
+# The front end and the three processes of DESIGN.md §1, which `shrinkrl
+# train` starts as children (it finds them beside itself).
+set(SHRINKRL_BINARIES shrinkrl shrinkrl-actor shrinkrl-learner
+    shrinkrl-model-server)
 add_executable(shrinkrl cli/main.cc)
-target_link_libraries(shrinkrl PRIVATE shrinkrl::cli shrinkrl_warnings)
-install(TARGETS shrinkrl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+add_executable(shrinkrl-actor cli/actor_main.cc)
+add_executable(shrinkrl-learner cli/learner_main.cc)
+add_executable(shrinkrl-model-server cli/model_server_main.cc)
+foreach(_binary IN LISTS SHRINKRL_BINARIES)
+  target_link_libraries(${_binary} PRIVATE shrinkrl::cli shrinkrl_warnings)
+endforeach()
+install(TARGETS ${SHRINKRL_BINARIES} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # `shrinkrl plot` runs plot_run.py: installed beside the binary, or from the
 # source tree in a build directory.
@@ -18,3 +28,4 @@ target_compile_definitions(shrinkrl_cli PRIVATE
   SHRINKRL_PLOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   SHRINKRL_PLOT_INSTALL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shrinkrl")
 install(FILES plot_run.py DESTINATION ${CMAKE_INSTALL_DATADIR}/shrinkrl)
+set(SHRINKRL_BINARIES ${SHRINKRL_BINARIES} PARENT_SCOPE)

@@ -28,3 +28,5 @@ if(SHRINKRL_SANITIZE)
 endif()
 set_source_files_properties(provenance.cc PROPERTIES COMPILE_DEFINITIONS
   "SHRINKRL_GIT_COMMIT=\"${_git_commit}\";SHRINKRL_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";SHRINKRL_CXX_FLAGS=\"${_cxx_flags}\"")
+
+add_subdirectory(rpc)

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/random.h"
 
 namespace shrinkrl {
 namespace {
@@ -197,6 +198,10 @@ std::string ConfigToJson(const TrainConfig& c) {
   add("eval_every_steps", absl::StrCat(c.eval_every_steps));
   j += absl::StrCat("  \"eval_steps\": ", c.eval_steps, "\n}\n");
   return j;
+}
+
+uint64_t ModelServerSeed(uint64_t run_seed) {
+  return Rng(run_seed).Fork(0x5E4).Next();
 }
 
 }  // namespace shrinkrl

@@ -98,6 +98,10 @@ std::string JsonQuote(const std::string& s);
 // The run's name if none was given.
 std::string DefaultRunName(const TrainConfig& config);
 
+// The model server's seed for a run's seed (the same in one process and
+// behind gRPC, so both runs imagine the same rollouts).
+uint64_t ModelServerSeed(uint64_t run_seed);
+
 }  // namespace shrinkrl
 
 #endif  // SHRINKRL_LEARNER_CONFIG_H_

@@ -1,121 +1,113 @@
 #include "learner/in_process.h"
 
-#include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <filesystem>
 #include <memory>
 #include <vector>
 
-#include "absl/strings/ascii.h"
-#include "absl/strings/match.h"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
-#include "absl/strings/strip.h"
 #include "actor/actor_core.h"
-#include "actor/evaluate.h"
 #include "common/checkpoint.h"
-#include "common/file_util.h"
-#include "common/state_codec.h"
 #include "common/status_macros.h"
-#include "learner/learner.h"
-#include "learner/provenance.h"
 #include "learner/run_dir.h"
+#include "learner/training_loop.h"
 #include "model_server/model_server.h"
 
 namespace shrinkrl {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+// The actors as components: each collects its quota of ⌈B / N⌉ steps per
+// version (DESIGN.md §4 flow control), actor by actor.
+class LocalActors final : public BatchSource {
+ public:
+  LocalActors(const TrainConfig& config, std::shared_ptr<const LoadedTask> task)
+      : config_(config) {
+    for (int a = 0; a < config.actors; ++a) {
+      actors_.push_back(std::make_unique<ActorCore>(
+          task, ActorOptions{.actor_id = a,
+                             .num_envs = config.envs_per_actor,
+                             .seed = config.seed,
+                             .reset_noise_scale = config.reset_noise,
+                             .chunk_length = config.chunk_length}));
+    }
+  }
 
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
+  absl::StatusOr<CollectedBatch> Collect(
+      const PolicySnapshot& snapshot) override {
+    const int per_actor =
+        (config_.batch_steps + config_.actors - 1) / config_.actors;
+    const int per_env =
+        (per_actor + config_.envs_per_actor - 1) / config_.envs_per_actor;
+    CollectedBatch batch;
+    for (auto& actor : actors_) {
+      RETURN_IF_ERROR(actor->SetPolicy(snapshot));
+      for (TrajectoryChunk& c : actor->Collect(per_env)) {
+        batch.chunks.push_back(std::move(c));
+      }
+    }
+    return batch;
+  }
 
-const std::vector<std::string>& MetricsColumns() {
-  static const auto* columns = new std::vector<std::string>{
-      "iteration",      "env_steps",   "wall_s",         "train_return",
-      "train_episodes", "alpha",       "ell_over_p",     "js_c",
-      "p_tilde",        "alpha0",      "alpha_low_frac", "alpha_high_frac",
-      "rel_change",     "target_dist", "imag_steps",     "fallback",
-      "model_val_loss", "approx_kl",   "clip_frac",      "ratio_dev_first",
-      "policy_loss",    "value_loss",  "entropy",        "steps_per_s",
-      "collect_s",      "update_s",    "imagine_s",      "model_wait_s"};
-  return *columns;
-}
+  void SaveTo(proto::Checkpoint* c) const override {
+    for (size_t a = 0; a < actors_.size(); ++a) {
+      actors_[a]->SaveTo(absl::StrCat("actor", a), c);
+    }
+  }
 
-std::string Opt(const std::optional<double>& v) {
-  return v ? CsvNumber(*v) : std::string();
-}
+  absl::Status LoadFrom(const proto::Checkpoint& c) override {
+    for (size_t a = 0; a < actors_.size(); ++a) {
+      RETURN_IF_ERROR(actors_[a]->LoadFrom(absl::StrCat("actor", a), c));
+    }
+    return absl::OkStatus();
+  }
 
-// Counters of the loop itself, checkpointed with the components.
-struct RunnerState {
-  int64_t iteration = 0;  // The next iteration to run.
-  int64_t env_steps = 0;
-  int64_t next_eval = 0;
-  int64_t fallbacks = 0;
-  double wall_offset_s = 0.0;  // Wall time of earlier processes of the run.
+ private:
+  const TrainConfig config_;
+  std::vector<std::unique_ptr<ActorCore>> actors_;
 };
 
-// The newest readable main checkpoint of the run, or NOT_FOUND.
-absl::StatusOr<proto::Checkpoint> LatestCheckpoint(const std::string& dir) {
-  std::string errors;
-  for (const std::string& path : MainCheckpoints(dir)) {
-    absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(path);
-    if (c.ok()) return c;
-    absl::StrAppend(&errors, "; ", c.status().message());
-  }
-  return absl::NotFoundError(absl::StrCat(
-      "--resume: no readable checkpoint in '", dir, "/checkpoints'", errors));
-}
+// The model server as a component in sync mode (deterministic), its state
+// in checkpoints/model-<iteration>.ckpt beside the main file.
+class LocalModel final : public ModelClient {
+ public:
+  LocalModel(std::unique_ptr<ModelServer> server, std::string dir)
+      : server_(std::move(server)), dir_(std::move(dir)) {}
 
-// The resumed run must be the same experiment: every resolved setting but
-// the step budget equal to the stored config.json.
-absl::Status CheckSameConfig(const std::string& dir,
-                             const TrainConfig& config) {
-  ASSIGN_OR_RETURN(const std::string stored, ReadFile(dir + "/config.json"));
-  TrainConfig same = config;
-  const std::vector<std::string> want = absl::StrSplit(stored, '\n');
-  for (const std::string& line : want) {
-    int64_t steps = 0;
-    if (absl::StartsWith(line, "  \"steps\": ") &&
-        absl::SimpleAtoi(absl::StripSuffix(line.substr(11), ","), &steps)) {
-      same.steps = steps;
-    }
+  absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
+      const ImagineRequest& request) override {
+    return server_->Imagine(request);
   }
-  const std::vector<std::string> have =
-      absl::StrSplit(ConfigToJson(same), '\n');
-  for (size_t i = 0; i < std::max(want.size(), have.size()); ++i) {
-    const std::string w = i < want.size() ? want[i] : "";
-    const std::string h = i < have.size() ? have[i] : "";
-    if (w != h) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "--resume: the flags differ from the run's config.json (stored ",
-          absl::StripAsciiWhitespace(w), " vs now ",
-          absl::StripAsciiWhitespace(h), "); give the run's own flags"));
-    }
-  }
-  return absl::OkStatus();
-}
 
-// Drops CSV rows of iterations after `last` (written after the checkpoint
-// a resumed run continues from).
-absl::Status TruncateCsv(const std::string& path, int64_t last) {
-  ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
-  std::string kept;
-  bool header = true;
-  for (absl::string_view line : absl::StrSplit(text, '\n', absl::SkipEmpty())) {
-    int64_t iteration = 0;
-    const absl::string_view first = line.substr(0, line.find(','));
-    if (header || (absl::SimpleAtoi(first, &iteration) && iteration <= last)) {
-      absl::StrAppend(&kept, line, "\n");
+  absl::Status AddIteration(
+      int64_t iteration, const std::vector<TrajectoryChunk>& chunks) override {
+    for (const TrajectoryChunk& c : chunks) {
+      RETURN_IF_ERROR(server_->AddTransitions(c));
     }
-    header = false;
+    return server_->OnPolicyIteration(iteration);
   }
-  return WriteFileAtomically(path, kept);
-}
+
+  absl::StatusOr<ModelServerStatus> Status() override {
+    return server_->Status();
+  }
+
+  absl::Status Save(int64_t iteration, proto::Checkpoint*) override {
+    proto::Checkpoint m;
+    server_->ToCheckpoint(&m);
+    RETURN_IF_ERROR(
+        WriteCheckpoint(CheckpointPath(dir_, "model", iteration), m));
+    PruneCheckpoints(dir_ + "/checkpoints", "model", 3);
+    return absl::OkStatus();
+  }
+
+  absl::Status Restore(const proto::Checkpoint& main) override {
+    ASSIGN_OR_RETURN(
+        const proto::Checkpoint m,
+        ReadCheckpoint(CheckpointPath(dir_, "model", main.iteration())));
+    return server_->FromCheckpoint(m);
+  }
+
+ private:
+  std::unique_ptr<ModelServer> server_;
+  const std::string dir_;
+};
 
 }  // namespace
 
@@ -130,279 +122,18 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   }
   ASSIGN_OR_RETURN(std::shared_ptr<const LoadedTask> task,
                    LoadedTask::Load(config.env));
-  TrainConfig resolved = config;
-  resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
-  const std::string dir =
-      (std::filesystem::path(config.out) / resolved.name).string();
-  RETURN_IF_ERROR(PrepareRunDirectory(dir, config.resume));
-  if (config.resume) RETURN_IF_ERROR(CheckSameConfig(dir, resolved));
-
-  ASSIGN_OR_RETURN(std::unique_ptr<Learner> learner,
-                   Learner::Create(resolved, task));
-  // The model server runs in sync mode here, so the run is deterministic.
-  std::unique_ptr<ModelServer> model_server;
+  LocalActors actors(config, task);
+  std::unique_ptr<LocalModel> model;
   if (config.algo == Algo::kPpoMbs) {
     ModelServerOptions options;
     options.sync_model = true;
-    options.seed = Rng(config.seed).Fork(0x5E4).Next();
-    ASSIGN_OR_RETURN(model_server, ModelServer::Create(task, options));
+    options.seed = ModelServerSeed(config.seed);
+    ASSIGN_OR_RETURN(std::unique_ptr<ModelServer> server,
+                     ModelServer::Create(task, options));
+    model =
+        std::make_unique<LocalModel>(std::move(server), RunDirectory(config));
   }
-  std::vector<std::unique_ptr<ActorCore>> actors;
-  for (int a = 0; a < config.actors; ++a) {
-    actors.push_back(std::make_unique<ActorCore>(
-        task, ActorOptions{.actor_id = a,
-                           .num_envs = config.envs_per_actor,
-                           .seed = config.seed,
-                           .reset_noise_scale = config.reset_noise,
-                           .chunk_length = config.chunk_length}));
-  }
-
-  RunnerState run{.next_eval = config.eval_every_steps};
-  if (config.resume) {
-    ASSIGN_OR_RETURN(const proto::Checkpoint c, LatestCheckpoint(dir));
-    RETURN_IF_ERROR(learner->LoadFrom(c));
-    for (int a = 0; a < config.actors; ++a) {
-      RETURN_IF_ERROR(actors[a]->LoadFrom(absl::StrCat("actor", a), c));
-    }
-    ASSIGN_OR_RETURN(const std::vector<int64_t> words,
-                     internal::GetWords(c, "runner", 4));
-    ASSIGN_OR_RETURN(const std::vector<double> wall,
-                     internal::GetDoubles(c, "runner_wall", 1));
-    run = {.iteration = words[0] + 1,
-           .env_steps = words[1],
-           .next_eval = words[2],
-           .fallbacks = words[3],
-           .wall_offset_s = wall[0]};
-    if (model_server != nullptr) {
-      ASSIGN_OR_RETURN(const proto::Checkpoint m,
-                       ReadCheckpoint(CheckpointPath(dir, "model", words[0])));
-      RETURN_IF_ERROR(model_server->FromCheckpoint(m));
-    }
-    RETURN_IF_ERROR(TruncateCsv(dir + "/metrics.csv", words[0]));
-    RETURN_IF_ERROR(TruncateCsv(dir + "/eval.csv", words[0]));
-    RETURN_IF_ERROR(TruncateCsv(dir + "/inner.csv", words[0]));
-    if (progress != nullptr) {
-      std::fprintf(progress, "resuming %s after iteration %lld (%lld steps)\n",
-                   dir.c_str(), static_cast<long long>(words[0]),
-                   static_cast<long long>(run.env_steps));
-    }
-  }
-  RETURN_IF_ERROR(
-      WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
-  RETURN_IF_ERROR(
-      WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
-  ASSIGN_OR_RETURN(auto metrics,
-                   CsvWriter::Open(dir + "/metrics.csv", MetricsColumns()));
-  ASSIGN_OR_RETURN(
-      auto inner,
-      CsvWriter::Open(dir + "/inner.csv",
-                      {"iteration", "inner_step", "alpha", "ell_over_p",
-                       "alpha0", "rel_change", "target_dist", "approx_kl",
-                       "clip_frac", "policy_loss", "value_loss"}));
-  ASSIGN_OR_RETURN(
-      auto evals,
-      CsvWriter::Open(dir + "/eval.csv",
-                      {"iteration", "env_steps", "wall_s", "eval_return_mean",
-                       "eval_return_std", "episodes"}));
-
-  // Flow control of DESIGN.md §4: each actor's quota per version.
-  const int per_actor =
-      (config.batch_steps + config.actors - 1) / config.actors;
-  const int per_env =
-      (per_actor + config.envs_per_actor - 1) / config.envs_per_actor;
-  bool fallback_said = false;
-  double alpha0_sum = 0.0;
-  int alpha0_count = 0;
-  const Clock::time_point start = Clock::now();
-  for (; run.env_steps < config.steps; ++run.iteration) {
-    const int64_t iteration = run.iteration;
-    const PolicySnapshot snapshot = learner->Snapshot();
-    const Clock::time_point t0 = Clock::now();
-    std::vector<TrajectoryChunk> batch;
-    for (auto& actor : actors) {
-      RETURN_IF_ERROR(actor->SetPolicy(snapshot));
-      std::vector<TrajectoryChunk> chunks = actor->Collect(per_env);
-      for (auto& c : chunks) batch.push_back(std::move(c));
-    }
-    const double collect_s = Seconds(t0);
-    // PPO-MBS: imaginary rollouts under this batch's version, once per
-    // batch; without a model yet the iteration falls back to plain PPO.
-    const Clock::time_point t_imagine = Clock::now();
-    std::optional<std::vector<TrajectoryChunk>> imagined;
-    if (model_server != nullptr) {
-      ImagineRequest request{
-          .policy = snapshot,
-          .num_steps = config.mbs_imagined_steps,
-          .horizon = config.mbs_horizon,
-          .seed = Rng(config.seed).Fork(2'000'000 + iteration).Next()};
-      absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
-          model_server->Imagine(request);
-      if (rollouts.ok()) {
-        imagined = std::move(*rollouts);
-      } else if (absl::IsFailedPrecondition(rollouts.status())) {
-        ++run.fallbacks;
-        if (!fallback_said && progress != nullptr) {
-          std::fprintf(progress, "PPO-MBS falls back to PPO: %s\n",
-                       std::string(rollouts.status().message()).c_str());
-          fallback_said = true;
-        }
-      } else {
-        return rollouts.status();
-      }
-    }
-    const double imagine_s = Seconds(t_imagine);
-    std::vector<TrajectoryChunk> real_copy;
-    if (model_server != nullptr) real_copy = batch;
-    const Clock::time_point t1 = Clock::now();
-    ASSIGN_OR_RETURN(
-        const IterationStats stats,
-        learner->Update(std::move(batch), imagined ? &*imagined : nullptr));
-    const double update_s = Seconds(t1);
-    // Forward the real transitions; the scheduled model training runs now.
-    const Clock::time_point t_model = Clock::now();
-    std::string model_val_loss;
-    if (model_server != nullptr) {
-      for (const TrajectoryChunk& c : real_copy) {
-        RETURN_IF_ERROR(model_server->AddTransitions(c));
-      }
-      RETURN_IF_ERROR(model_server->OnPolicyIteration(iteration));
-      const ModelServerStatus status = model_server->Status();
-      if (status.has_model) model_val_loss = CsvNumber(status.val_loss);
-    }
-    const double model_s = Seconds(t_model);
-    run.env_steps += stats.batch_steps;
-    if (stats.alpha0) {
-      alpha0_sum += *stats.alpha0;
-      ++alpha0_count;
-    }
-    const double wall = run.wall_offset_s + Seconds(start);
-
-    RETURN_IF_ERROR(metrics->Append(
-        {absl::StrCat(iteration),
-         absl::StrCat(run.env_steps),
-         CsvNumber(wall),
-         stats.train_episodes > 0 ? CsvNumber(stats.train_return) : "",
-         absl::StrCat(stats.train_episodes),
-         Opt(stats.alpha),
-         Opt(stats.ell_over_p),
-         Opt(stats.js_c),
-         Opt(stats.p_tilde),
-         Opt(stats.alpha0),
-         Opt(stats.clamped_low_frac),
-         Opt(stats.clamped_high_frac),
-         Opt(stats.relative_change),
-         Opt(stats.distance),
-         absl::StrCat(stats.imagined_steps),
-         stats.fallback ? "1" : "0",
-         model_val_loss,
-         CsvNumber(stats.approx_kl),
-         CsvNumber(stats.clip_frac),
-         CsvNumber(stats.ratio_dev_first),
-         CsvNumber(stats.policy_loss),
-         CsvNumber(stats.value_loss),
-         CsvNumber(stats.entropy),
-         CsvNumber(run.env_steps / std::max(wall, 1e-9)),
-         CsvNumber(collect_s),
-         CsvNumber(update_s),
-         CsvNumber(imagine_s),
-         CsvNumber(model_s)}));
-
-    for (size_t k = 0; k < stats.inner.size(); ++k) {
-      const InnerStepStats& st = stats.inner[k];
-      const auto js = [&](double ShrinkStep::*field) {
-        return st.shrink ? CsvNumber((*st.shrink).*field) : std::string();
-      };
-      RETURN_IF_ERROR(inner->Append(
-          {absl::StrCat(iteration), absl::StrCat(k), js(&ShrinkStep::alpha),
-           js(&ShrinkStep::ell_over_p), js(&ShrinkStep::alpha0),
-           js(&ShrinkStep::relative_change), js(&ShrinkStep::distance),
-           CsvNumber(st.approx_kl), CsvNumber(st.clip_frac),
-           CsvNumber(st.policy_loss), CsvNumber(st.value_loss)}));
-    }
-    const bool last = run.env_steps >= config.steps;
-    std::string eval_text;
-    if (config.eval_steps > 0 && (run.env_steps >= run.next_eval || last)) {
-      while (run.next_eval <= run.env_steps) {
-        run.next_eval += config.eval_every_steps;
-      }
-      const uint64_t eval_seed =
-          Rng(config.seed).Fork(1'000'000 + iteration).Next();
-      ASSIGN_OR_RETURN(const EvalResult eval,
-                       EvaluatePolicy(task, learner->Snapshot(),
-                                      config.eval_steps, eval_seed));
-      RETURN_IF_ERROR(evals->Append(
-          {absl::StrCat(iteration), absl::StrCat(run.env_steps),
-           CsvNumber(run.wall_offset_s + Seconds(start)),
-           CsvNumber(eval.return_mean), CsvNumber(eval.return_std),
-           absl::StrCat(eval.episodes)}));
-      eval_text = absl::StrFormat(" eval %.1f", eval.return_mean);
-    }
-
-    // Checkpoint: the model server's file first, then the main file, which
-    // commits the iteration; the newest kKeep of each are kept.
-    if (last || iteration % config.checkpoint_every == 0) {
-      constexpr size_t kKeep = 3;
-      if (model_server != nullptr) {
-        proto::Checkpoint m;
-        model_server->ToCheckpoint(&m);
-        RETURN_IF_ERROR(
-            WriteCheckpoint(CheckpointPath(dir, "model", iteration), m));
-      }
-      proto::Checkpoint c;
-      learner->SaveTo(&c);
-      for (int a = 0; a < config.actors; ++a) {
-        actors[a]->SaveTo(absl::StrCat("actor", a), &c);
-      }
-      const int64_t words[4] = {iteration, run.env_steps, run.next_eval,
-                                run.fallbacks};
-      const double wall_now[1] = {run.wall_offset_s + Seconds(start)};
-      (*c.mutable_blobs())["runner"] = internal::EncodeWords(words);
-      (*c.mutable_blobs())["runner_wall"] = internal::EncodeDoubles(wall_now);
-      c.set_iteration(iteration);
-      c.set_env_steps(run.env_steps);
-      RETURN_IF_ERROR(
-          WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
-      const std::vector<std::string> old = MainCheckpoints(dir);
-      for (size_t i = kKeep; i < old.size(); ++i) {
-        std::error_code ec;
-        std::filesystem::remove(old[i], ec);
-        // The model file of the same iteration: ckpt-N.ckpt -> model-N.ckpt.
-        const std::filesystem::path path(old[i]);
-        std::filesystem::remove(
-            path.parent_path() / ("model" + path.filename().string().substr(4)),
-            ec);
-      }
-    }
-
-    if (progress != nullptr) {
-      std::fprintf(
-          progress, "iter %lld steps %lld (%.0f/s) return %s alpha %s%s%s\n",
-          static_cast<long long>(iteration),
-          static_cast<long long>(run.env_steps),
-          run.env_steps / std::max(wall, 1e-9),
-          stats.train_episodes > 0 ? CsvNumber(stats.train_return).c_str()
-                                   : "-",
-          stats.alpha ? CsvNumber(*stats.alpha).c_str() : "-",
-          stats.fallback ? " (MBS fallback)" : "", eval_text.c_str());
-      std::fflush(progress);
-    }
-  }
-  if (progress != nullptr && alpha0_count > 0 &&
-      alpha0_sum / alpha0_count > 0.9) {
-    std::fprintf(progress,
-                 "warning: mean alpha0 %.3f > 0.9 this process: the shrinkage "
-                 "cannot act with this constant (see --js-c)\n",
-                 alpha0_sum / alpha0_count);
-  }
-  if (progress != nullptr && model_server != nullptr &&
-      run.fallbacks > 0.05 * run.iteration) {
-    std::fprintf(progress,
-                 "warning: PPO-MBS fell back to PPO on %lld of %lld "
-                 "iterations (more than 5 %%)\n",
-                 static_cast<long long>(run.fallbacks),
-                 static_cast<long long>(run.iteration));
-  }
-  return absl::OkStatus();
+  return RunTraining(config, task, actors, model.get(), progress);
 }
 
 }  // namespace shrinkrl

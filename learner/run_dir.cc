@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "common/checkpoint.h"
 
 namespace shrinkrl {
 
@@ -42,22 +43,23 @@ absl::Status CsvWriter::Append(const std::vector<std::string>& values) {
 
 absl::Status PrepareRunDirectory(const std::string& dir, bool resume) {
   std::error_code ec;
-  const bool exists = std::filesystem::exists(dir, ec);
-  if (exists && !resume) {
+  const bool holds_run = std::filesystem::exists(dir + "/config.json", ec);
+  if (holds_run && !resume) {
     return absl::FailedPreconditionError(
         absl::StrCat("run directory '", dir,
                      "' already exists; pass --resume to continue it or choose "
                      "another --name"));
   }
-  if (!exists && resume) {
-    return absl::NotFoundError(
-        absl::StrCat("--resume: run directory '", dir, "' does not exist"));
+  if (!holds_run && resume) {
+    return absl::NotFoundError(absl::StrCat(
+        "--resume: run directory '", dir, "' does not exist (or has no run)"));
   }
-  std::filesystem::create_directories(
-      std::filesystem::path(dir) / "checkpoints", ec);
-  if (ec) {
-    return absl::InternalError(absl::StrCat("cannot create run directory '",
-                                            dir, "': ", ec.message()));
+  for (const char* sub : {"checkpoints", "logs"}) {
+    std::filesystem::create_directories(std::filesystem::path(dir) / sub, ec);
+    if (ec) {
+      return absl::InternalError(absl::StrCat("cannot create run directory '",
+                                              dir, "': ", ec.message()));
+    }
   }
   return absl::OkStatus();
 }
@@ -68,18 +70,7 @@ std::string CheckpointPath(const std::string& dir, const std::string& kind,
 }
 
 std::vector<std::string> MainCheckpoints(const std::string& dir) {
-  std::vector<std::string> paths;
-  std::error_code ec;
-  for (const auto& entry :
-       std::filesystem::directory_iterator(dir + "/checkpoints", ec)) {
-    const std::string file = entry.path().filename().string();
-    if (file.starts_with("ckpt-") && file.ends_with(".ckpt")) {
-      paths.push_back(entry.path().string());
-    }
-  }
-  // Zero-padded iterations sort as numbers.
-  std::sort(paths.rbegin(), paths.rend());
-  return paths;
+  return CheckpointFiles(dir + "/checkpoints", "ckpt");
 }
 
 std::string CsvNumber(double v) { return absl::StrFormat("%.10g", v); }

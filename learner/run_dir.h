@@ -32,8 +32,10 @@ class CsvWriter {
   size_t columns_;
 };
 
-// Creates `dir` (and checkpoints/); FAILED_PRECONDITION naming it when it
-// already exists and `resume` is false, NOT_FOUND when resuming a missing one.
+// Creates `dir` (and checkpoints/ and logs/). A directory holds a run once
+// it has a config.json (a launcher may have made it for the logs first):
+// FAILED_PRECONDITION naming it when it holds one and `resume` is false,
+// NOT_FOUND when resuming one that holds none.
 absl::Status PrepareRunDirectory(const std::string& dir, bool resume);
 
 // Checkpoint files of a run: <dir>/checkpoints/<kind>-<iteration>.ckpt,

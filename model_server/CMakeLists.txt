@@ -8,3 +8,4 @@ add_library(shrinkrl_model_server ${_sources})
 add_library(shrinkrl::model_server ALIAS shrinkrl_model_server)
 target_link_libraries(shrinkrl_model_server PUBLIC shrinkrl::envs
                       PRIVATE shrinkrl_warnings)
+add_subdirectory(rpc)

@@ -39,7 +39,8 @@ if(SHRINKRL_BUILD_TESTS)
   # `shrinkrl` binary end to end.
   foreach(_entry "common=shrinkrl::common=unit" "common/envs=shrinkrl::envs=unit"
                  "actor=shrinkrl::actor=unit" "model_server=shrinkrl::model_server=unit"
-                 "learner=shrinkrl::learner=unit" "deploy=shrinkrl::cli=integration")
+                 "learner=shrinkrl::learner=unit" "rpc=shrinkrl::cli=integration"
+                 "deploy=shrinkrl::cli=integration")
     string(REPLACE "=" ";" _entry "${_entry}")
     list(GET _entry 0 _folder)
     list(GET _entry 1 _lib)
@@ -48,9 +49,9 @@ if(SHRINKRL_BUILD_TESTS)
       "${CMAKE_CURRENT_SOURCE_DIR}/${_folder}/*_test.cc")
     foreach(_test IN LISTS _tests)
       shrinkrl_add_gtest("${_test}" LIBS ${_lib} LABELS ${_label})
-      if(_folder STREQUAL "deploy")
+      if(_folder STREQUAL "deploy" OR _folder STREQUAL "rpc")
         get_filename_component(_stem "${_test}" NAME_WE)
-        add_dependencies(deploy_${_stem} shrinkrl)
+        add_dependencies(${_folder}_${_stem} ${SHRINKRL_BINARIES})
       endif()
     endforeach()
   endforeach()

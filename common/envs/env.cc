@@ -11,9 +11,11 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "common/check.h"
+#include "common/crc32c.h"
 #include "common/envs/assets.h"
 #include "common/envs/mujoco_errors.h"
 #include "common/envs/tasks.h"
+#include "common/file_util.h"
 #include "common/status_macros.h"
 
 namespace shrinkrl {
@@ -51,7 +53,16 @@ absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadFromFile(
         "model file '", model_path, "' has ", nu, " actuators; task '", spec.id,
         "' expects ", spec.act_dim));
   }
-  return std::shared_ptr<const LoadedTask>(new LoadedTask(task, model));
+  absl::StatusOr<std::string> bytes = ReadFile(model_path);
+  if (!bytes.ok()) {
+    mj_deleteModel(model);
+    return bytes.status();
+  }
+  const std::string identity = absl::StrCat(
+      spec.id, "|", spec.obs_dim, "|", spec.act_dim, "|", spec.extra_dim, "|",
+      spec.frame_skip, "|", spec.max_episode_steps, "|", *bytes);
+  return std::shared_ptr<const LoadedTask>(
+      new LoadedTask(task, model, Crc32c(identity)));
 }
 
 LoadedTask::~LoadedTask() { mj_deleteModel(model_); }

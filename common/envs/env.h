@@ -48,11 +48,16 @@ class LoadedTask {
   const mjModel* model() const { return model_; }
   // Control step: frame_skip * timestep.
   double dt() const;
+  // CRC-32C of the spec and the model file's bytes: processes exchanging
+  // chunks check they simulate the same task (DESIGN.md §2).
+  uint32_t spec_hash() const { return spec_hash_; }
 
  private:
-  LoadedTask(const Task* task, mjModel* model) : task_(task), model_(model) {}
+  LoadedTask(const Task* task, mjModel* model, uint32_t spec_hash)
+      : task_(task), model_(model), spec_hash_(spec_hash) {}
   const Task* task_;
   mjModel* model_;
+  uint32_t spec_hash_;
 };
 
 struct StepResult {

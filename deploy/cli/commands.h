@@ -4,6 +4,9 @@
 #ifndef SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 #define SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 
+#include <string>
+#include <vector>
+
 #include "CLI/CLI.hpp"
 
 namespace shrinkrl::cli {
@@ -25,6 +28,13 @@ void AddTrainCommand(CLI::App& app, int* exit_code);
 void AddEvalCommand(CLI::App& app, int* exit_code);
 // `shrinkrl plot RUN_DIR...`: see deploy/cli/plot.cc.
 void AddPlotCommand(CLI::App& app, int* exit_code);
+// `shrinkrl health HOST:PORT`: the gRPC health check of a server.
+void AddHealthCommand(CLI::App& app, int* exit_code);
+
+// The process's command line, kept by main for subcommands that pass flags
+// on to child processes.
+void SetCommandLine(int argc, char** argv);
+const std::vector<std::string>& CommandLine();
 
 }  // namespace shrinkrl::cli
 

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   shrinkrl::cli::AddTrainCommand(app, &exit_code);
   shrinkrl::cli::AddEvalCommand(app, &exit_code);
   shrinkrl::cli::AddPlotCommand(app, &exit_code);
+  shrinkrl::cli::AddHealthCommand(app, &exit_code);
+  shrinkrl::cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

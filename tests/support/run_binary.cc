@@ -58,9 +58,14 @@ std::string WithoutWallClock(const std::string& csv) {
 
 int StartShrinkrl(const std::string& args, const std::string& workdir,
                   const std::string& log_name) {
+  return StartProgram("shrinkrl", args, workdir, log_name);
+}
+
+int StartProgram(const std::string& program, const std::string& args,
+                 const std::string& workdir, const std::string& log_name) {
   const std::string command =
-      absl::StrCat("cd '", workdir, "' && exec '", BinaryDir(),
-                   "/deploy/shrinkrl' ", args, " > '", log_name, "' 2>&1");
+      absl::StrCat("cd '", workdir, "' && exec '", BinaryDir(), "/deploy/",
+                   program, "' ", args, " > '", log_name, "' 2>&1");
   const pid_t pid = fork();
   if (pid == 0) {
     execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));

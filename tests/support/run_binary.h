@@ -22,6 +22,9 @@ RunResult RunShrinkrl(const std::string& args, const std::string& input = "",
 // workdir/<log_name>); returns its pid, or -1. Reap it with WaitFor.
 int StartShrinkrl(const std::string& args, const std::string& workdir,
                   const std::string& log_name);
+// Same for another built program (e.g. "shrinkrl-actor").
+int StartProgram(const std::string& program, const std::string& args,
+                 const std::string& workdir, const std::string& log_name);
 // Waits for `pid`; its exit code, or -1 when a signal ended it.
 int WaitFor(int pid);
 

@@ -1,0 +1,70 @@
+// The actor process's transport: subscribes to the learner's policy
+// versions, steps an ActorCore under the newest one within the steps the
+// learner granted (DESIGN.md §4 flow control), and streams the chunks back.
+// When the learner is away it retries with bounded exponential backoff, one
+// log line per attempt; its environments keep their state across
+// reconnects.
+//
+// Not thread-safe: one thread calls Run (it starts one reader thread per
+// connection).
+#ifndef SHRINKRL_ACTOR_RPC_ACTOR_CLIENT_H_
+#define SHRINKRL_ACTOR_RPC_ACTOR_CLIENT_H_
+
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/time/time.h"
+#include "actor/actor_core.h"
+#include "common/envs/env.h"
+
+namespace shrinkrl {
+
+struct ActorClientOptions {
+  std::string learner = "127.0.0.1:50051";
+  int actor_id = -1;  // -1: the learner assigns one.
+  int num_envs = 1;
+  uint64_t seed = 0;
+  double reset_noise_scale = 1.0;
+  int chunk_length = 128;
+  absl::Duration max_backoff = absl::Seconds(5);
+  // Give up after this long without reaching the learner (0: never).
+  absl::Duration give_up_after = absl::ZeroDuration();
+};
+
+struct ActorRunSummary {
+  int actor_id = -1;
+  int64_t steps = 0;  // Environment steps collected.
+  int64_t chunks_sent = 0;
+  int connections = 0;  // Sessions that received at least one version.
+};
+
+class ActorClient {
+ public:
+  ActorClient(std::shared_ptr<const LoadedTask> task,
+              ActorClientOptions options);
+
+  // Runs until the learner says the run is over or a stop signal arrives
+  // (OK), or the learner stays unreachable past give_up_after (UNAVAILABLE)
+  // or refuses the actor (its error).
+  absl::Status Run();
+  const ActorRunSummary& summary() const { return summary_; }
+
+ private:
+  struct Session;
+  // One connection; returns how it ended.
+  absl::Status RunSession(Session& session);
+
+  std::shared_ptr<const LoadedTask> task_;
+  ActorClientOptions options_;
+  std::unique_ptr<ActorCore> core_;  // Made once the id is known.
+  std::string run_id_;
+  int64_t version_ = -1;
+  int64_t quota_ = 0;  // Steps still owed for version_; -1: unbounded.
+  bool finished_ = false;
+  ActorRunSummary summary_;
+};
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_ACTOR_RPC_ACTOR_CLIENT_H_

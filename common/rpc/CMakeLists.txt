@@ -1,0 +1,9 @@
+# shrinkrl::rpc: the transport helpers the three processes share (server and
+# channel set-up with message limits and keepalive, the health check client,
+# backoff, deadlines, logging, stop signals). The rest of common/ stays free
+# of gRPC; the services themselves live beside their cores.
+file(GLOB _rpc_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+add_library(shrinkrl_rpc ${_rpc_sources})
+add_library(shrinkrl::rpc ALIAS shrinkrl_rpc)
+target_link_libraries(shrinkrl_rpc PUBLIC shrinkrl::common gRPC::grpc++
+                      PRIVATE shrinkrl_warnings)

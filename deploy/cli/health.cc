@@ -1,0 +1,61 @@
+// `shrinkrl health HOST:PORT [--timeout S]`: asks a shrinkrl server (any of
+// the three) for its gRPC health status; exit 0 when SERVING, 1 otherwise.
+// Compose health checks and the tests use it.
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/rpc/rpc.h"
+#include "deploy/cli/commands.h"
+
+namespace shrinkrl::cli {
+
+void AddHealthCommand(CLI::App& app, int* exit_code) {
+  struct Flags {
+    std::string address;
+    double timeout_s = 5.0;
+  };
+  auto flags = std::make_shared<Flags>();
+  CLI::App* cmd =
+      app.add_subcommand("health", "Check a server's gRPC health service");
+  cmd->add_option("address", flags->address, "HOST:PORT of the server")
+      ->required();
+  cmd->add_option("--timeout", flags->timeout_s, "Seconds to wait")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->callback([flags, exit_code] {
+    if (absl::Status s = rpc::CheckAddress("address", flags->address, false);
+        !s.ok()) {
+      std::fprintf(stderr, "shrinkrl health: %s\n",
+                   std::string(s.message()).c_str());
+      *exit_code = kExitUsage;
+      return;
+    }
+    const absl::Status s =
+        rpc::CheckHealth(flags->address, absl::Seconds(flags->timeout_s));
+    if (!s.ok()) {
+      std::fprintf(stderr, "shrinkrl health: %s\n",
+                   std::string(s.message()).c_str());
+      *exit_code = kExitFailure;
+      return;
+    }
+    std::printf("%s SERVING\n", flags->address.c_str());
+    *exit_code = kExitOk;
+  });
+}
+
+namespace {
+std::vector<std::string>& StoredCommandLine() {
+  static auto* args = new std::vector<std::string>;
+  return *args;
+}
+}  // namespace
+
+void SetCommandLine(int argc, char** argv) {
+  StoredCommandLine().assign(argv, argv + argc);
+}
+
+const std::vector<std::string>& CommandLine() { return StoredCommandLine(); }
+
+}  // namespace shrinkrl::cli

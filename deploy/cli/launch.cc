@@ -1,0 +1,331 @@
+#include "deploy/cli/launch.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "absl/time/clock.h"
+#include "common/file_util.h"
+#include "common/rpc/rpc.h"
+#include "common/status_macros.h"
+#include "learner/training_loop.h"
+
+namespace shrinkrl::cli {
+namespace {
+
+struct Child {
+  std::string name;  // "learner", "model-server", "actor-0", ...
+  pid_t pid = -1;
+  std::optional<int> exit_code;  // Once reaped (128 + signal if killed).
+};
+
+// The directory of this executable, where the process binaries live.
+std::string BinaryDir() {
+  std::error_code ec;
+  return std::filesystem::read_symlink("/proc/self/exe", ec)
+      .parent_path()
+      .string();
+}
+
+// Starts `argv` with stdin from /dev/null, stdout to `stdout_fd` and stderr
+// to `log_fd`; the child gets SIGTERM when the launcher dies.
+absl::StatusOr<pid_t> Spawn(const std::vector<std::string>& argv, int stdout_fd,
+                            int log_fd) {
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) {
+    return absl::InternalError(absl::StrCat("fork: ", std::strerror(errno)));
+  }
+  if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(1);  // The launcher died meanwhile.
+    const int null = open("/dev/null", O_RDONLY);
+    dup2(null, 0);
+    dup2(stdout_fd, 1);
+    dup2(log_fd, 2);
+    std::vector<char*> args;
+    for (const std::string& a : argv)
+      args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    std::fprintf(stderr, "cannot run %s: %s\n", args[0], std::strerror(errno));
+    _exit(127);
+  }
+  return pid;
+}
+
+class Launcher {
+ public:
+  explicit Launcher(std::string dir) : dir_(std::move(dir)) {}
+  ~Launcher() { StopAll(); }
+
+  // Starts shrinkrl-<binary> as `name`.
+  absl::Status Start(const std::string& name, const std::string& binary,
+                     std::vector<std::string> argv, bool pipe_stdout) {
+    const std::string log = absl::StrCat(dir_, "/logs/", name, ".log");
+    const int log_fd =
+        open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (log_fd < 0) {
+      return absl::InternalError(absl::StrCat("cannot open '", log, "'"));
+    }
+    int out_fd = log_fd;
+    int pipe_fds[2] = {-1, -1};
+    if (pipe_stdout) {
+      if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
+        close(log_fd);
+        return absl::InternalError("pipe failed");
+      }
+      out_fd = pipe_fds[1];
+    }
+    argv.insert(argv.begin(), absl::StrCat(BinaryDir(), "/shrinkrl-", binary));
+    absl::StatusOr<pid_t> pid = Spawn(argv, out_fd, log_fd);
+    if (pipe_stdout) close(pipe_fds[1]);
+    if (!pid.ok()) {
+      close(log_fd);
+      return pid.status();
+    }
+    if (pipe_stdout) {
+      progress_fd_ = pipe_fds[0];
+      progress_log_fd_ = log_fd;
+    } else {
+      close(log_fd);
+    }
+    children_.push_back({.name = name, .pid = *pid, .exit_code = std::nullopt});
+    return absl::OkStatus();
+  }
+
+  // Reaps children that exited; returns the first one not yet reported.
+  const Child* Reap() {
+    for (Child& c : children_) {
+      if (c.exit_code) continue;
+      int status = 0;
+      if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
+        c.exit_code =
+            WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        return &c;
+      }
+    }
+    return nullptr;
+  }
+
+  // Waits for a port file the child `name` writes; fails if it exits.
+  absl::StatusOr<int> WaitForPort(const std::string& name,
+                                  const std::string& path) {
+    const absl::Time until = absl::Now() + absl::Seconds(120);
+    while (absl::Now() < until) {
+      if (rpc::StopRequested()) return absl::CancelledError("stop requested");
+      absl::StatusOr<std::string> text = ReadFile(path);
+      int port = 0;
+      if (text.ok() &&
+          absl::SimpleAtoi(absl::StripAsciiWhitespace(*text), &port) &&
+          port > 0) {
+        return port;
+      }
+      if (const Child* c = Reap()) {
+        return absl::UnavailableError(absl::StrCat(
+            c->name, " exited with code ", *c->exit_code,
+            " before listening; see ", dir_, "/logs/", c->name, ".log"));
+      }
+      absl::SleepFor(absl::Milliseconds(50));
+    }
+    return absl::DeadlineExceededError(
+        absl::StrCat(name, " did not listen within 120 s; see ", dir_, "/logs/",
+                     name, ".log"));
+  }
+
+  // Shows the learner's progress; false once its stdout closed.
+  bool PumpProgress(absl::Duration wait) {
+    if (progress_fd_ < 0) return false;
+    pollfd p{.fd = progress_fd_, .events = POLLIN, .revents = 0};
+    if (poll(&p, 1, static_cast<int>(absl::ToInt64Milliseconds(wait))) <= 0) {
+      return true;
+    }
+    char buffer[4096];
+    const ssize_t n = read(progress_fd_, buffer, sizeof(buffer));
+    if (n <= 0) {
+      if (!pending_.empty()) ShowLine(pending_);
+      pending_.clear();
+      close(progress_fd_);
+      progress_fd_ = -1;
+      if (tty_ && updating_) std::fputc('\n', stdout);
+      return false;
+    }
+    if (write(progress_log_fd_, buffer, n) < 0) {
+      // The log is best effort; the screen still shows progress.
+    }
+    pending_.append(buffer, n);
+    size_t newline;
+    while ((newline = pending_.find('\n')) != std::string::npos) {
+      ShowLine(pending_.substr(0, newline));
+      pending_.erase(0, newline + 1);
+    }
+    return true;
+  }
+
+  // SIGTERM to every child still running, SIGKILL after `grace`.
+  void StopAll(absl::Duration grace = absl::Seconds(20)) {
+    for (const Child& c : children_) {
+      if (!c.exit_code) kill(c.pid, SIGTERM);
+    }
+    const absl::Time until = absl::Now() + grace;
+    while (Running() && absl::Now() < until) {
+      PumpProgress(absl::Milliseconds(50));
+      Reap();
+    }
+    for (Child& c : children_) {
+      if (c.exit_code) continue;
+      std::fprintf(stderr, "shrinkrl train: %s did not stop; killing it\n",
+                   c.name.c_str());
+      kill(c.pid, SIGKILL);
+      int status = 0;
+      waitpid(c.pid, &status, 0);
+      c.exit_code = 128 + SIGKILL;
+    }
+    if (progress_log_fd_ >= 0) close(progress_log_fd_);
+    progress_log_fd_ = -1;
+  }
+
+  bool Running() const {
+    for (const Child& c : children_) {
+      if (!c.exit_code) return true;
+    }
+    return false;
+  }
+
+  const std::vector<Child>& children() const { return children_; }
+
+ private:
+  // Iteration lines rewrite one line on a terminal; others stay.
+  void ShowLine(const std::string& line) {
+    if (!tty_) {
+      std::printf("%s\n", line.c_str());
+    } else if (line.starts_with("iter ")) {
+      std::printf("\r\033[K%s", line.c_str());
+      updating_ = true;
+    } else {
+      std::printf("%s%s\n", updating_ ? "\r\033[K" : "", line.c_str());
+      updating_ = false;
+    }
+    std::fflush(stdout);
+  }
+
+  const std::string dir_;
+  const bool tty_ = isatty(1) != 0;
+  bool updating_ = false;
+  std::vector<Child> children_;
+  int progress_fd_ = -1;
+  int progress_log_fd_ = -1;
+  std::string pending_;
+};
+
+}  // namespace
+
+absl::Status LaunchLocal(const TrainConfig& config,
+                         const std::vector<std::string>& train_args) {
+  const std::string dir = RunDirectory(config);
+  std::error_code ec;
+  const bool holds_run = std::filesystem::exists(dir + "/config.json", ec);
+  if (holds_run && !config.resume) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "run directory '", dir,
+        "' already exists; pass --resume to continue it or choose another "
+        "--name"));
+  }
+  if (!holds_run && config.resume) {
+    return absl::NotFoundError(absl::StrCat(
+        "--resume: run directory '", dir, "' does not exist (or has no run)"));
+  }
+  std::filesystem::create_directories(dir + "/logs", ec);
+  if (ec) {
+    return absl::InternalError(
+        absl::StrCat("cannot create '", dir, "/logs': ", ec.message()));
+  }
+  for (const char* f : {"learner.port", "model-server.port"}) {
+    std::filesystem::remove(absl::StrCat(dir, "/logs/", f), ec);
+  }
+  rpc::InstallStopHandler();
+  Launcher launcher(dir);
+  std::vector<std::string> learner_args = train_args;
+  learner_args.insert(
+      learner_args.end(),
+      {"--listen", "127.0.0.1:0", "--port-file", dir + "/logs/learner.port"});
+  if (config.algo == Algo::kPpoMbs) {
+    std::vector<std::string> args = {
+        "--env",       config.env,
+        "--listen",    "127.0.0.1:0",
+        "--port-file", dir + "/logs/model-server.port",
+        "--state-dir", dir + "/checkpoints",
+        "--seed",      absl::StrCat(config.seed)};
+    if (config.sync_model) args.push_back("--sync-model");
+    RETURN_IF_ERROR(
+        launcher.Start("model-server", "model-server", args, false));
+    ASSIGN_OR_RETURN(
+        const int port,
+        launcher.WaitForPort("model-server", dir + "/logs/model-server.port"));
+    learner_args.insert(learner_args.end(),
+                        {"--model-server", absl::StrCat("127.0.0.1:", port)});
+  }
+  RETURN_IF_ERROR(launcher.Start("learner", "learner", learner_args, true));
+  ASSIGN_OR_RETURN(const int learner_port,
+                   launcher.WaitForPort("learner", dir + "/logs/learner.port"));
+  for (int a = 0; a < config.actors; ++a) {
+    RETURN_IF_ERROR(
+        launcher.Start(absl::StrCat("actor-", a), "actor",
+                       {"--env", config.env, "--learner",
+                        absl::StrCat("127.0.0.1:", learner_port), "--actor-id",
+                        absl::StrCat(a), "--seed", absl::StrCat(config.seed),
+                        "--envs-per-actor", absl::StrCat(config.envs_per_actor),
+                        "--reset-noise", absl::StrCat(config.reset_noise),
+                        "--chunk-length", absl::StrCat(config.chunk_length)},
+                       false));
+  }
+  std::printf("run %s: learner on 127.0.0.1:%d, %d actor(s); logs in %s/logs\n",
+              dir.c_str(), learner_port, config.actors, dir.c_str());
+  std::fflush(stdout);
+
+  // Until the learner exits (done), a child fails, or a stop is requested.
+  for (;;) {
+    launcher.PumpProgress(absl::Milliseconds(200));
+    if (rpc::StopRequested()) {
+      launcher.StopAll();
+      return absl::CancelledError(absl::StrCat(
+          "stopped; continue the run with the same flags and --resume"));
+    }
+    const Child* c = launcher.Reap();
+    if (c == nullptr) continue;
+    if (c->name == "learner") {
+      while (launcher.PumpProgress(absl::Milliseconds(100))) {
+      }
+      const int code = *c->exit_code;
+      launcher.StopAll(absl::Seconds(10));
+      if (code != 0) {
+        return absl::InternalError(absl::StrCat("the learner exited with code ",
+                                                code, "; see ", dir,
+                                                "/logs/learner.log"));
+      }
+      return absl::OkStatus();
+    }
+    if (*c->exit_code != 0 || c->name == "model-server") {
+      const std::string name = c->name;
+      const int code = *c->exit_code;
+      launcher.StopAll();
+      return absl::InternalError(absl::StrCat(
+          name, " exited with code ", code, " during the run; see ", dir,
+          "/logs/", name, ".log (the run continues with --resume)"));
+    }
+  }
+}
+
+}  // namespace shrinkrl::cli

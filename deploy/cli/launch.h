@@ -1,0 +1,24 @@
+// `shrinkrl train` without --in-process: starts a model server (PPO-MBS), a
+// learner and the actors as child processes on free loopback ports, shows
+// the learner's progress (one updating line on a terminal, plain lines
+// otherwise), and stops them all when the learner is done, when one of them
+// fails, or on SIGINT/SIGTERM. Children get SIGTERM if the launcher dies
+// (PR_SET_PDEATHSIG), so none is orphaned. Logs: <run>/logs/<process>.log.
+#ifndef SHRINKRL_DEPLOY_CLI_LAUNCH_H_
+#define SHRINKRL_DEPLOY_CLI_LAUNCH_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "learner/config.h"
+
+namespace shrinkrl::cli {
+
+// `train_args`: the user's training flags, passed on to shrinkrl-learner.
+absl::Status LaunchLocal(const TrainConfig& config,
+                         const std::vector<std::string>& train_args);
+
+}  // namespace shrinkrl::cli
+
+#endif  // SHRINKRL_DEPLOY_CLI_LAUNCH_H_

@@ -1,0 +1,126 @@
+// `shrinkrl-learner`: the learner process (DESIGN.md §1). Serves the Learner
+// service to actors, uses the model server at --model-server (PPO-MBS), and
+// writes the run directory exactly as `shrinkrl train --in-process` does.
+// Takes the training flags of `shrinkrl train`.
+#include <unistd.h>
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "common/envs/env.h"
+#include "common/random.h"
+#include "common/rpc/rpc.h"
+#include "deploy/cli/commands.h"
+#include "deploy/cli/train_flags.h"
+#include "learner/rpc/learner_service.h"
+#include "learner/rpc/remote_model.h"
+#include "learner/training_loop.h"
+
+namespace shrinkrl::cli {
+namespace {
+
+struct LearnerFlags {
+  TrainFlags train;
+  std::string listen = "127.0.0.1:50051";
+  std::string port_file;
+  std::string model_server = "127.0.0.1:50052";
+};
+
+int Run(LearnerFlags& f) {
+  auto fail = [](const absl::Status& s) {
+    std::fprintf(stderr, "shrinkrl-learner: %s\n",
+                 std::string(s.message()).c_str());
+    return ExitCodeFor(s);
+  };
+  absl::StatusOr<TrainConfig> config = ResolveTrainFlags(f.train);
+  if (!config.ok()) return fail(config.status());
+  if (absl::Status s = rpc::CheckAddress("--listen", f.listen, true); !s.ok()) {
+    return fail(s);
+  }
+  const bool mbs = config->algo == Algo::kPpoMbs;
+  if (mbs) {
+    if (absl::Status s =
+            rpc::CheckAddress("--model-server", f.model_server, false);
+        !s.ok()) {
+      return fail(s);
+    }
+  }
+  absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
+      LoadedTask::Load(config->env);
+  if (!task.ok()) return fail(task.status());
+  rpc::SetLogName("learner");
+  rpc::InstallStopHandler();
+
+  // A fresh id per process, so actors notice a restart.
+  const std::string run_id = absl::StrCat(
+      RunDirectory(*config).substr(RunDirectory(*config).rfind('/') + 1), "-",
+      absl::ToUnixMillis(absl::Now()), "-", getpid());
+  LearnerService service(*task, {.run_id = run_id,
+                                 .batch_steps = config->batch_steps,
+                                 .max_policy_lag = config->max_policy_lag,
+                                 .min_actors = config->actors});
+  absl::StatusOr<rpc::StartedServer> server =
+      rpc::StartServer(f.listen, {&service});
+  if (!server.ok()) return fail(server.status());
+  const std::string bound =
+      absl::StrCat(f.listen.substr(0, f.listen.rfind(':')), ":", server->port);
+  rpc::Log("listening on %s (run %s)", bound, run_id);
+  if (!f.port_file.empty()) {
+    if (absl::Status s = rpc::WritePortFile(f.port_file, server->port);
+        !s.ok()) {
+      return fail(s);
+    }
+  }
+  std::unique_ptr<RemoteModel> model;
+  if (mbs) {
+    absl::StatusOr<std::unique_ptr<RemoteModel>> remote =
+        RemoteModel::Create(f.model_server, config->env);
+    if (!remote.ok()) return fail(remote.status());
+    model = std::move(*remote);
+  }
+  absl::Status status =
+      RunTraining(*config, *task, service, model.get(), stdout);
+  std::fflush(stdout);
+  rpc::Log("%s", service.Summary());
+  service.Stop();
+  server->server->Shutdown(rpc::Deadline(absl::Seconds(5)));
+  if (absl::IsCancelled(status)) {
+    rpc::Log("stopped; the run continues with --resume");
+    return kExitOk;
+  }
+  if (!status.ok()) return fail(status);
+  rpc::Log("run finished");
+  return kExitOk;
+}
+
+}  // namespace
+}  // namespace shrinkrl::cli
+
+int main(int argc, char** argv) {
+  using namespace shrinkrl::cli;
+  CLI::App app{
+      "shrinkrl-learner: the learner process. Actors connect to --listen; "
+      "PPO-MBS uses the model server at --model-server. Training flags as "
+      "`shrinkrl train`."};
+  LearnerFlags flags;
+  AddTrainFlags(&app, &flags.train);
+  app.add_option("--listen", flags.listen,
+                 "HOST:PORT to serve actors on (port 0: any free port)")
+      ->capture_default_str();
+  app.add_option("--port-file", flags.port_file,
+                 "Write the bound port to this file");
+  app.add_option("--model-server", flags.model_server,
+                 "HOST:PORT of the model server (PPO-MBS)")
+      ->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitUsage;
+  }
+  return Run(flags);
+}

@@ -1,0 +1,144 @@
+// `shrinkrl-model-server`: the model server process of DESIGN.md §1. Serves
+// proto::ModelServer (and gRPC health) on --listen for one task, keeps its
+// snapshots in --state-dir, and exits 0 on SIGTERM/SIGINT after a graceful
+// shutdown. Usage errors exit 2, run-time failures 1.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <system_error>
+
+#include "CLI/CLI.hpp"
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/time/time.h"
+#include "common/envs/env.h"
+#include "common/file_util.h"
+#include "common/random.h"
+#include "common/rpc/rpc.h"
+#include "deploy/cli/commands.h"
+#include "model_server/model_server.h"
+#include "model_server/rpc/model_service.h"
+
+namespace shrinkrl::cli {
+namespace {
+
+struct Flags {
+  std::string env;
+  std::string listen = "127.0.0.1:50052";
+  std::string port_file;
+  std::string state_dir = "model-server-state";
+  uint64_t seed = 0;
+  bool sync_model = false;
+};
+
+// Creates the state directory and proves it writable now rather than at
+// the first snapshot, hours into a run.
+absl::Status PrepareStateDir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--state-dir '", dir, "': cannot create the directory",
+                     ec ? absl::StrCat(" (", ec.message(), ")") : ""));
+  }
+  const std::string probe =
+      (std::filesystem::path(dir) / ".write-test").string();
+  if (absl::Status s = WriteFileAtomically(probe, "ok\n"); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--state-dir '", dir, "': not writable (", s.message(), ")"));
+  }
+  std::filesystem::remove(probe, ec);
+  return absl::OkStatus();
+}
+
+int Run(const Flags& f) {
+  auto fail = [](const absl::Status& status, int code) {
+    rpc::Log("%s", std::string(status.message()));
+    return code;
+  };
+  if (absl::Status s = rpc::CheckAddress("--listen", f.listen, true); !s.ok()) {
+    return fail(s, kExitUsage);
+  }
+  absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
+      LoadedTask::Load(f.env);
+  if (!task.ok()) {
+    return fail(absl::InvalidArgumentError(
+                    absl::StrCat("--env: ", task.status().message())),
+                kExitUsage);
+  }
+  if (absl::Status s = PrepareStateDir(f.state_dir); !s.ok()) {
+    return fail(s, kExitUsage);
+  }
+  ModelServerOptions options;
+  options.sync_model = f.sync_model;
+  // The stream `shrinkrl train --in-process` gives its model server, so a
+  // distributed run with the same --seed trains the same models.
+  options.seed = Rng(f.seed).Fork(0x5E4).Next();
+  absl::StatusOr<std::unique_ptr<ModelServer>> core =
+      ModelServer::Create(*task, options);
+  if (!core.ok()) return fail(core.status(), kExitFailure);
+
+  rpc::InstallStopHandler();
+  // Declared before the server: the service must outlive it.
+  ModelService service(*task, *std::move(core), f.state_dir);
+  absl::StatusOr<rpc::StartedServer> server =
+      rpc::StartServer(f.listen, {&service});
+  if (!server.ok()) return fail(server.status(), kExitFailure);
+  if (!f.port_file.empty()) {
+    if (absl::Status s = rpc::WritePortFile(f.port_file, server->port);
+        !s.ok()) {
+      server->server->Shutdown(rpc::Deadline(absl::Seconds(1)));
+      return fail(s, kExitFailure);
+    }
+  }
+  const std::string host = f.listen.substr(0, f.listen.rfind(':'));
+  rpc::Log("serving %s on %s:%d (state in %s, %s training, seed %d)",
+           (*task)->spec().id, host, server->port, f.state_dir,
+           f.sync_model ? "sync" : "background", f.seed);
+  while (!rpc::SleepUnlessStopped(absl::Seconds(1))) {
+  }
+  rpc::Log("stop requested; shutting down");
+  // Calls still running after the deadline are cancelled; a sync training
+  // in progress still has to finish before the last reactor is done.
+  server->server->Shutdown(rpc::Deadline(absl::Seconds(3)));
+  server->server->Wait();
+  rpc::Log("stopped");
+  return kExitOk;
+}
+
+}  // namespace
+}  // namespace shrinkrl::cli
+
+int main(int argc, char** argv) {
+  using shrinkrl::cli::kExitOk;
+  using shrinkrl::cli::kExitUsage;
+  shrinkrl::rpc::SetLogName("model-server");
+  shrinkrl::cli::Flags flags;
+  CLI::App app{
+      "shrinkrl-model-server: replay buffer, dynamics model and imaginary "
+      "rollouts for PPO-MBS learners"};
+  app.add_option("--env", flags.env, "Task id (see `shrinkrl envs`)")
+      ->required();
+  app.add_option("--listen", flags.listen,
+                 "HOST:PORT to serve on (port 0 picks a free one)")
+      ->capture_default_str();
+  app.add_option("--port-file", flags.port_file,
+                 "Write the bound port to this file (for --listen HOST:0)");
+  app.add_option("--state-dir", flags.state_dir,
+                 "Folder of the server's snapshots (created)")
+      ->capture_default_str();
+  app.add_option("--seed", flags.seed,
+                 "Run seed (as `shrinkrl train --seed`; the server derives "
+                 "its own stream)")
+      ->capture_default_str();
+  app.add_flag("--sync-model", flags.sync_model,
+               "Train inside AddTransitions (deterministic runs)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitUsage;
+  }
+  return shrinkrl::cli::Run(flags);
+}

@@ -1,0 +1,39 @@
+// The training flags of DESIGN.md §8, shared by `shrinkrl train` and the
+// `shrinkrl-learner` process (the launcher passes its flags through), and
+// their resolution into a TrainConfig: preset values apply unless the flag
+// is given.
+#ifndef SHRINKRL_DEPLOY_CLI_TRAIN_FLAGS_H_
+#define SHRINKRL_DEPLOY_CLI_TRAIN_FLAGS_H_
+
+#include <map>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "absl/status/statusor.h"
+#include "learner/config.h"
+
+namespace shrinkrl::cli {
+
+struct TrainFlags {
+  TrainConfig config;
+  std::string algo = "ppo";
+  std::string js_c = "whitened";
+  std::string sts_history = "batch";
+  std::string ppo_form = "clip";
+  double fixed_alpha = -1.0;
+  // Options the preset governs, so an explicit flag wins over the preset.
+  std::map<std::string, CLI::Option*> preset_options;
+};
+
+// Registers the flags on `cmd`; `flags` must outlive the parse.
+void AddTrainFlags(CLI::App* cmd, TrainFlags* flags);
+
+// The validated config; errors are user errors naming the flag.
+absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& flags);
+
+// Exit code for a failed run: kExitUsage when the input was wrong.
+int ExitCodeFor(const absl::Status& status);
+
+}  // namespace shrinkrl::cli
+
+#endif  // SHRINKRL_DEPLOY_CLI_TRAIN_FLAGS_H_

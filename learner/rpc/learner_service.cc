@@ -1,0 +1,441 @@
+#include "learner/rpc/learner_service.h"
+
+#include <algorithm>
+#include <deque>
+#include <optional>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "common/rpc/rpc.h"
+#include "common/status_macros.h"
+#include "common/wire.h"
+
+namespace shrinkrl {
+
+// One actor's Subscribe stream: updates are queued and written one at a
+// time. Deleted by gRPC's OnDone, after it left the service's map.
+class LearnerService::Subscriber final
+    : public grpc::ServerWriteReactor<proto::PolicyUpdate> {
+ public:
+  Subscriber(LearnerService* service, const proto::SubscribeRequest& request)
+      : service_(service) {
+    if (absl::Status s = service_->AddSubscriber(this, request); !s.ok()) {
+      Close(rpc::ToGrpc(s));
+    }
+  }
+
+  // Queues an update; `last` ends the stream (OK) once it is written.
+  void Send(proto::PolicyUpdate update, bool last = false) {
+    absl::MutexLock lock(&mu_);
+    if (closed_) return;
+    queue_.push_back(std::move(update));
+    close_after_ = close_after_ || last;
+    if (!writing_) WriteNextLocked();
+  }
+
+  void Close(const grpc::Status& status) {
+    absl::MutexLock lock(&mu_);
+    CloseLocked(status);
+  }
+
+  void OnWriteDone(bool ok) override {
+    absl::MutexLock lock(&mu_);
+    writing_ = false;
+    queue_.pop_front();
+    if (!ok) return CloseLocked(grpc::Status::CANCELLED);
+    if (pending_close_) return CloseLocked(*pending_close_);
+    if (!queue_.empty()) return WriteNextLocked();
+    if (close_after_) CloseLocked(grpc::Status::OK);
+  }
+
+  void OnCancel() override { Close(grpc::Status::CANCELLED); }
+
+  void OnDone() override {
+    service_->RemoveSubscriber(this);
+    delete this;
+  }
+
+ private:
+  void WriteNextLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    writing_ = true;
+    StartWrite(&queue_.front());
+  }
+  void CloseLocked(const grpc::Status& status)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (closed_) return;
+    if (writing_) {  // Finish waits for the write in flight.
+      pending_close_ = status;
+      return;
+    }
+    closed_ = true;
+    Finish(status);
+  }
+
+  LearnerService* const service_;
+  absl::Mutex mu_;
+  std::deque<proto::PolicyUpdate> queue_ ABSL_GUARDED_BY(mu_);
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool close_after_ ABSL_GUARDED_BY(mu_) = false;
+  bool closed_ ABSL_GUARDED_BY(mu_) = false;
+  std::optional<grpc::Status> pending_close_ ABSL_GUARDED_BY(mu_);
+};
+
+// One actor's PushTrajectories stream: a header, then chunks.
+class LearnerService::Pusher final
+    : public grpc::ServerReadReactor<proto::PushRequest> {
+ public:
+  Pusher(LearnerService* service, proto::PushSummary* summary)
+      : service_(service), summary_(summary) {
+    StartRead(&request_);
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) return Finish(grpc::Status::OK);  // The actor half-closed.
+    if (!header_) {
+      if (!request_.has_header()) {
+        return Finish(grpc::Status(
+            grpc::StatusCode::FAILED_PRECONDITION,
+            "PushTrajectories: the first message must be a StreamHeader"));
+      }
+      if (absl::Status s = service_->CheckHeader(request_.header()); !s.ok()) {
+        return Finish(rpc::ToGrpc(s));
+      }
+      header_ = request_.header();
+    } else if (!request_.has_chunk()) {
+      return Finish(grpc::Status(
+          grpc::StatusCode::INVALID_ARGUMENT,
+          "PushTrajectories: a second StreamHeader; send only chunks after "
+          "the first"));
+    } else {
+      const absl::Status s = service_->Offer(*header_, request_.chunk());
+      if (!s.ok()) return Finish(rpc::ToGrpc(s));
+      summary_->set_accepted_chunks(summary_->accepted_chunks() + 1);
+    }
+    StartRead(&request_);
+  }
+
+  void OnDone() override { delete this; }
+
+ private:
+  LearnerService* const service_;
+  proto::PushSummary* const summary_;
+  proto::PushRequest request_;
+  std::optional<proto::StreamHeader> header_;
+};
+
+LearnerService::LearnerService(std::shared_ptr<const LoadedTask> task,
+                               LearnerServiceOptions options)
+    : task_(std::move(task)), options_(std::move(options)) {}
+
+LearnerService::~LearnerService() { Stop(); }
+
+grpc::ServerWriteReactor<proto::PolicyUpdate>* LearnerService::Subscribe(
+    grpc::CallbackServerContext*, const proto::SubscribeRequest* request) {
+  return new Subscriber(this, *request);
+}
+
+grpc::ServerReadReactor<proto::PushRequest>* LearnerService::PushTrajectories(
+    grpc::CallbackServerContext*, proto::PushSummary* summary) {
+  return new Pusher(this, summary);
+}
+
+grpc::ServerUnaryReactor* LearnerService::Status(
+    grpc::CallbackServerContext* context, const proto::LearnerStatusRequest*,
+    proto::LearnerStatus* r) {
+  {
+    absl::MutexLock lock(&mu_);
+    r->set_run_id(options_.run_id);
+    r->set_env_id(task_->spec().id);
+    r->set_version(published_ ? policy_.version() : -1);
+    r->set_iteration(iterations_);
+    r->set_env_steps(env_steps_);
+    r->set_batch_steps(open_steps_);
+    r->set_accepted_chunks(accepted_);
+    r->set_rejected_chunks(rejected_);
+    r->set_stale_chunks(stale_chunks_);
+    r->set_stale_steps(stale_steps_);
+    r->set_actors(static_cast<int>(subscribers_.size()));
+    for (const auto& [id, steps] : steps_by_actor_) {
+      (*r->mutable_steps_by_actor())[id] = steps;
+    }
+    r->set_finished(finished_);
+  }
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+absl::Status LearnerService::AddSubscriber(Subscriber* s,
+                                           const proto::SubscribeRequest& r) {
+  const TaskSpec& spec = task_->spec();
+  if (r.env_id() != spec.id || r.spec_hash() != task_->spec_hash()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Subscribe: this learner trains '", spec.id, "' (spec hash ",
+        task_->spec_hash(), "); the actor runs '", r.env_id(), "' (",
+        r.spec_hash(), "): give both the same --env and build"));
+  }
+  absl::MutexLock lock(&mu_);
+  int id = r.actor_id();
+  if (id < 0) {
+    id = 0;
+    while (known_ids_.contains(id)) ++id;
+  }
+  for (const auto& [other, other_id] : subscribers_) {
+    if (other_id == id) {
+      return absl::AlreadyExistsError(absl::StrCat(
+          "Subscribe: actor id ", id,
+          " is already subscribed; give each actor its own --actor-id"));
+    }
+  }
+  known_ids_.insert(id);
+  subscribers_[s] = id;
+  last_chunk_[id] = absl::Now();
+  cv_.SignalAll();
+  rpc::Log("actor %d subscribed (%s); %d connected", id, r.description(),
+           static_cast<int>(subscribers_.size()));
+  if (finished_) {
+    s->Send(MakeUpdate(id, 0), /*last=*/true);
+  } else if (published_) {
+    const bool unbounded = options_.max_policy_lag > 0 && granting_;
+    s->Send(MakeUpdate(id, unbounded ? -1 : 0));
+  }
+  return absl::OkStatus();
+}
+
+void LearnerService::RemoveSubscriber(Subscriber* s) {
+  absl::MutexLock lock(&mu_);
+  auto it = subscribers_.find(s);
+  if (it == subscribers_.end()) return;
+  rpc::Log("actor %d left; %d connected", it->second,
+           static_cast<int>(subscribers_.size()) - 1);
+  subscribers_.erase(it);
+  cv_.SignalAll();
+}
+
+absl::Status LearnerService::CheckHeader(
+    const proto::StreamHeader& header) const {
+  const TaskSpec& spec = task_->spec();
+  if (header.env_id() != spec.id || header.spec_hash() != task_->spec_hash()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "StreamHeader: this learner trains '", spec.id, "' (spec hash ",
+        task_->spec_hash(), "), the stream is for '", header.env_id(), "' (",
+        header.spec_hash(), ")"));
+  }
+  if (header.actor_id() < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("StreamHeader: actor_id ", header.actor_id(),
+                     " is not an id (subscribe first to be assigned one)"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status LearnerService::Offer(const proto::StreamHeader& header,
+                                   const proto::TrajectoryChunk& wire) {
+  const TaskSpec& spec = task_->spec();
+  TrajectoryChunk chunk = FromProto(wire);
+  absl::Status valid =
+      ValidateChunk(chunk, spec.model_state_dim(), spec.act_dim);
+  absl::MutexLock lock(&mu_);
+  if (valid.ok() && chunk.env_id != spec.id) {
+    valid = absl::InvalidArgumentError(absl::StrCat(
+        "chunk env_id '", chunk.env_id, "', expected '", spec.id, "'"));
+  }
+  if (valid.ok() && chunk.actor_id != header.actor_id()) {
+    valid = absl::InvalidArgumentError(
+        absl::StrCat("chunk actor_id ", chunk.actor_id,
+                     " differs from the stream header's ", header.actor_id()));
+  }
+  const int64_t version = published_ ? policy_.version() : -1;
+  if (valid.ok() && chunk.policy_version > version) {
+    valid = absl::InvalidArgumentError(
+        absl::StrCat("chunk policy_version ", chunk.policy_version,
+                     " was never published (the newest is ", version, ")"));
+  }
+  if (!valid.ok()) {
+    ++rejected_;
+    if (said_rejected_.insert(header.actor_id()).second) {
+      rpc::Log("rejected a chunk of actor %d: %s", header.actor_id(),
+               valid.message());
+    }
+    return absl::InvalidArgumentError(
+        absl::StrCat("rejected chunk: ", valid.message()));
+  }
+  last_chunk_[chunk.actor_id] = absl::Now();
+  // A stream from before a learner restart, or a version the batch does not
+  // admit: counted, dropped.
+  if (header.run_id() != options_.run_id ||
+      chunk.policy_version < version - options_.max_policy_lag) {
+    ++stale_chunks_;
+    stale_steps_ += chunk.length();
+    stale_since_batch_ += chunk.length();
+    return absl::OkStatus();
+  }
+  ++accepted_;
+  if (chunk.policy_version == version) {
+    grants_[chunk.actor_id].received += chunk.length();
+  }
+  open_steps_ += chunk.length();
+  open_.push_back(std::move(chunk));
+  cv_.SignalAll();
+  return absl::OkStatus();
+}
+
+proto::PolicyUpdate LearnerService::MakeUpdate(int actor_id,
+                                               int64_t grant) const {
+  proto::PolicyUpdate u;
+  u.set_run_id(options_.run_id);
+  u.set_actor_id(actor_id);
+  *u.mutable_policy() = policy_;
+  u.set_grant_steps(grant);
+  u.set_finished(finished_);
+  return u;
+}
+
+int64_t LearnerService::Outstanding() const {
+  int64_t outstanding = 0;
+  for (const auto& [s, id] : subscribers_) {
+    auto it = grants_.find(id);
+    if (it != grants_.end()) {
+      outstanding +=
+          std::max<int64_t>(0, it->second.granted - it->second.received);
+    }
+  }
+  return outstanding;
+}
+
+void LearnerService::Rebalance() {
+  if (!granting_ || options_.max_policy_lag > 0 || subscribers_.empty()) return;
+  const int64_t deficit = options_.batch_steps - open_steps_ - Outstanding();
+  if (deficit <= 0) return;
+  const int64_t n = static_cast<int64_t>(subscribers_.size());
+  const int64_t each = (deficit + n - 1) / n;
+  for (const auto& [s, id] : subscribers_) {
+    grants_[id].granted += each;
+    s->Send(MakeUpdate(id, each));
+  }
+}
+
+bool LearnerService::BatchComplete() const {
+  if (open_steps_ < options_.batch_steps) return false;
+  return options_.max_policy_lag > 0 || Outstanding() == 0;
+}
+
+void LearnerService::LogSilentActors() {
+  const absl::Time now = absl::Now();
+  for (const auto& [s, id] : subscribers_) {
+    auto it = grants_.find(id);
+    const bool owes =
+        options_.max_policy_lag > 0 ||
+        (it != grants_.end() && it->second.received < it->second.granted);
+    if (owes && now - last_chunk_[id] > options_.silent_after &&
+        said_silent_.insert(id).second) {
+      rpc::Log("actor %d owes steps but sent nothing for %s", id,
+               absl::FormatDuration(now - last_chunk_[id]));
+    }
+  }
+}
+
+absl::StatusOr<CollectedBatch> LearnerService::Collect(
+    const PolicySnapshot& snapshot) {
+  absl::MutexLock lock(&mu_);
+  ToProto(snapshot, &policy_);
+  published_ = true;
+  grants_.clear();
+  said_silent_.clear();
+  // Chunks left from older versions: those the lag still admits stay.
+  std::vector<TrajectoryChunk> kept;
+  open_steps_ = 0;
+  for (TrajectoryChunk& c : open_) {
+    if (c.policy_version >= snapshot.version - options_.max_policy_lag) {
+      open_steps_ += c.length();
+      kept.push_back(std::move(c));
+    } else {
+      ++stale_chunks_;
+      stale_steps_ += c.length();
+      stale_since_batch_ += c.length();
+    }
+  }
+  open_ = std::move(kept);
+  const bool unbounded = options_.max_policy_lag > 0;
+  absl::Time said = absl::Now();
+  while (!granting_) {
+    if (static_cast<int>(subscribers_.size()) >= options_.min_actors) {
+      granting_ = true;
+      break;
+    }
+    if (rpc::StopRequested()) return absl::CancelledError("stop requested");
+    if (absl::Now() - said > absl::Seconds(10)) {
+      rpc::Log("waiting for actors: %d of %d connected",
+               static_cast<int>(subscribers_.size()), options_.min_actors);
+      said = absl::Now();
+    }
+    cv_.WaitWithTimeout(&mu_, absl::Milliseconds(100));
+  }
+  for (const auto& [s, id] : subscribers_) {
+    s->Send(MakeUpdate(id, unbounded ? -1 : 0));
+  }
+  Rebalance();
+  while (!BatchComplete()) {
+    if (rpc::StopRequested()) return absl::CancelledError("stop requested");
+    cv_.WaitWithTimeout(&mu_, absl::Milliseconds(100));
+    Rebalance();
+    LogSilentActors();
+  }
+  CollectedBatch batch;
+  batch.chunks = std::move(open_);
+  open_.clear();
+  open_steps_ = 0;
+  std::stable_sort(batch.chunks.begin(), batch.chunks.end(),
+                   [](const TrajectoryChunk& a, const TrajectoryChunk& b) {
+                     return a.actor_id < b.actor_id;
+                   });
+  double lag_sum = 0.0;
+  int64_t steps = 0;
+  for (const TrajectoryChunk& c : batch.chunks) {
+    const int lag = static_cast<int>(snapshot.version - c.policy_version);
+    lag_sum += static_cast<double>(lag) * c.length();
+    batch.max_lag = std::max(batch.max_lag, lag);
+    steps += c.length();
+    steps_by_actor_[c.actor_id] += c.length();
+  }
+  batch.mean_lag = steps > 0 ? lag_sum / steps : 0.0;
+  batch.stale_steps = stale_since_batch_;
+  stale_since_batch_ = 0;
+  ++iterations_;
+  env_steps_ += steps;
+  return batch;
+}
+
+void LearnerService::Finish() {
+  absl::MutexLock lock(&mu_);
+  finished_ = true;
+  for (const auto& [s, id] : subscribers_) {
+    s->Send(MakeUpdate(id, 0), /*last=*/true);
+  }
+  const absl::Time until = absl::Now() + absl::Seconds(5);
+  while (!subscribers_.empty() && absl::Now() < until) {
+    cv_.WaitWithTimeout(&mu_, absl::Milliseconds(50));
+  }
+}
+
+std::string LearnerService::Summary() const {
+  absl::MutexLock lock(&mu_);
+  std::string text = absl::StrCat("chunks accepted ", accepted_, " rejected ",
+                                  rejected_, " stale ", stale_chunks_, " (",
+                                  stale_steps_, " steps); steps by actor");
+  for (const auto& [id, steps] : steps_by_actor_) {
+    absl::StrAppend(&text, " ", id, "=", steps);
+  }
+  return text;
+}
+
+void LearnerService::Stop() {
+  absl::MutexLock lock(&mu_);
+  for (const auto& [s, id] : subscribers_) {
+    s->Close(grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                          "the learner is shutting down"));
+  }
+}
+
+}  // namespace shrinkrl

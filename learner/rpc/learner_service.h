@@ -1,0 +1,127 @@
+// The learner's gRPC service (proto/learner.proto) and the batch source the
+// training loop collects from when actors are separate processes.
+//
+// Flow control (DESIGN.md §3–§4): for each version the service grants every
+// subscribed actor ⌈B / N⌉ steps (--max-policy-lag 0) and the batch closes
+// when it holds B steps and every live actor has delivered its grant; when
+// an actor leaves mid-batch, the missing steps are granted to the others.
+// With --max-policy-lag k > 0 actors collect without quotas and chunks up to
+// k versions old are admitted. The closed batch is ordered by actor id, each
+// actor's chunks in the order it sent them — what the in-process run builds.
+//
+// Thread-safety: RPC callbacks run on gRPC's threads; Collect and Finish on
+// the training loop's thread. All shared state is under one mutex.
+#ifndef SHRINKRL_LEARNER_RPC_LEARNER_SERVICE_H_
+#define SHRINKRL_LEARNER_RPC_LEARNER_SERVICE_H_
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "common/envs/env.h"
+#include "learner/training_loop.h"
+#include "proto/learner.grpc.pb.h"
+
+namespace shrinkrl {
+
+struct LearnerServiceOptions {
+  std::string run_id;
+  int batch_steps = 5000;
+  int max_policy_lag = 0;
+  // Actors to wait for before the first grants (so that the first batch is
+  // split as it will be later).
+  int min_actors = 1;
+  // An actor that owes steps but sent nothing for this long is logged.
+  absl::Duration silent_after = absl::Seconds(30);
+};
+
+class LearnerService final : public proto::Learner::CallbackService,
+                             public BatchSource {
+ public:
+  LearnerService(std::shared_ptr<const LoadedTask> task,
+                 LearnerServiceOptions options);
+  ~LearnerService() override;
+
+  // BatchSource. CANCELLED once rpc::StopRequested().
+  absl::StatusOr<CollectedBatch> Collect(
+      const PolicySnapshot& snapshot) override;
+  // Tells subscribers the run is over and waits (a few seconds at most)
+  // for their streams to end.
+  void Finish() override;
+  // Ends every open stream (before the server shuts down).
+  void Stop();
+  // "chunks accepted A rejected R stale S (T steps); steps by actor 0=N ...".
+  std::string Summary() const;
+
+  grpc::ServerWriteReactor<proto::PolicyUpdate>* Subscribe(
+      grpc::CallbackServerContext* context,
+      const proto::SubscribeRequest* request) override;
+  grpc::ServerReadReactor<proto::PushRequest>* PushTrajectories(
+      grpc::CallbackServerContext* context,
+      proto::PushSummary* summary) override;
+  grpc::ServerUnaryReactor* Status(grpc::CallbackServerContext* context,
+                                   const proto::LearnerStatusRequest* request,
+                                   proto::LearnerStatus* response) override;
+
+ private:
+  class Subscriber;
+  class Pusher;
+  struct Grant {
+    int64_t granted = 0;   // Steps asked of the actor for this version.
+    int64_t received = 0;  // Steps of this version accepted from it.
+  };
+
+  // Subscribe bookkeeping; the update is sent under mu_.
+  absl::Status AddSubscriber(Subscriber* s, const proto::SubscribeRequest& r)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  void RemoveSubscriber(Subscriber* s) ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status CheckHeader(const proto::StreamHeader& header) const;
+  // Validates and files one chunk; the error is the stream's status.
+  absl::Status Offer(const proto::StreamHeader& header,
+                     const proto::TrajectoryChunk& chunk)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  // Grants the steps the batch still lacks to the live actors.
+  void Rebalance() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  proto::PolicyUpdate MakeUpdate(int actor_id, int64_t grant) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  bool BatchComplete() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  int64_t Outstanding() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void LogSilentActors() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
+  const std::shared_ptr<const LoadedTask> task_;
+  const LearnerServiceOptions options_;
+
+  mutable absl::Mutex mu_;
+  absl::CondVar cv_;  // Signalled when chunks or subscribers change.
+  bool published_ ABSL_GUARDED_BY(mu_) = false;  // A version is out.
+  bool granting_ ABSL_GUARDED_BY(mu_) = false;   // min_actors were reached.
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  proto::Policy policy_ ABSL_GUARDED_BY(mu_);
+  std::map<Subscriber*, int> subscribers_ ABSL_GUARDED_BY(mu_);  // -> id
+  std::set<int> known_ids_ ABSL_GUARDED_BY(mu_);
+  std::map<int, Grant> grants_ ABSL_GUARDED_BY(mu_);  // This version's.
+  std::map<int, absl::Time> last_chunk_ ABSL_GUARDED_BY(mu_);
+  std::set<int> said_silent_ ABSL_GUARDED_BY(mu_);
+  std::set<int> said_rejected_ ABSL_GUARDED_BY(mu_);
+  std::vector<TrajectoryChunk> open_ ABSL_GUARDED_BY(mu_);  // Admitted.
+  int64_t open_steps_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t stale_since_batch_ ABSL_GUARDED_BY(mu_) = 0;
+  // Counters for Status.
+  int64_t iterations_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t env_steps_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t accepted_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t rejected_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t stale_chunks_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t stale_steps_ ABSL_GUARDED_BY(mu_) = 0;
+  std::map<int, int64_t> steps_by_actor_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_LEARNER_RPC_LEARNER_SERVICE_H_

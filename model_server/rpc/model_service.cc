@@ -1,0 +1,353 @@
+#include "model_server/rpc/model_service.h"
+
+#include <cctype>
+#include <filesystem>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
+#include "common/check.h"
+#include "common/checkpoint.h"
+#include "common/rpc/rpc.h"
+#include "common/status_macros.h"
+#include "common/trajectory.h"
+#include "common/wire.h"
+
+namespace shrinkrl {
+namespace {
+
+// Workers: one for the learner's control calls (which the core serializes
+// anyway) and a few for concurrent rollouts and snapshots.
+constexpr int kWorkers = 4;
+// A message is cut before it would pass this size, whatever its chunk
+// count, so that long horizons stay under the transport's limit.
+constexpr size_t kMaxMessageBytes = rpc::kMaxMessageBytes / 4;
+constexpr int kLargestSnapshotIteration = 999'999;  // "model-%06d".
+constexpr absl::Duration kLogEvery = absl::Seconds(10);
+
+// Snapshot ids are names the server made, never paths.
+bool IsSnapshotId(const std::string& id) {
+  constexpr char kPrefix[] = "model-";
+  constexpr size_t kPrefixSize = sizeof(kPrefix) - 1;
+  if (id.size() != kPrefixSize + 6 || id.compare(0, kPrefixSize, kPrefix)) {
+    return false;
+  }
+  for (size_t i = kPrefixSize; i < id.size(); ++i) {
+    if (!std::isdigit(static_cast<unsigned char>(id[i]))) return false;
+  }
+  return true;
+}
+
+// Streams the rollouts of one Imagine call. The rollouts are computed on a
+// worker; writes then go out one at a time, each started from the previous
+// one's OnWriteDone. Finish is called exactly once, never under mu_ (gRPC
+// may run OnDone, which deletes the reactor, before Finish returns).
+class ImagineReactor final
+    : public grpc::ServerWriteReactor<proto::ImaginedChunks> {
+ public:
+  ImagineReactor(ModelService* service, const proto::ImagineRequest& request) {
+    if (request.env_id() != service->spec().id) {
+      Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                          absl::StrCat("Imagine: env_id '", request.env_id(),
+                                       "' but this model server serves '",
+                                       service->spec().id, "'")));
+      return;
+    }
+    ImagineRequest r;
+    r.policy = FromProto(request.policy());
+    r.num_steps = request.num_steps();
+    r.horizon = request.horizon();
+    r.seed = request.seed();
+    service->Submit([this, service, r = std::move(r)] {
+      OnComputed(service->core().Imagine(r));
+    });
+  }
+
+  void OnWriteDone(bool ok) override {
+    if (!ok) {
+      Finish(grpc::Status(grpc::StatusCode::CANCELLED,
+                          "Imagine: the stream broke while writing"));
+      return;
+    }
+    NextWrite();
+  }
+  void OnCancel() override {
+    absl::MutexLock lock(&mu_);
+    cancelled_ = true;
+  }
+  void OnDone() override { delete this; }
+
+ private:
+  void OnComputed(absl::StatusOr<std::vector<TrajectoryChunk>> result) {
+    if (!result.ok()) {
+      Finish(rpc::ToGrpc(result.status()));
+      return;
+    }
+    std::vector<proto::ImaginedChunks> messages;
+    size_t bytes = 0;
+    for (const TrajectoryChunk& chunk : *result) {
+      proto::TrajectoryChunk wire;
+      ToProto(chunk, &wire);
+      const size_t size = wire.ByteSizeLong();
+      if (messages.empty() ||
+          messages.back().chunks_size() >= kImaginedChunksPerMessage ||
+          (bytes + size > kMaxMessageBytes &&
+           messages.back().chunks_size() > 0)) {
+        messages.emplace_back();
+        bytes = 0;
+      }
+      *messages.back().add_chunks() = std::move(wire);
+      bytes += size;
+    }
+    {
+      absl::MutexLock lock(&mu_);
+      messages_ = std::move(messages);
+    }
+    NextWrite();
+  }
+
+  void NextWrite() {
+    const proto::ImaginedChunks* next = nullptr;
+    bool cancelled = false;
+    {
+      absl::MutexLock lock(&mu_);
+      cancelled = cancelled_;
+      if (!cancelled && next_ < messages_.size()) next = &messages_[next_++];
+    }
+    if (cancelled) {
+      Finish(grpc::Status(grpc::StatusCode::CANCELLED,
+                          "Imagine: cancelled by the client"));
+    } else if (next != nullptr) {
+      StartWrite(next);
+    } else {
+      Finish(grpc::Status::OK);
+    }
+  }
+
+  absl::Mutex mu_;
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
+  std::vector<proto::ImaginedChunks> messages_ ABSL_GUARDED_BY(mu_);
+  size_t next_ ABSL_GUARDED_BY(mu_) = 0;
+};
+
+}  // namespace
+
+ModelService::ModelService(std::shared_ptr<const LoadedTask> task,
+                           std::unique_ptr<ModelServer> core,
+                           std::string state_dir)
+    : task_(std::move(task)),
+      core_(std::move(core)),
+      state_dir_(std::move(state_dir)) {
+  SHRINKRL_CHECK(task_ != nullptr && core_ != nullptr,
+                 "ModelService needs a task and a core");
+  workers_.reserve(kWorkers);
+  for (int i = 0; i < kWorkers; ++i) {
+    workers_.emplace_back([this] { WorkerLoop(); });
+  }
+}
+
+ModelService::~ModelService() {
+  {
+    absl::MutexLock lock(&queue_mu_);
+    stopping_ = true;
+  }
+  queue_cv_.SignalAll();
+  for (std::thread& worker : workers_) worker.join();
+}
+
+void ModelService::Submit(std::function<void()> work) {
+  {
+    absl::MutexLock lock(&queue_mu_);
+    queue_.push_back(std::move(work));
+  }
+  queue_cv_.Signal();
+}
+
+void ModelService::WorkerLoop() {
+  for (;;) {
+    std::function<void()> work;
+    {
+      absl::MutexLock lock(&queue_mu_);
+      while (queue_.empty() && !stopping_) queue_cv_.Wait(&queue_mu_);
+      // Queued work still runs at shutdown: each item finishes an RPC.
+      if (queue_.empty()) return;
+      work = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    work();
+  }
+}
+
+std::string ModelService::SnapshotPath(const std::string& id) const {
+  return (std::filesystem::path(state_dir_) / (id + ".ckpt")).string();
+}
+
+grpc::ServerUnaryReactor* ModelService::AddTransitions(
+    grpc::CallbackServerContext* context,
+    const proto::AddTransitionsRequest* request,
+    proto::AddTransitionsReply* reply) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Submit([this, reactor, request, reply] {
+    const absl::Status status = DoAddTransitions(*request, reply);
+    if (!status.ok()) rpc::Log("AddTransitions failed: %s", status.ToString());
+    reactor->Finish(rpc::ToGrpc(status));
+  });
+  return reactor;
+}
+
+absl::Status ModelService::DoAddTransitions(
+    const proto::AddTransitionsRequest& request,
+    proto::AddTransitionsReply* reply) {
+  const TaskSpec& spec = task_->spec();
+  const int64_t iteration = request.iteration();
+  // Everything is checked before anything is added, so a rejected request
+  // (or a retried one that had arrived) leaves the buffer as it was.
+  std::vector<TrajectoryChunk> chunks;
+  chunks.reserve(request.chunks_size());
+  int64_t steps = 0;
+  for (int i = 0; i < request.chunks_size(); ++i) {
+    const proto::TrajectoryChunk& wire = request.chunks(i);
+    if (wire.env_id() != spec.id) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "AddTransitions(iteration ", iteration, ") chunk ", i, ": env_id '",
+          wire.env_id(), "' but this model server serves '", spec.id,
+          "'; nothing was added"));
+    }
+    TrajectoryChunk chunk = FromProto(wire);
+    if (absl::Status s =
+            ValidateChunk(chunk, spec.model_state_dim(), spec.act_dim);
+        !s.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("AddTransitions(iteration ", iteration, ") chunk ", i,
+                       ": ", s.message(), "; nothing was added"));
+    }
+    steps += chunk.length();
+    chunks.push_back(std::move(chunk));
+  }
+  const int64_t last = core_->Status().last_iteration;
+  if (iteration <= last || iteration < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("AddTransitions(iteration ", iteration,
+                     "): iterations must be >= 0 and increase; the last was ",
+                     last, "; nothing was added"));
+  }
+  for (const TrajectoryChunk& chunk : chunks) {
+    RETURN_IF_ERROR(core_->AddTransitions(chunk));
+  }
+  RETURN_IF_ERROR(core_->OnPolicyIteration(iteration));
+  const ModelServerStatus status = core_->Status();
+  reply->set_buffer_size(status.buffer_size);
+
+  absl::MutexLock lock(&log_mu_);
+  added_since_log_ += steps;
+  const absl::Time now = absl::Now();
+  if (now - last_log_ >= kLogEvery) {
+    rpc::Log(
+        "iteration %d: %d transitions added since the last report; buffer "
+        "%d, model version %d%s",
+        iteration, added_since_log_, status.buffer_size, status.model_version,
+        status.has_model
+            ? absl::StrFormat(", validation loss %.4g (zero-delta %.4g)",
+                              status.val_loss, status.zero_delta_val_loss)
+            : std::string(", no model yet"));
+    last_log_ = now;
+    added_since_log_ = 0;
+  }
+  return absl::OkStatus();
+}
+
+grpc::ServerWriteReactor<proto::ImaginedChunks>* ModelService::Imagine(
+    grpc::CallbackServerContext* /*context*/,
+    const proto::ImagineRequest* request) {
+  return new ImagineReactor(this, *request);
+}
+
+grpc::ServerUnaryReactor* ModelService::Status(
+    grpc::CallbackServerContext* context,
+    const proto::ModelStatusRequest* /*request*/, proto::ModelStatus* reply) {
+  // The core's Status only takes a short lock: answered inline.
+  const ModelServerStatus s = core_->Status();
+  reply->set_env_id(task_->spec().id);
+  reply->set_has_model(s.has_model);
+  reply->set_model_version(s.model_version);
+  reply->set_train_loss(s.train_loss);
+  reply->set_val_loss(s.val_loss);
+  reply->set_zero_delta_val_loss(s.zero_delta_val_loss);
+  reply->set_buffer_size(s.buffer_size);
+  reply->set_transitions_added(s.transitions_added);
+  reply->set_training_in_flight(s.training_in_flight);
+  reply->set_last_iteration(s.last_iteration);
+  reply->set_trainings_skipped(s.trainings_skipped);
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* ModelService::Snapshot(
+    grpc::CallbackServerContext* context, const proto::SnapshotRequest* request,
+    proto::SnapshotReply* reply) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Submit([this, reactor, request, reply] {
+    const absl::Status status = DoSnapshot(*request, reply);
+    if (!status.ok()) rpc::Log("Snapshot failed: %s", status.ToString());
+    reactor->Finish(rpc::ToGrpc(status));
+  });
+  return reactor;
+}
+
+absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
+                                      proto::SnapshotReply* reply) {
+  const int64_t iteration = request.iteration();
+  if (iteration < 0 || iteration > kLargestSnapshotIteration) {
+    return absl::InvalidArgumentError(absl::StrCat("Snapshot(iteration ",
+                                                   iteration, "): expected 0..",
+                                                   kLargestSnapshotIteration));
+  }
+  proto::Checkpoint checkpoint;
+  core_->ToCheckpoint(&checkpoint);  // Waits for a training in flight.
+  checkpoint.set_iteration(iteration);
+  const std::string id = absl::StrFormat("model-%06d", iteration);
+  RETURN_IF_ERROR(WriteCheckpoint(SnapshotPath(id), checkpoint));
+  PruneCheckpoints(state_dir_, "model", 3);
+  reply->set_id(id);
+  rpc::Log("snapshot %s written to %s", id, SnapshotPath(id));
+  return absl::OkStatus();
+}
+
+grpc::ServerUnaryReactor* ModelService::Restore(
+    grpc::CallbackServerContext* context, const proto::RestoreRequest* request,
+    proto::RestoreReply* /*reply*/) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Submit([this, reactor, request] {
+    const absl::Status status = DoRestore(*request);
+    if (!status.ok()) rpc::Log("Restore failed: %s", status.ToString());
+    reactor->Finish(rpc::ToGrpc(status));
+  });
+  return reactor;
+}
+
+absl::Status ModelService::DoRestore(const proto::RestoreRequest& request) {
+  const std::string& id = request.id();
+  if (!IsSnapshotId(id)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Restore: '", id,
+                     "' is not a snapshot id; expected model-NNNNNN as "
+                     "Snapshot returned it"));
+  }
+  const std::string path = SnapshotPath(id);
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    return absl::NotFoundError(
+        absl::StrCat("Restore: no snapshot '", id, "' in the state directory '",
+                     state_dir_, "' (the newest three are kept)"));
+  }
+  ASSIGN_OR_RETURN(const proto::Checkpoint checkpoint, ReadCheckpoint(path));
+  RETURN_IF_ERROR(core_->FromCheckpoint(checkpoint));
+  const ModelServerStatus s = core_->Status();
+  rpc::Log("restored %s: buffer %d, model version %d, last iteration %d", id,
+           s.buffer_size, s.model_version, s.last_iteration);
+  return absl::OkStatus();
+}
+
+}  // namespace shrinkrl

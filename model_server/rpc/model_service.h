@@ -1,0 +1,95 @@
+// The gRPC ModelServer service (proto/model_server.proto): a thin adapter
+// over the transport-free ModelServer core, which it owns, with snapshots in
+// its own state directory. Calls that may block (sync-mode training,
+// checkpoints, rollouts) run on a small worker pool owned by the service, so
+// gRPC's callback threads only validate and hand over.
+//
+// Thread-safety: the service is called by gRPC from any thread. It must
+// outlive the grpc::Server it is registered with (shut the server down
+// first); its destructor finishes the queued work.
+#ifndef SHRINKRL_MODEL_SERVER_RPC_MODEL_SERVICE_H_
+#define SHRINKRL_MODEL_SERVER_RPC_MODEL_SERVICE_H_
+
+#include <grpcpp/grpcpp.h>
+
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "common/envs/env.h"
+#include "model_server/model_server.h"
+#include "proto/model_server.grpc.pb.h"
+
+namespace shrinkrl {
+
+// At most this many chunks travel in one ImaginedChunks message.
+inline constexpr int kImaginedChunksPerMessage = 64;
+
+class ModelService final : public proto::ModelServer::CallbackService {
+ public:
+  // `core` serves `task`; snapshots go to `state_dir` (which must exist).
+  ModelService(std::shared_ptr<const LoadedTask> task,
+               std::unique_ptr<ModelServer> core, std::string state_dir);
+  ~ModelService() override;
+  ModelService(const ModelService&) = delete;
+  ModelService& operator=(const ModelService&) = delete;
+
+  grpc::ServerUnaryReactor* AddTransitions(
+      grpc::CallbackServerContext* context,
+      const proto::AddTransitionsRequest* request,
+      proto::AddTransitionsReply* reply) override;
+  grpc::ServerWriteReactor<proto::ImaginedChunks>* Imagine(
+      grpc::CallbackServerContext* context,
+      const proto::ImagineRequest* request) override;
+  grpc::ServerUnaryReactor* Status(grpc::CallbackServerContext* context,
+                                   const proto::ModelStatusRequest* request,
+                                   proto::ModelStatus* reply) override;
+  grpc::ServerUnaryReactor* Snapshot(grpc::CallbackServerContext* context,
+                                     const proto::SnapshotRequest* request,
+                                     proto::SnapshotReply* reply) override;
+  grpc::ServerUnaryReactor* Restore(grpc::CallbackServerContext* context,
+                                    const proto::RestoreRequest* request,
+                                    proto::RestoreReply* reply) override;
+
+  // The snapshot file of `id` in the state directory.
+  std::string SnapshotPath(const std::string& id) const;
+
+  // Runs `work` on a worker thread (exposed for the Imagine reactor).
+  void Submit(std::function<void()> work) ABSL_LOCKS_EXCLUDED(queue_mu_);
+  ModelServer& core() { return *core_; }
+  const TaskSpec& spec() const { return task_->spec(); }
+
+ private:
+  // The bodies the workers run; each returns the RPC's status.
+  absl::Status DoAddTransitions(const proto::AddTransitionsRequest& request,
+                                proto::AddTransitionsReply* reply);
+  absl::Status DoSnapshot(const proto::SnapshotRequest& request,
+                          proto::SnapshotReply* reply);
+  absl::Status DoRestore(const proto::RestoreRequest& request);
+  void WorkerLoop() ABSL_LOCKS_EXCLUDED(queue_mu_);
+
+  const std::shared_ptr<const LoadedTask> task_;
+  const std::unique_ptr<ModelServer> core_;
+  const std::string state_dir_;
+
+  // Rate limit of the AddTransitions progress line.
+  absl::Mutex log_mu_;
+  absl::Time last_log_ ABSL_GUARDED_BY(log_mu_) = absl::InfinitePast();
+  int64_t added_since_log_ ABSL_GUARDED_BY(log_mu_) = 0;
+
+  absl::Mutex queue_mu_;
+  absl::CondVar queue_cv_;
+  std::deque<std::function<void()>> queue_ ABSL_GUARDED_BY(queue_mu_);
+  bool stopping_ ABSL_GUARDED_BY(queue_mu_) = false;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace shrinkrl
+
+#endif  // SHRINKRL_MODEL_SERVER_RPC_MODEL_SERVICE_H_

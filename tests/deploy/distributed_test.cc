@@ -1,0 +1,279 @@
+// The distributed runtime end to end with real processes on loopback:
+// `shrinkrl train` starting a model server, a learner and two actors; the
+// same batches as the in-process run for a seed; resume; Ctrl-C leaving no
+// process behind; an actor that rejoins a restarted learner; the health
+// check.
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/run_binary.h"
+#include "tests/support/test_paths.h"
+
+namespace shrinkrl {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::ReadTextFile;
+using testing::RunShrinkrl;
+using testing::WithoutWallClock;
+
+using Rows = std::vector<std::map<std::string, std::string>>;
+
+Rows ReadCsv(const std::string& path) {
+  const std::vector<std::string> lines =
+      absl::StrSplit(ReadTextFile(path), '\n', absl::SkipEmpty());
+  Rows rows;
+  if (lines.empty()) return rows;
+  const std::vector<std::string> header = absl::StrSplit(lines[0], ',');
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    std::map<std::string, std::string> row;
+    for (size_t k = 0; k < header.size() && k < fields.size(); ++k) {
+      row[header[k]] = fields[k];
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+double Number(const std::string& text) {
+  double v = 0.0;
+  EXPECT_TRUE(absl::SimpleAtod(text, &v)) << "'" << text << "'";
+  return v;
+}
+
+// Waits until `done` or `seconds` passed; whether it became true.
+template <typename F>
+bool WaitUntil(F done, int seconds) {
+  const auto until =
+      std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return done();
+}
+
+// Processes (other than this test) whose working directory is `dir`: the
+// launcher and every child it started there.
+std::vector<int> ProcessesIn(const std::string& dir) {
+  std::vector<int> pids;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    int pid = 0;
+    if (!absl::SimpleAtoi(entry.path().filename().string(), &pid) ||
+        pid == getpid()) {
+      continue;
+    }
+    std::error_code ec;
+    const auto cwd = std::filesystem::read_symlink(entry.path() / "cwd", ec);
+    if (!ec && std::filesystem::equivalent(cwd, dir, ec)) pids.push_back(pid);
+  }
+  return pids;
+}
+
+constexpr char kSmall[] =
+    "--env hopper --batch-steps 500 --inner-iters 3 "
+    "--subbatches 4 --actors 2 --eval-every-steps 1500 --eval-steps 300 "
+    "--mbs-horizon 10 --seed 4";
+
+class DistributedTest : public ::testing::TestWithParam<const char*> {};
+
+// DESIGN.md §1: the distributed run differs from the in-process one only in
+// scheduling, which flow control keeps from changing what a batch holds —
+// so with --max-policy-lag 0 (and the model trained in step, for PPO-MBS)
+// every deterministic column is equal.
+TEST_P(DistributedTest, RunMatchesTheInProcessRun) {
+  const std::string dir = testing::MakeTempDir("distributed");
+  const std::string algo = GetParam();
+  const std::string args =
+      absl::StrCat("train ", kSmall, " --steps 2500 --algo ", algo);
+  const testing::RunResult local =
+      RunShrinkrl(args + " --in-process --name local", "", dir);
+  ASSERT_EQ(local.exit_code, 0) << local.err;
+  const testing::RunResult remote =
+      RunShrinkrl(args + " --sync-model --name remote", "", dir);
+  ASSERT_EQ(remote.exit_code, 0) << remote.err << remote.out;
+
+  const std::string run = dir + "/runs/remote";
+  EXPECT_EQ(WithoutWallClock(ReadTextFile(run + "/metrics.csv")),
+            WithoutWallClock(ReadTextFile(dir + "/runs/local/metrics.csv")));
+  EXPECT_EQ(WithoutWallClock(ReadTextFile(run + "/eval.csv")),
+            WithoutWallClock(ReadTextFile(dir + "/runs/local/eval.csv")));
+
+  // What the run itself must show: versions advance, batches add up, the
+  // shrinkage weight is a weight, MBS imagines once it has a model.
+  const Rows rows = ReadCsv(run + "/metrics.csv");
+  ASSERT_EQ(rows.size(), 5u);
+  for (size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].at("iteration"), absl::StrCat(i));
+    EXPECT_EQ(rows[i].at("env_steps"), absl::StrCat(500 * (i + 1)));
+    EXPECT_EQ(rows[i].at("stale_steps"), "0");
+    if (!rows[i].at("alpha").empty()) {
+      EXPECT_GE(Number(rows[i].at("alpha")), 0.0);
+      EXPECT_LE(Number(rows[i].at("alpha")), 1.0);
+    }
+    if (algo == "ppo-mbs" && i > 0) {
+      EXPECT_GT(Number(rows[i].at("imag_steps")), 0) << "iteration " << i;
+      EXPECT_EQ(rows[i].at("fallback"), "0");
+    }
+  }
+  // Both actors contributed their quota to every batch, nothing was
+  // rejected or stale, and every process left a log.
+  const std::string log = ReadTextFile(run + "/logs/learner.log");
+  EXPECT_THAT(log, HasSubstr("chunks accepted"));
+  EXPECT_THAT(log, HasSubstr("rejected 0 stale 0 (0 steps); steps by actor "
+                             "0=1250 1=1250"));
+  for (const char* name : {"actor-0", "actor-1"}) {
+    EXPECT_THAT(ReadTextFile(run + "/logs/" + name + ".log"),
+                HasSubstr("the learner finished the run; 1250 steps"));
+  }
+  if (algo == "ppo-mbs") {
+    EXPECT_THAT(ReadTextFile(run + "/logs/model-server.log"),
+                HasSubstr("snapshot"));
+  }
+  EXPECT_FALSE(
+      testing::ReadTextFile(run + "/checkpoints/ckpt-000004.ckpt").empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(Algos, DistributedTest,
+                         ::testing::Values("ppo", "ppo-sts", "ppo-mbs"),
+                         [](const auto& info) {
+                           std::string name = info.param;
+                           std::erase(name, '-');
+                           return name;
+                         });
+
+TEST(DistributedRunTest, ResumeContinuesFromTheSavedIteration) {
+  const std::string dir = testing::MakeTempDir("distributed_resume");
+  const std::string args =
+      absl::StrCat("train ", kSmall, " --algo ppo-mbs --name r");
+  const testing::RunResult first =
+      RunShrinkrl(absl::StrCat(args, " --steps 1500"), "", dir);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const testing::RunResult resumed =
+      RunShrinkrl(absl::StrCat(args, " --steps 2500 --resume"), "", dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err << resumed.out;
+  EXPECT_THAT(resumed.out, HasSubstr("after iteration 2 (1500 steps)"));
+  const Rows rows = ReadCsv(dir + "/runs/r/metrics.csv");
+  ASSERT_EQ(rows.size(), 5u);
+  for (size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].at("iteration"), absl::StrCat(i));
+    EXPECT_EQ(rows[i].at("env_steps"), absl::StrCat(500 * (i + 1)));
+  }
+  // The model server restored its state: the resumed iterations imagine.
+  EXPECT_GT(Number(rows[3].at("imag_steps")), 0);
+  EXPECT_THAT(ReadTextFile(dir + "/runs/r/logs/model-server.log"),
+              HasSubstr("restored"));
+}
+
+TEST(DistributedRunTest, InterruptStopsEveryProcess) {
+  const std::string dir = testing::MakeTempDir("distributed_interrupt");
+  const std::string args = absl::StrCat(
+      "train ", kSmall, " --algo ppo-mbs --steps 1000000 --name i");
+  const int pid = testing::StartShrinkrl(args, dir, "launcher.log");
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(WaitUntil(
+      [&] { return ReadCsv(dir + "/runs/i/metrics.csv").size() >= 2; }, 120))
+      << ReadTextFile(dir + "/launcher.log");
+  EXPECT_GE(ProcessesIn(dir).size(), 4u);  // Launcher + 4 children.
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  EXPECT_EQ(testing::WaitFor(pid), 130);
+  EXPECT_TRUE(WaitUntil([&] { return ProcessesIn(dir).empty(); }, 10))
+      << "left running: " << ProcessesIn(dir).size();
+  EXPECT_THAT(ReadTextFile(dir + "/launcher.log"), HasSubstr("--resume"));
+}
+
+// Ports the kernel gives out are not handed out again at once, so a port
+// just freed by a server is a fine fixed port for its successor.
+TEST(DistributedRunTest, ActorRejoinsARestartedLearner) {
+  const std::string dir = testing::MakeTempDir("distributed_rejoin");
+  const std::string learner_args =
+      "--env hopper --algo ppo --steps 1000000 --batch-steps 500 "
+      "--inner-iters 2 --eval-steps 0 --actors 1 --name j";
+  const int learner = testing::StartProgram(
+      "shrinkrl-learner",
+      learner_args + " --listen 127.0.0.1:0 --port-file port", dir,
+      "learner1.log");
+  int port = 0;
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        return absl::SimpleAtoi(
+            absl::StripAsciiWhitespace(ReadTextFile(dir + "/port")), &port);
+      },
+      60));
+  const int actor = testing::StartProgram(
+      "shrinkrl-actor",
+      absl::StrCat("--env hopper --actor-id 0 --learner 127.0.0.1:", port), dir,
+      "actor.log");
+  const std::string metrics = dir + "/runs/j/metrics.csv";
+  ASSERT_TRUE(WaitUntil([&] { return ReadCsv(metrics).size() >= 2; }, 120));
+  ASSERT_EQ(kill(learner, SIGKILL), 0);
+  testing::WaitFor(learner);
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        return ReadTextFile(dir + "/actor.log").find("retrying") !=
+               std::string::npos;
+      },
+      30));
+  const size_t before = ReadCsv(metrics).size();
+  const int again = testing::StartProgram(
+      "shrinkrl-learner",
+      absl::StrCat(learner_args, " --resume --listen 127.0.0.1:", port), dir,
+      "learner2.log");
+  // Within 30 s the actor is back and batches grow again.
+  EXPECT_TRUE(
+      WaitUntil([&] { return ReadCsv(metrics).size() > before + 1; }, 30))
+      << ReadTextFile(dir + "/learner2.log")
+      << ReadTextFile(dir + "/actor.log");
+  kill(again, SIGTERM);
+  EXPECT_EQ(testing::WaitFor(again), 0);
+  kill(actor, SIGTERM);
+  EXPECT_EQ(testing::WaitFor(actor), 0);
+  const std::string actor_log = ReadTextFile(dir + "/actor.log");
+  EXPECT_THAT(actor_log, HasSubstr("attempt 1"));
+  const std::vector<std::string> parts =
+      absl::StrSplit(actor_log, "connected to the learner");
+  EXPECT_GE(parts.size(), 3u) << actor_log;  // Connected twice.
+}
+
+TEST(DistributedRunTest, HealthCheckAnswersServingThenFailsWhenGone) {
+  const std::string dir = testing::MakeTempDir("health");
+  const int server = testing::StartProgram(
+      "shrinkrl-model-server",
+      "--env hopper --listen 127.0.0.1:0 --port-file port --state-dir state",
+      dir, "server.log");
+  int port = 0;
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        return absl::SimpleAtoi(
+            absl::StripAsciiWhitespace(ReadTextFile(dir + "/port")), &port);
+      },
+      60));
+  const std::string address = absl::StrCat("127.0.0.1:", port);
+  const testing::RunResult up = RunShrinkrl("health " + address);
+  EXPECT_EQ(up.exit_code, 0) << up.err;
+  EXPECT_THAT(up.out, HasSubstr("SERVING"));
+  kill(server, SIGTERM);
+  EXPECT_EQ(testing::WaitFor(server), 0);
+  const testing::RunResult down =
+      RunShrinkrl("health " + address + " --timeout 1");
+  EXPECT_EQ(down.exit_code, 1);
+  EXPECT_THAT(down.err, HasSubstr(address));
+  EXPECT_EQ(RunShrinkrl("health localhost").exit_code, 2);
+}
+
+}  // namespace
+}  // namespace shrinkrl

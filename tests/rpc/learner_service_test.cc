@@ -1,0 +1,348 @@
+// The Learner service through real gRPC on loopback: stream order, chunk
+// validation (a bad chunk is rejected and leaves the batch untouched),
+// stale chunks, the policy-lag window, flow-control grants, and more
+// subscribers at once than any thread pool would hold.
+#include "learner/rpc/learner_service.h"
+
+#include <future>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "actor/actor_core.h"
+#include "common/rpc/rpc.h"
+#include "common/wire.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "learner/learner.h"
+#include "proto/learner.grpc.pb.h"
+
+namespace shrinkrl {
+namespace {
+
+using ::testing::HasSubstr;
+
+class LearnerServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    task_ = *LoadedTask::Load("hopper");
+    learner_ = *Learner::Create(TrainConfig{}, task_);
+  }
+
+  void TearDown() override {
+    if (server_.server != nullptr) {
+      service_->Stop();
+      server_.server->Shutdown(rpc::Deadline(absl::Seconds(5)));
+    }
+  }
+
+  void Start(int batch_steps, int max_policy_lag = 0, int min_actors = 0) {
+    service_ = std::make_unique<LearnerService>(
+        task_, LearnerServiceOptions{.run_id = "test-run",
+                                     .batch_steps = batch_steps,
+                                     .max_policy_lag = max_policy_lag,
+                                     .min_actors = min_actors});
+    absl::StatusOr<rpc::StartedServer> started =
+        rpc::StartServer("127.0.0.1:0", {service_.get()});
+    ASSERT_TRUE(started.ok()) << started.status();
+    server_ = std::move(*started);
+    stub_ = proto::Learner::NewStub(
+        rpc::MakeChannel(absl::StrCat("127.0.0.1:", server_.port)));
+  }
+
+  PolicySnapshot Snapshot(int64_t version) const {
+    PolicySnapshot s = learner_->Snapshot();
+    s.version = version;
+    return s;
+  }
+
+  // Collect for `version` on another thread (it blocks until the batch).
+  std::future<absl::StatusOr<CollectedBatch>> CollectAsync(int64_t version) {
+    auto future = std::async(std::launch::async, [this, version] {
+      return service_->Collect(Snapshot(version));
+    });
+    // Until the version is published.
+    for (int i = 0; i < 200 && Status().version() < version; ++i) {
+      absl::SleepFor(absl::Milliseconds(10));
+    }
+    return future;
+  }
+
+  // Real chunks of `actor_id` acting with `version`, about `steps` steps.
+  std::vector<TrajectoryChunk> Chunks(int actor_id, int64_t version,
+                                      int steps) {
+    ActorCore core(task_, ActorOptions{.actor_id = actor_id, .seed = 3});
+    EXPECT_TRUE(core.SetPolicy(Snapshot(version)).ok());
+    return core.Collect(steps);
+  }
+
+  proto::PushRequest Header(int actor_id,
+                            const std::string& run_id = "test-run") const {
+    proto::PushRequest r;
+    r.mutable_header()->set_actor_id(actor_id);
+    r.mutable_header()->set_env_id("hopper");
+    r.mutable_header()->set_spec_hash(task_->spec_hash());
+    r.mutable_header()->set_run_id(run_id);
+    return r;
+  }
+
+  static proto::PushRequest ChunkMessage(const TrajectoryChunk& c) {
+    proto::PushRequest r;
+    ToProto(c, r.mutable_chunk());
+    return r;
+  }
+
+  // One PushTrajectories stream with `messages`; its final status.
+  grpc::Status Push(const std::vector<proto::PushRequest>& messages) {
+    grpc::ClientContext context;
+    context.set_deadline(rpc::Deadline(absl::Seconds(10)));
+    proto::PushSummary summary;
+    auto writer = stub_->PushTrajectories(&context, &summary);
+    for (const proto::PushRequest& m : messages) {
+      if (!writer->Write(m)) break;
+    }
+    writer->WritesDone();
+    return writer->Finish();
+  }
+
+  grpc::Status PushChunks(int actor_id,
+                          const std::vector<TrajectoryChunk>& chunks) {
+    std::vector<proto::PushRequest> messages = {Header(actor_id)};
+    for (const TrajectoryChunk& c : chunks) messages.push_back(ChunkMessage(c));
+    return Push(messages);
+  }
+
+  proto::LearnerStatus Status() {
+    grpc::ClientContext context;
+    context.set_deadline(rpc::Deadline(absl::Seconds(5)));
+    proto::LearnerStatus status;
+    EXPECT_TRUE(stub_->Status(&context, {}, &status).ok());
+    return status;
+  }
+
+  struct Subscription {
+    ~Subscription() {
+      if (finished) return;
+      context.TryCancel();
+      proto::PolicyUpdate ignored;
+      while (reader->Read(&ignored)) {
+      }
+      reader->Finish().IgnoreError();
+    }
+    grpc::Status Finish() {
+      finished = true;
+      return reader->Finish();
+    }
+    bool finished = false;
+    grpc::ClientContext context;
+    std::unique_ptr<grpc::ClientReader<proto::PolicyUpdate>> reader;
+  };
+  std::unique_ptr<Subscription> Subscribe(int actor_id,
+                                          const std::string& env = "hopper") {
+    auto s = std::make_unique<Subscription>();
+    s->context.set_deadline(rpc::Deadline(absl::Seconds(30)));
+    proto::SubscribeRequest request;
+    request.set_actor_id(actor_id);
+    request.set_env_id(env);
+    request.set_spec_hash(task_->spec_hash());
+    s->reader = stub_->Subscribe(&s->context, request);
+    return s;
+  }
+
+  int64_t Steps(const std::vector<TrajectoryChunk>& chunks) {
+    int64_t n = 0;
+    for (const TrajectoryChunk& c : chunks) n += c.length();
+    return n;
+  }
+
+  std::shared_ptr<const LoadedTask> task_;
+  std::unique_ptr<Learner> learner_;
+  std::unique_ptr<LearnerService> service_;
+  rpc::StartedServer server_;
+  std::unique_ptr<proto::Learner::Stub> stub_;
+};
+
+TEST_F(LearnerServiceTest, ChunkBeforeHeaderIsFailedPrecondition) {
+  Start(100);
+  auto batch = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 10);
+  const grpc::Status status = Push({ChunkMessage(chunks[0])});
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(status.error_message(), HasSubstr("StreamHeader"));
+  EXPECT_EQ(Status().batch_steps(), 0);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
+  EXPECT_TRUE(batch.get().ok());
+}
+
+TEST_F(LearnerServiceTest, HeaderOfAnotherSpecIsInvalidArgument) {
+  Start(100);
+  proto::PushRequest header = Header(0);
+  header.mutable_header()->set_spec_hash(task_->spec_hash() + 1);
+  const grpc::Status status = Push({header});
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("spec hash"));
+}
+
+TEST_F(LearnerServiceTest, SubscribeForAnotherTaskIsInvalidArgument) {
+  Start(100);
+  auto s = Subscribe(0, "walker2d");
+  proto::PolicyUpdate update;
+  EXPECT_FALSE(s->reader->Read(&update));
+  const grpc::Status status = s->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("hopper"));
+}
+
+struct Malformation {
+  const char* name;
+  void (*apply)(TrajectoryChunk&);
+  const char* message;  // Part of the error the learner must give.
+};
+
+void PrintTo(const Malformation& m, std::ostream* os) { *os << m.name; }
+
+class MalformedChunkTest : public LearnerServiceTest,
+                           public ::testing::WithParamInterface<Malformation> {
+};
+
+TEST_P(MalformedChunkTest, IsRejectedAndLeavesTheBatchUntouched) {
+  Start(400);
+  auto batch = CollectAsync(0);
+  std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 300);
+  ASSERT_TRUE(PushChunks(0, {chunks[0]}).ok());
+  const proto::LearnerStatus before = Status();
+  TrajectoryChunk bad = chunks[1];
+  GetParam().apply(bad);
+  const grpc::Status status = PushChunks(0, {bad});
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr(GetParam().message));
+  const proto::LearnerStatus after = Status();
+  EXPECT_EQ(after.rejected_chunks(), before.rejected_chunks() + 1);
+  EXPECT_EQ(after.batch_steps(), before.batch_steps());
+  EXPECT_EQ(after.accepted_chunks(), before.accepted_chunks());
+  // The batch closes with exactly the good chunks.
+  std::vector<TrajectoryChunk> rest = Chunks(1, 0, 400);
+  ASSERT_TRUE(PushChunks(1, rest).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(Steps(got->chunks), chunks[0].length() + Steps(rest));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Kinds, MalformedChunkTest,
+    ::testing::Values(
+        Malformation{"StateSize",
+                     [](TrajectoryChunk& c) { c.states.pop_back(); }, "states"},
+        Malformation{"NonFiniteReward",
+                     [](TrajectoryChunk& c) { c.rewards[0] = NAN; }, "rewards"},
+        Malformation{"OtherEnv",
+                     [](TrajectoryChunk& c) { c.env_id = "walker2d"; },
+                     "env_id"},
+        Malformation{"FutureVersion",
+                     [](TrajectoryChunk& c) { c.policy_version = 7; },
+                     "never published"},
+        Malformation{"OtherActor", [](TrajectoryChunk& c) { c.actor_id = 5; },
+                     "actor_id"}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+TEST_F(LearnerServiceTest, StaleChunkIsCountedNotUsed) {
+  Start(200);
+  auto first = CollectAsync(0);
+  const std::vector<TrajectoryChunk> old = Chunks(0, 0, 200);
+  ASSERT_TRUE(PushChunks(0, old).ok());
+  ASSERT_TRUE(first.get().ok());
+  auto second = CollectAsync(1);
+  ASSERT_TRUE(PushChunks(0, {old[0]}).ok());  // Version 0 again.
+  EXPECT_EQ(Status().stale_chunks(), 1);
+  EXPECT_EQ(Status().batch_steps(), 0);
+  const std::vector<TrajectoryChunk> fresh = Chunks(0, 1, 200);
+  ASSERT_TRUE(PushChunks(0, fresh).ok());
+  absl::StatusOr<CollectedBatch> batch = second.get();
+  ASSERT_TRUE(batch.ok());
+  EXPECT_EQ(batch->stale_steps, old[0].length());
+  for (const TrajectoryChunk& c : batch->chunks) {
+    EXPECT_EQ(c.policy_version, 1);
+  }
+}
+
+TEST_F(LearnerServiceTest, PolicyLagAdmitsOlderVersions) {
+  Start(200, 1);
+  auto first = CollectAsync(0);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 200)).ok());
+  ASSERT_TRUE(first.get().ok());
+  auto second = CollectAsync(1);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());  // One version old.
+  ASSERT_TRUE(PushChunks(1, Chunks(1, 1, 100)).ok());
+  absl::StatusOr<CollectedBatch> batch = second.get();
+  ASSERT_TRUE(batch.ok());
+  EXPECT_EQ(batch->max_lag, 1);
+  EXPECT_DOUBLE_EQ(batch->mean_lag, 0.5);
+  EXPECT_EQ(batch->stale_steps, 0);
+}
+
+TEST_F(LearnerServiceTest, BatchIsOrderedByActor) {
+  Start(200);
+  auto batch = CollectAsync(0);
+  ASSERT_TRUE(PushChunks(1, Chunks(1, 0, 100)).ok());
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok());
+  const std::vector<TrajectoryChunk> want0 = Chunks(0, 0, 100);
+  ASSERT_GT(got->chunks.size(), want0.size());
+  for (size_t i = 0; i < want0.size(); ++i) {
+    EXPECT_EQ(got->chunks[i].actor_id, 0);
+    EXPECT_EQ(got->chunks[i].rewards, want0[i].rewards);
+  }
+}
+
+TEST_F(LearnerServiceTest, GrantsSplitTheBatchAndMoveWhenAnActorLeaves) {
+  Start(1000, 0, 2);
+  auto a = Subscribe(0);
+  auto b = Subscribe(1);
+  for (int i = 0; i < 200 && Status().actors() < 2; ++i) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  auto batch = CollectAsync(0);
+  // Each: the version (grant 0), then its half of the batch.
+  for (Subscription* s : {a.get(), b.get()}) {
+    proto::PolicyUpdate update;
+    ASSERT_TRUE(s->reader->Read(&update));
+    EXPECT_EQ(update.policy().version(), 0);
+    EXPECT_EQ(update.grant_steps(), 0);
+    ASSERT_TRUE(s->reader->Read(&update));
+    EXPECT_EQ(update.grant_steps(), 500);
+  }
+  b->context.TryCancel();  // Actor 1 leaves owing 500 steps.
+  proto::PolicyUpdate update;
+  ASSERT_TRUE(a->reader->Read(&update));
+  EXPECT_EQ(update.policy().version(), 0);
+  EXPECT_EQ(update.grant_steps(), 500);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 1000)).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(Steps(got->chunks), 1000);
+}
+
+TEST_F(LearnerServiceTest, ManySubscribersAllReceiveTheVersion) {
+  constexpr int kActors = 24;  // More long-lived streams than any pool.
+  // Without quotas (lag 1), so the batch does not wait for all of them.
+  Start(100, 1);
+  std::vector<std::unique_ptr<Subscription>> subs;
+  for (int i = 0; i < kActors; ++i) subs.push_back(Subscribe(i));
+  for (int i = 0; i < 300 && Status().actors() < kActors; ++i) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  ASSERT_EQ(Status().actors(), kActors);
+  auto batch = CollectAsync(0);
+  for (auto& s : subs) {
+    proto::PolicyUpdate update;
+    ASSERT_TRUE(s->reader->Read(&update));
+    EXPECT_EQ(update.policy().version(), 0);
+  }
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
+  EXPECT_TRUE(batch.get().ok());
+}
+
+}  // namespace
+}  // namespace shrinkrl

@@ -1,0 +1,412 @@
+// The model server over real gRPC on loopback: ModelService in this process
+// (or the real shrinkrl-model-server binary) with RemoteModel as the client.
+#include "model_server/rpc/model_service.h"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "absl/time/clock.h"
+#include "common/check.h"
+#include "common/gaussian_policy.h"
+#include "common/normalizer.h"
+#include "common/policy_snapshot.h"
+#include "common/rpc/rpc.h"
+#include "common/wire.h"
+#include "learner/rpc/remote_model.h"
+#include "model_server/model_server.h"
+#include "tests/model_server/test_data.h"
+#include "tests/support/mujoco_guard.h"
+#include "tests/support/run_binary.h"
+#include "tests/support/test_paths.h"
+
+namespace shrinkrl {
+namespace {
+
+const auto* const kMujocoGuard = testing::InstallMujocoGuard();
+
+// Small sizes so that a sync training takes a fraction of a second.
+ModelServerOptions SmallOptions() {
+  ModelServerOptions o;
+  o.buffer_capacity = 3000;
+  o.train_subset = 1000;
+  o.epochs = 2;
+  o.batch_size = 128;
+  o.model.hidden = {32, 32};
+  o.sync_model = true;
+  o.seed = 7;
+  return o;
+}
+
+std::unique_ptr<ModelServer> MakeCore(std::shared_ptr<const LoadedTask> task) {
+  auto core = ModelServer::Create(std::move(task), SmallOptions());
+  SHRINKRL_CHECK(core.ok(), "cannot create the model server core");
+  return *std::move(core);
+}
+
+// A ModelService on 127.0.0.1:<free port>; shuts the server down before
+// the service goes.
+class Served {
+ public:
+  Served(std::shared_ptr<const LoadedTask> task, const std::string& state_dir)
+      : service_(
+            std::make_unique<ModelService>(task, MakeCore(task), state_dir)) {
+    auto started = rpc::StartServer("127.0.0.1:0", {service_.get()});
+    SHRINKRL_CHECK(started.ok(), "cannot start the test server");
+    server_ = std::move(started->server);
+    address_ = absl::StrCat("127.0.0.1:", started->port);
+  }
+  ~Served() {
+    server_->Shutdown(rpc::Deadline(absl::Seconds(2)));
+    server_.reset();
+    service_.reset();
+  }
+  const std::string& address() const { return address_; }
+
+ private:
+  std::unique_ptr<ModelService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::string address_;
+};
+
+std::unique_ptr<RemoteModel> Connect(const std::string& address,
+                                     const std::string& env = "hopper") {
+  auto model = RemoteModel::Create(address, env, absl::Seconds(10));
+  SHRINKRL_CHECK(model.ok(), "cannot connect to the test server");
+  return *std::move(model);
+}
+
+ImagineRequest MakeRequest(const TaskSpec& spec,
+                           const std::vector<TrajectoryChunk>& data) {
+  GaussianPolicy<float> policy(spec.obs_dim, spec.act_dim);
+  RunningNormalizer normalizer(spec.obs_dim);
+  Rng rng(77);
+  policy.Init(rng);
+  policy.log_std().setConstant(-0.5f);
+  for (const TrajectoryChunk& c : data) {
+    for (int t = 0; t <= c.length(); ++t) {
+      normalizer.Update(std::span<const double>(c.state(t), spec.obs_dim));
+    }
+  }
+  ImagineRequest r;
+  r.policy = MakeSnapshot(42, policy, normalizer);
+  // 100 rollouts: more than one ImaginedChunks message.
+  r.num_steps = 3000;
+  r.horizon = 30;
+  r.seed = 11;
+  return r;
+}
+
+void ExpectSameChunks(const std::vector<TrajectoryChunk>& a,
+                      const std::vector<TrajectoryChunk>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].env_id, b[i].env_id) << "chunk " << i;
+    EXPECT_EQ(a[i].actor_id, b[i].actor_id) << "chunk " << i;
+    EXPECT_EQ(a[i].env_index, b[i].env_index) << "chunk " << i;
+    EXPECT_EQ(a[i].policy_version, b[i].policy_version) << "chunk " << i;
+    EXPECT_EQ(a[i].states, b[i].states) << "chunk " << i;
+    EXPECT_EQ(a[i].actions, b[i].actions) << "chunk " << i;
+    EXPECT_EQ(a[i].log_probs, b[i].log_probs) << "chunk " << i;
+    EXPECT_EQ(a[i].rewards, b[i].rewards) << "chunk " << i;
+    EXPECT_EQ(a[i].episode_steps, b[i].episode_steps) << "chunk " << i;
+    EXPECT_EQ(a[i].terminated, b[i].terminated) << "chunk " << i;
+    EXPECT_EQ(a[i].truncated, b[i].truncated) << "chunk " << i;
+    EXPECT_EQ(a[i].episode_return, b[i].episode_return) << "chunk " << i;
+    EXPECT_EQ(a[i].episode_length, b[i].episode_length) << "chunk " << i;
+  }
+}
+
+void ExpectSameStatus(const ModelServerStatus& a, const ModelServerStatus& b) {
+  EXPECT_EQ(a.has_model, b.has_model);
+  EXPECT_EQ(a.model_version, b.model_version);
+  EXPECT_EQ(a.train_loss, b.train_loss);
+  EXPECT_EQ(a.val_loss, b.val_loss);
+  EXPECT_EQ(a.zero_delta_val_loss, b.zero_delta_val_loss);
+  EXPECT_EQ(a.buffer_size, b.buffer_size);
+  EXPECT_EQ(a.transitions_added, b.transitions_added);
+  EXPECT_EQ(a.training_in_flight, b.training_in_flight);
+  EXPECT_EQ(a.last_iteration, b.last_iteration);
+  EXPECT_EQ(a.trainings_skipped, b.trainings_skipped);
+}
+
+proto::Checkpoint WithSnapshotId(const std::string& id) {
+  proto::Checkpoint main;
+  (*main.mutable_blobs())[kModelSnapshotBlob] = id;
+  return main;
+}
+
+// A loopback port nothing listens on (bound, then released).
+int UnusedPort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr = {};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  SHRINKRL_CHECK(
+      bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0,
+      "cannot bind a probe socket");
+  socklen_t len = sizeof(addr);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
+class ModelServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto task = LoadedTask::Load("hopper");
+    ASSERT_TRUE(task.ok()) << task.status();
+    hopper_ = *task;
+    data_ = testing::RandomActionChunks(hopper_, 2000, 5);
+    state_dir_ = testing::MakeTempDir("model_service_state");
+    ASSERT_FALSE(state_dir_.empty());
+  }
+  std::shared_ptr<const LoadedTask> hopper_;
+  std::vector<TrajectoryChunk> data_;
+  std::string state_dir_;
+};
+
+TEST_F(ModelServiceTest, ImagineBeforeAnyModelIsFailedPrecondition) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(1, data_).ok());  // Not a training one.
+  const auto rollouts = model->Imagine(MakeRequest(hopper_->spec(), data_));
+  EXPECT_EQ(rollouts.status().code(), absl::StatusCode::kFailedPrecondition)
+      << rollouts.status();
+}
+
+TEST_F(ModelServiceTest, ImagineOverTheWireEqualsTheCoresImagine) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, data_).ok());
+
+  auto core = MakeCore(hopper_);
+  for (const TrajectoryChunk& c : data_)
+    ASSERT_TRUE(core->AddTransitions(c).ok());
+  ASSERT_TRUE(core->OnPolicyIteration(0).ok());
+
+  const ImagineRequest request = MakeRequest(hopper_->spec(), data_);
+  const auto remote = model->Imagine(request);
+  const auto local = core->Imagine(request);
+  ASSERT_TRUE(remote.ok()) << remote.status();
+  ASSERT_TRUE(local.ok()) << local.status();
+  ASSERT_GT(local->size(), static_cast<size_t>(kImaginedChunksPerMessage));
+  ExpectSameChunks(*remote, *local);
+}
+
+TEST_F(ModelServiceTest, ImagineForAnotherTaskIsInvalidArgument) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, data_).ok());
+  proto::ImagineRequest request;
+  request.set_env_id("walker2d");
+  ToProto(MakeRequest(hopper_->spec(), data_).policy, request.mutable_policy());
+  request.set_num_steps(300);
+  request.set_horizon(30);
+  auto stub = proto::ModelServer::NewStub(rpc::MakeChannel(served.address()));
+  grpc::ClientContext context;
+  context.set_deadline(rpc::Deadline(absl::Seconds(30)));
+  auto reader = stub->Imagine(&context, request);
+  proto::ImaginedChunks message;
+  EXPECT_FALSE(reader->Read(&message));
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(ModelServiceTest, ImagineCancelledMidStreamLeavesTheServerServing) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, data_).ok());
+  ImagineRequest large = MakeRequest(hopper_->spec(), data_);
+  large.num_steps = 25'000;  // Megabytes: more than the stream's window.
+  proto::ImagineRequest request;
+  request.set_env_id("hopper");
+  ToProto(large.policy, request.mutable_policy());
+  request.set_num_steps(large.num_steps);
+  request.set_horizon(large.horizon);
+  auto stub = proto::ModelServer::NewStub(rpc::MakeChannel(served.address()));
+  {
+    grpc::ClientContext context;
+    context.set_deadline(rpc::Deadline(absl::Seconds(30)));
+    auto reader = stub->Imagine(&context, request);
+    proto::ImaginedChunks message;
+    ASSERT_TRUE(reader->Read(&message));
+    context.TryCancel();
+    while (reader->Read(&message)) {
+    }
+    reader->Finish();
+  }
+  const auto rollouts = model->Imagine(MakeRequest(hopper_->spec(), data_));
+  EXPECT_TRUE(rollouts.ok()) << rollouts.status();
+}
+
+TEST_F(ModelServiceTest, MalformedChunkIsInvalidArgumentAndAddsNothing) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, {data_[0]}).ok());
+  const auto before = model->Status();
+  ASSERT_TRUE(before.ok()) << before.status();
+
+  std::vector<std::vector<TrajectoryChunk>> bad(3, {data_[1], data_[2]});
+  bad[0][1].states.pop_back();  // State size.
+  bad[1][1].rewards[0] = std::numeric_limits<double>::quiet_NaN();  // NaN.
+  bad[2][1].env_id = "walker2d";  // Other task.
+  for (size_t i = 0; i < bad.size(); ++i) {
+    const absl::Status s = model->AddIteration(1, bad[i]);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << i << ": " << s;
+    EXPECT_NE(s.message().find("chunk 1"), absl::string_view::npos) << s;
+    const auto after = model->Status();
+    ASSERT_TRUE(after.ok()) << after.status();
+    EXPECT_EQ(after->buffer_size, before->buffer_size) << i;
+    EXPECT_EQ(after->transitions_added, before->transitions_added) << i;
+    EXPECT_EQ(after->last_iteration, before->last_iteration) << i;
+  }
+}
+
+TEST_F(ModelServiceTest, RepeatedIterationIsInvalidArgumentAndAddsNothing) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(3, {data_[0]}).ok());
+  const auto before = model->Status();
+  ASSERT_TRUE(before.ok()) << before.status();
+  const absl::Status s = model->AddIteration(3, {data_[1]});
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+  const auto after = model->Status();
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_EQ(after->transitions_added, before->transitions_added);
+}
+
+TEST_F(ModelServiceTest, SnapshotRestoredIntoAFreshServerServesTheSame) {
+  const ImagineRequest request = MakeRequest(hopper_->spec(), data_);
+  proto::Checkpoint main;
+  ModelServerStatus saved_status;
+  std::vector<TrajectoryChunk> saved_rollouts;
+  {
+    Served served(hopper_, state_dir_);
+    auto model = Connect(served.address());
+    ASSERT_TRUE(model->AddIteration(0, data_).ok());
+    ASSERT_TRUE(model->AddIteration(1, {data_[0]}).ok());
+    ASSERT_TRUE(model->Save(1, &main).ok());
+    EXPECT_EQ(main.blobs().at(kModelSnapshotBlob), "model-000001");
+    auto status = model->Status();
+    auto rollouts = model->Imagine(request);
+    ASSERT_TRUE(status.ok() && rollouts.ok());
+    saved_status = *status;
+    saved_rollouts = *rollouts;
+  }
+  // A restarted server on the same host: same state directory, new core.
+  Served fresh(hopper_, state_dir_);
+  auto model = Connect(fresh.address());
+  ASSERT_TRUE(model->Restore(main).ok());
+  const auto status = model->Status();
+  const auto rollouts = model->Imagine(request);
+  ASSERT_TRUE(status.ok()) << status.status();
+  ASSERT_TRUE(rollouts.ok()) << rollouts.status();
+  ExpectSameStatus(*status, saved_status);
+  ExpectSameChunks(*rollouts, saved_rollouts);
+}
+
+TEST_F(ModelServiceTest, RestoreOfAPathIsInvalidArgument) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  const absl::Status s = model->Restore(WithSnapshotId("../x"));
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+}
+
+TEST_F(ModelServiceTest, RestoreOfAnUnknownIdIsNotFound) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  const absl::Status s = model->Restore(WithSnapshotId("model-000123"));
+  EXPECT_EQ(s.code(), absl::StatusCode::kNotFound) << s;
+}
+
+TEST_F(ModelServiceTest, ConnectingToAServerOfAnotherTaskFailsPrecondition) {
+  Served served(hopper_, state_dir_);
+  const auto model =
+      RemoteModel::Create(served.address(), "walker2d", absl::Seconds(10));
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kFailedPrecondition)
+      << model.status();
+}
+
+TEST(RemoteModelTest, NoServerIsUnavailableNamingTheAddressAndFlag) {
+  const std::string address = absl::StrCat("127.0.0.1:", UnusedPort());
+  const auto model = RemoteModel::Create(address, "hopper", absl::Seconds(1));
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_NE(model.status().message().find(address), absl::string_view::npos)
+      << model.status();
+  EXPECT_NE(model.status().message().find("--model-server"),
+            absl::string_view::npos)
+      << model.status();
+}
+
+TEST(ModelServerBinaryTest, AnswersStatusAndExitsZeroOnSigterm) {
+  const std::string dir = testing::MakeTempDir("model_server_binary");
+  ASSERT_FALSE(dir.empty());
+  const std::string port_file = dir + "/port";
+  const std::string binary =
+      testing::BinaryDir() + "/deploy/shrinkrl-model-server";
+  const std::string log = dir + "/log";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) dup2(fd, STDERR_FILENO);
+    const std::string state = dir + "/state";
+    execl(binary.c_str(), binary.c_str(), "--env", "hopper", "--listen",
+          "127.0.0.1:0", "--port-file", port_file.c_str(), "--state-dir",
+          state.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int port = 0;
+  for (int i = 0; i < 300 && port == 0; ++i) {  // Up to 30 s.
+    const std::string text = testing::ReadTextFile(port_file);
+    if (!absl::SimpleAtoi(absl::StripAsciiWhitespace(text), &port)) {
+      port = 0;
+      absl::SleepFor(absl::Milliseconds(100));
+    }
+  }
+  if (port == 0) kill(pid, SIGKILL);
+  ASSERT_NE(port, 0) << "no port file; log:\n" << testing::ReadTextFile(log);
+
+  const auto model = RemoteModel::Create(absl::StrCat("127.0.0.1:", port),
+                                         "hopper", absl::Seconds(10));
+  ASSERT_TRUE(model.ok()) << model.status();
+  const auto status = (*model)->Status();
+  ASSERT_TRUE(status.ok()) << status.status();
+  EXPECT_FALSE(status->has_model);
+  EXPECT_EQ(status->buffer_size, 0);
+  EXPECT_EQ(status->last_iteration, -1);
+
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  int wstatus = 0;
+  pid_t done = 0;
+  for (int i = 0; i < 100 && done == 0; ++i) {  // Up to 10 s.
+    done = waitpid(pid, &wstatus, WNOHANG);
+    if (done == 0) absl::SleepFor(absl::Milliseconds(100));
+  }
+  if (done == 0) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &wstatus, 0);
+  }
+  ASSERT_EQ(done, pid) << "still running 10 s after SIGTERM; log:\n"
+                       << testing::ReadTextFile(log);
+  ASSERT_TRUE(WIFEXITED(wstatus));
+  EXPECT_EQ(WEXITSTATUS(wstatus), 0) << testing::ReadTextFile(log);
+}
+
+}  // namespace
+}  // namespace shrinkrl
