@@ -57,6 +57,18 @@ if(SHRINKRL_BUILD_TESTS)
   endforeach()
 endif()
 
+# Deploy tests: shell scripts that need root (podman, network namespaces).
+# They exit 77 (skipped) where they cannot run, except with CI=true.
+if(SHRINKRL_BUILD_TESTS)
+  foreach(_script compose netns)
+    add_test(NAME deploy/${_script}
+      COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/deploy/${_script}_test.sh"
+              "${PROJECT_BINARY_DIR}")
+    set_tests_properties(deploy/${_script} PROPERTIES
+      LABELS deploy SKIP_RETURN_CODE 77 TIMEOUT 1200 RUN_SERIAL TRUE)
+  endforeach()
+endif()
+
 if(SHRINKRL_BUILD_BENCH)
   find_package(benchmark CONFIG REQUIRED)
   file(GLOB _benches CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc")

@@ -400,6 +400,18 @@ absl::StatusOr<CollectedBatch> LearnerService::Collect(
     steps_by_actor_[c.actor_id] += c.length();
   }
   batch.mean_lag = steps > 0 ? lag_sum / steps : 0.0;
+  if (absl::Now() - last_batch_log_ > absl::Seconds(10)) {
+    std::map<int, int64_t> by_actor;
+    for (const TrajectoryChunk& c : batch.chunks) {
+      by_actor[c.actor_id] += c.length();
+    }
+    std::string split;
+    for (const auto& [id, n] : by_actor)
+      absl::StrAppend(&split, " ", id, "=", n);
+    rpc::Log("batch of version %d: %d steps from actors%s", snapshot.version,
+             steps, split);
+    last_batch_log_ = absl::Now();
+  }
   batch.stale_steps = stale_since_batch_;
   stale_since_batch_ = 0;
   ++iterations_;

@@ -112,6 +112,7 @@ class LearnerService final : public proto::Learner::CallbackService,
   std::vector<TrajectoryChunk> open_ ABSL_GUARDED_BY(mu_);  // Admitted.
   int64_t open_steps_ ABSL_GUARDED_BY(mu_) = 0;
   int64_t stale_since_batch_ ABSL_GUARDED_BY(mu_) = 0;
+  absl::Time last_batch_log_ ABSL_GUARDED_BY(mu_) = absl::InfinitePast();
   // Counters for Status.
   int64_t iterations_ ABSL_GUARDED_BY(mu_) = 0;
   int64_t env_steps_ ABSL_GUARDED_BY(mu_) = 0;

@@ -1,0 +1,132 @@
+#!/usr/bin/env bash
+# Deploy test: the compose file for real with Debian's podman and
+# podman-compose. Builds a Debian 12 base image with debootstrap (cached in
+# $SHRINKRL_CACHE, default /var/cache/shrinkrl), the runtime image from the
+# binaries already built in BUILD_DIR (Dockerfile target runtime-prebuilt),
+# brings the stack up on loopback with 2 actors, checks the learner's
+# iterations advance with both actors in its batches, scales to 3 actors,
+# checks the third joins, and tears everything down.
+#
+#   tests/deploy/compose_test.sh BUILD_DIR
+#
+# Exit 77 (CTest: skipped) where podman cannot run, except with CI=true,
+# where that is a failure.
+set -euo pipefail
+build=$(cd "$1" && pwd)
+src=$(cd "$(dirname "$0")/../.." && pwd)
+t0=$SECONDS
+say() { echo "compose_test [$((SECONDS - t0)) s]: $*"; }
+skip() {
+  if [ "${CI:-}" = true ]; then say "FAIL (CI=true, so no skip): $*"; exit 1; fi
+  say "SKIP: $*"; exit 77
+}
+command -v podman >/dev/null || skip "podman is missing (deploy/install-deps.sh deploy)"
+command -v podman-compose >/dev/null || skip "podman-compose is missing"
+command -v debootstrap >/dev/null || skip "debootstrap is missing"
+[ "$(id -u)" -eq 0 ] || skip "needs root (rootful podman with runc and cgroupfs)"
+
+work=$(mktemp -d /tmp/shrinkrl-compose.XXXXXX)
+project=shrinkrl-test-$$
+# What works on these machines: runc (crun fails on their cgroups),
+# cgroupfs, and no default ulimits.
+cat > "$work/containers.conf" <<'CONF'
+[containers]
+default_ulimits = []
+[engine]
+runtime = "runc"
+cgroup_manager = "cgroupfs"
+events_logger = "file"
+CONF
+export CONTAINERS_CONF=$work/containers.conf
+compose() { "$src/deploy/podman-compose" -p "$project" -f "$src/deploy/compose.yaml" "$@"; }
+dump() {
+  for c in $(podman ps -a --format '{{.Names}}' | grep "^${project}_" || true); do
+    echo "--- podman logs $c (last 20 lines)"; podman logs --tail 20 "$c" 2>&1 || true
+  done
+}
+cleanup() {
+  compose down -t 5 >/dev/null 2>&1 || true
+  podman ps -aq --filter "label=io.podman.compose.project=$project" |
+    xargs -r podman rm -f >/dev/null 2>&1 || true
+  [ -n "${KEEP:-}" ] || rm -rf "$work"
+}
+trap cleanup EXIT
+
+# The Debian 12 base the Dockerfile names, from a cached debootstrap.
+base=docker.io/library/debian:bookworm-slim
+cache=${SHRINKRL_CACHE:-/var/cache/shrinkrl}
+if ! podman image exists "$base"; then
+  tarball=$cache/debian-bookworm-minbase.tar
+  if [ ! -f "$tarball" ]; then
+    say "debootstrap of Debian 12 (cached in $tarball afterwards)"
+    mkdir -p "$cache"
+    debootstrap --variant=minbase bookworm "$work/rootfs" http://deb.debian.org/debian \
+      > "$work/debootstrap.log" 2>&1 || { tail -20 "$work/debootstrap.log"; exit 1; }
+    tar -C "$work/rootfs" -cf "$tarball.tmp" . && mv "$tarball.tmp" "$tarball"
+  fi
+  podman import "$tarball" "$base" >/dev/null
+fi
+say "base image ready"
+
+# The runtime image from the host's binaries.
+cmake --install "$build" --prefix "$work/ctx/stage" >/dev/null
+image=localhost/shrinkrl:test-$$
+podman build --pull=never --network host --target runtime-prebuilt \
+  -t "$image" -f "$src/deploy/Dockerfile" "$work/ctx" > "$work/build.log" 2>&1 ||
+  { tail -30 "$work/build.log"; exit 1; }
+say "runtime image built"
+
+read -r learner_port model_port < <(/usr/bin/python3 -c '
+import socket
+s = [socket.socket() for _ in range(2)]
+for x in s: x.bind(("127.0.0.1", 0))
+print(*[x.getsockname()[1] for x in s])')
+mkdir -m 777 "$work/runs"
+export SHRINKRL_IMAGE=$image SHRINKRL_RUNS=$work/runs SHRINKRL_ENV=hopper \
+  SHRINKRL_ALGO=ppo-mbs SHRINKRL_STEPS=10000000 SHRINKRL_NAME=ct \
+  SHRINKRL_ACTORS=2 LEARNER_PORT=$learner_port MODEL_SERVER_PORT=$model_port \
+  SHRINKRL_LEARNER_FLAGS="--batch-steps 1000 --inner-iters 3 --eval-steps 0"
+compose up -d > "$work/up.log" 2>&1 || { cat "$work/up.log"; dump; exit 1; }
+say "stack up: learner on 127.0.0.1:$learner_port, model server on :$model_port"
+
+# wait_for SECONDS DESCRIPTION COMMAND...
+wait_for() {
+  local secs=$1 what=$2; shift 2
+  local until=$((SECONDS + secs))
+  while [ $SECONDS -lt $until ]; do
+    if "$@" >/dev/null 2>&1; then return 0; fi
+    sleep 0.5
+  done
+  say "FAIL: no $what within $secs s"; dump; exit 1
+}
+iterations() {
+  local f=$work/runs/ct/metrics.csv
+  [ -f "$f" ] && echo $(($(wc -l < "$f") - 1)) || echo 0
+}
+learner_log() { podman logs "${project}_learner_1" 2>&1; }
+
+# The compose health checks themselves (podman runs them on demand here:
+# its timers need systemd).
+wait_for 60 "healthy model server" podman healthcheck run "${project}_model-server_1"
+wait_for 60 "healthy learner" podman healthcheck run "${project}_learner_1"
+wait_for 180 "3 iterations" bash -c "[ \$(( \$(wc -l < '$work/runs/ct/metrics.csv') - 1 )) -ge 3 ]"
+learner_log | grep -E "batch of version [0-9]+: [0-9]+ steps from actors 0=[0-9]+ 1=[0-9]+$" >/dev/null ||
+  { say "FAIL: no batch with both actors"; dump; exit 1; }
+say "$(iterations) iterations, both actors in the batches"
+
+# Scale out: podman-compose 1.0 reads the replicas from SHRINKRL_ACTORS.
+export SHRINKRL_ACTORS=3
+compose up -d > "$work/up3.log" 2>&1 || true
+wait_for 60 "third actor" bash -c "podman logs '${project}_learner_1' 2>&1 | grep -q 'actor 2 subscribed'"
+before=$(iterations)
+wait_for 120 "batch with the third actor" bash -c \
+  "podman logs '${project}_learner_1' 2>&1 | grep -Eq 'steps from actors 0=[0-9]+ 1=[0-9]+ 2=[0-9]+$'"
+wait_for 60 "iterations after scaling" bash -c \
+  "[ \$(( \$(wc -l < '$work/runs/ct/metrics.csv') - 1 )) -gt $before ]"
+say "3 actors: $(iterations) iterations"
+
+compose down -t 10 > "$work/down.log" 2>&1
+left=$(podman ps -aq --filter "label=io.podman.compose.project=$project" | wc -l)
+[ "$left" -eq 0 ] || { say "FAIL: $left containers left after down"; exit 1; }
+podman rmi "$image" >/dev/null 2>&1 || true
+say "PASS"
