@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <memory>
 #include <string>
-#include <vector>
 
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
@@ -44,18 +43,5 @@ void AddHealthCommand(CLI::App& app, int* exit_code) {
     *exit_code = kExitOk;
   });
 }
-
-namespace {
-std::vector<std::string>& StoredCommandLine() {
-  static auto* args = new std::vector<std::string>;
-  return *args;
-}
-}  // namespace
-
-void SetCommandLine(int argc, char** argv) {
-  StoredCommandLine().assign(argv, argv + argc);
-}
-
-const std::vector<std::string>& CommandLine() { return StoredCommandLine(); }
 
 }  // namespace shrinkrl::cli
