@@ -166,10 +166,10 @@ std::string RunDirectory(const TrainConfig& config) {
       .string();
 }
 
-absl::Status RunTraining(
-    const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
-    BatchSource& source, ModelClient* model, std::FILE* progress,
-    const std::function<void(const IterationReport&)>& on_iteration) {
+absl::Status RunTraining(const TrainConfig& config,
+                         std::shared_ptr<const LoadedTask> task,
+                         BatchSource& source, ModelClient* model,
+                         std::FILE* progress) {
   RETURN_IF_ERROR(ValidateConfig(config));
   TrainConfig resolved = config;
   resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
@@ -348,7 +348,7 @@ absl::Status RunTraining(
 
     // Checkpoint: the model server's state first, then the main file,
     // which commits the iteration; the newest kKeep of each are kept.
-    if (last || iteration % config.checkpoint_every == 0) {
+    if (last || (iteration + 1) % config.checkpoint_every == 0) {
       constexpr size_t kKeep = 3;
       proto::Checkpoint c;
       if (model != nullptr) RETURN_IF_ERROR(model->Save(iteration, &c));
@@ -364,9 +364,6 @@ absl::Status RunTraining(
       RETURN_IF_ERROR(
           WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
       PruneCheckpoints(dir + "/checkpoints", "ckpt", kKeep);
-    }
-    if (on_iteration) {
-      on_iteration({.iteration = iteration, .env_steps = run.env_steps});
     }
 
     if (progress != nullptr) {

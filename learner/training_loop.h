@@ -14,7 +14,6 @@
 
 #include <cstdint>
 #include <cstdio>
-#include <functional>
 #include <memory>
 #include <vector>
 
@@ -72,19 +71,13 @@ class ModelClient {
   virtual absl::Status Restore(const proto::Checkpoint& main) = 0;
 };
 
-struct IterationReport {
-  int64_t iteration = 0;
-  int64_t env_steps = 0;
-};
-
 // Runs training to config.steps environment steps from a fresh or resumed
 // (config.resume) run directory. `model` is null unless PPO-MBS. Progress
-// lines go to `progress` (may be null); `on_iteration` (may be empty) is
-// called after each iteration is logged.
-absl::Status RunTraining(
-    const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
-    BatchSource& source, ModelClient* model, std::FILE* progress,
-    const std::function<void(const IterationReport&)>& on_iteration = {});
+// lines go to `progress` (may be null).
+absl::Status RunTraining(const TrainConfig& config,
+                         std::shared_ptr<const LoadedTask> task,
+                         BatchSource& source, ModelClient* model,
+                         std::FILE* progress);
 
 // The run directory a config writes: <out>/<name or default name>.
 std::string RunDirectory(const TrainConfig& config);

@@ -179,6 +179,26 @@ TEST(DistributedRunTest, ResumeContinuesFromTheSavedIteration) {
               HasSubstr("restored"));
 }
 
+// --mbs-strict: iteration 0 has no model to wait for and falls back; at
+// iteration 1 the first model is still training in the background (5 000
+// transitions, and no checkpoint waits for it), and the learner waits for it
+// instead of falling back. (Without --mbs-strict iteration 1 falls back
+// here.)
+TEST(DistributedRunTest, StrictMbsWaitsForTheFirstModel) {
+  const std::string dir = testing::MakeTempDir("distributed_strict");
+  const testing::RunResult run = RunShrinkrl(
+      "train --env hopper --algo ppo-mbs --mbs-strict --steps 10000 "
+      "--batch-steps 5000 --inner-iters 1 --subbatches 4 --actors 2 "
+      "--eval-steps 0 --mbs-horizon 10 --checkpoint-every 100 --name s",
+      "", dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err << run.out;
+  const Rows rows = ReadCsv(dir + "/runs/s/metrics.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].at("fallback"), "1");
+  EXPECT_EQ(rows[1].at("fallback"), "0");
+  EXPECT_GT(Number(rows[1].at("imag_steps")), 0);
+}
+
 TEST(DistributedRunTest, InterruptStopsEveryProcess) {
   const std::string dir = testing::MakeTempDir("distributed_interrupt");
   const std::string args = absl::StrCat(
