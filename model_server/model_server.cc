@@ -6,6 +6,7 @@
 #include <string>
 #include <utility>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "common/check.h"
 #include "common/envs/tasks.h"
@@ -200,7 +201,8 @@ void ModelServer::RunJob(TrainingJob job) {
   in_flight_ = false;
 }
 
-absl::Status ModelServer::OnPolicyIteration(int64_t iteration) {
+absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
+                                            proto::Checkpoint* before) {
   absl::MutexLock control(&control_mu_);
   JoinTrainer();
   std::optional<TrainingJob> job;
@@ -214,6 +216,11 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration) {
     if (iteration < 0) {
       return absl::InvalidArgumentError(
           absl::StrCat("OnPolicyIteration(", iteration, "): expected >= 0"));
+    }
+    if (before != nullptr) {
+      WriteStateLocked(before);
+      (*before->mutable_blobs())[std::string(kPrefix) + "pending_iteration"] =
+          absl::StrCat(iteration);
     }
     last_iteration_ = iteration;
     if (iteration % options_.train_every != 0) return absl::OkStatus();
@@ -399,6 +406,10 @@ void ModelServer::ToCheckpoint(proto::Checkpoint* checkpoint) {
   absl::MutexLock control(&control_mu_);
   JoinTrainer();
   absl::MutexLock lock(&mu_);
+  WriteStateLocked(checkpoint);
+}
+
+void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint) const {
   const TaskSpec& spec = task_->spec();
   checkpoint->set_kind(kKind);
   checkpoint->set_iteration(last_iteration_);
@@ -492,6 +503,19 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
   last_result_.zero_delta_val_loss = losses[3];
   in_flight_ = false;
   return absl::OkStatus();
+}
+
+absl::Status ModelServer::Restore(const proto::Checkpoint& checkpoint) {
+  int64_t pending = -1;
+  const auto it =
+      checkpoint.blobs().find(std::string(kPrefix) + "pending_iteration");
+  if (it != checkpoint.blobs().end() &&
+      (!absl::SimpleAtoi(it->second, &pending) || pending < 0)) {
+    return absl::InvalidArgumentError(
+        "model server checkpoint has a malformed pending_iteration");
+  }
+  RETURN_IF_ERROR(FromCheckpoint(checkpoint));
+  return pending >= 0 ? OnPolicyIteration(pending) : absl::OkStatus();
 }
 
 }  // namespace shrinkrl

@@ -100,7 +100,12 @@ class ModelServer {
   // served until it finishes. In sync mode the training has finished when
   // this returns. Waits for an earlier training still in flight first.
   // A scheduled training with no training or validation data is skipped.
-  absl::Status OnPolicyIteration(int64_t iteration)
+  // With `before`, the whole state as it is before this call's schedule
+  // runs is written there (with the iteration marked pending), so that a
+  // checkpoint need not wait for the training it starts: Restore of it
+  // re-runs the same training.
+  absl::Status OnPolicyIteration(int64_t iteration,
+                                 proto::Checkpoint* before = nullptr)
       ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
   // Blocks until no training is in flight.
   void WaitForTraining() ABSL_LOCKS_EXCLUDED(control_mu_);
@@ -133,6 +138,11 @@ class ModelServer {
   // entries) nothing changes.
   absl::Status FromCheckpoint(const proto::Checkpoint& checkpoint)
       ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
+  // FromCheckpoint, then the pending iteration's schedule if the checkpoint
+  // came from OnPolicyIteration's `before` (in sync mode it has trained when
+  // this returns).
+  absl::Status Restore(const proto::Checkpoint& checkpoint)
+      ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
 
   const TaskSpec& spec() const { return task_->spec(); }
   const ModelServerOptions& options() const { return options_; }
@@ -156,6 +166,8 @@ class ModelServer {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void RunJob(TrainingJob job) ABSL_LOCKS_EXCLUDED(mu_);
   void JoinTrainer() ABSL_EXCLUSIVE_LOCKS_REQUIRED(control_mu_);
+  void WriteStateLocked(proto::Checkpoint* checkpoint) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const std::shared_ptr<const LoadedTask> task_;
   const ModelServerOptions options_;

@@ -235,7 +235,16 @@ absl::Status ModelService::DoAddTransitions(
   for (const TrajectoryChunk& chunk : chunks) {
     RETURN_IF_ERROR(core_->AddTransitions(chunk));
   }
-  RETURN_IF_ERROR(core_->OnPolicyIteration(iteration));
+  // The state before this iteration's training is what its snapshot
+  // saves, so that Snapshot need not wait for the training (which Restore
+  // re-runs).
+  auto before = std::make_unique<proto::Checkpoint>();
+  RETURN_IF_ERROR(core_->OnPolicyIteration(iteration, before.get()));
+  {
+    absl::MutexLock lock(&before_mu_);
+    before_ = std::move(before);
+    before_iteration_ = iteration;
+  }
   const ModelServerStatus status = core_->Status();
   reply->set_buffer_size(status.buffer_size);
 
@@ -305,7 +314,16 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
                                                    kLargestSnapshotIteration));
   }
   proto::Checkpoint checkpoint;
-  core_->ToCheckpoint(&checkpoint);  // Waits for a training in flight.
+  {
+    absl::MutexLock lock(&before_mu_);
+    if (before_ != nullptr && before_iteration_ == iteration &&
+        core_->Status().last_iteration == iteration) {
+      checkpoint = *before_;
+    }
+  }
+  if (checkpoint.kind().empty()) {
+    core_->ToCheckpoint(&checkpoint);  // Waits for a training in flight.
+  }
   checkpoint.set_iteration(iteration);
   const std::string id = absl::StrFormat("model-%06d", iteration);
   RETURN_IF_ERROR(WriteCheckpoint(SnapshotPath(id), checkpoint));
@@ -343,7 +361,12 @@ absl::Status ModelService::DoRestore(const proto::RestoreRequest& request) {
                      state_dir_, "' (the newest three are kept)"));
   }
   ASSIGN_OR_RETURN(const proto::Checkpoint checkpoint, ReadCheckpoint(path));
-  RETURN_IF_ERROR(core_->FromCheckpoint(checkpoint));
+  RETURN_IF_ERROR(core_->Restore(checkpoint));
+  {
+    absl::MutexLock lock(&before_mu_);
+    before_.reset();
+    before_iteration_ = -1;
+  }
   const ModelServerStatus s = core_->Status();
   rpc::Log("restored %s: buffer %d, model version %d, last iteration %d", id,
            s.buffer_size, s.model_version, s.last_iteration);

@@ -79,6 +79,11 @@ class ModelService final : public proto::ModelServer::CallbackService {
   const std::string state_dir_;
 
   // Rate limit of the AddTransitions progress line.
+  // The core's state before the last AddTransitions' training (what a
+  // Snapshot of that iteration writes without waiting for the training).
+  absl::Mutex before_mu_;
+  std::unique_ptr<proto::Checkpoint> before_ ABSL_GUARDED_BY(before_mu_);
+  int64_t before_iteration_ ABSL_GUARDED_BY(before_mu_) = -1;
   absl::Mutex log_mu_;
   absl::Time last_log_ ABSL_GUARDED_BY(log_mu_) = absl::InfinitePast();
   int64_t added_since_log_ ABSL_GUARDED_BY(log_mu_) = 0;

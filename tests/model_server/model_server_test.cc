@@ -441,6 +441,38 @@ TEST_F(ModelServerTest, CheckpointRoundTripContinuesIdentically) {
                          cb.adam(0).v().values().begin()));
 }
 
+// A snapshot need not wait for a training: the state from before the
+// iteration's schedule, restored, re-runs that training to the same model.
+TEST_F(ModelServerTest, StateBeforeATrainingRestoresToTheTrainedState) {
+  auto original = MakeServer(hopper_, SmallOptions(12));
+  AddAll(*original, data_);
+  for (int i = 0; i <= 4; ++i) ASSERT_TRUE(original->OnPolicyIteration(i).ok());
+  proto::Checkpoint before;
+  ASSERT_TRUE(original->OnPolicyIteration(5, &before).ok());  // Trains.
+  auto resumed = MakeServer(hopper_, SmallOptions(99));
+  ASSERT_TRUE(resumed->Restore(before).ok());
+  original->WaitForTraining();
+  resumed->WaitForTraining();
+  const ModelServerStatus a = original->Status(), b = resumed->Status();
+  EXPECT_EQ(a.last_iteration, 5);
+  EXPECT_EQ(b.last_iteration, 5);
+  EXPECT_EQ(a.model_version, b.model_version);
+  EXPECT_EQ(a.val_loss, b.val_loss);
+  EXPECT_EQ(ServedTensor(*original, "params"),
+            ServedTensor(*resumed, "params"));
+  const TestPolicy p = MakePolicy(hopper_->spec(), data_);
+  auto x = original->Imagine(Request(p, 300, 30, 4));
+  auto y = resumed->Imagine(Request(p, 300, 30, 4));
+  ASSERT_TRUE(x.ok() && y.ok());
+  ExpectSameChunks(*x, *y);
+  // A plain checkpoint has nothing pending: Restore is FromCheckpoint.
+  proto::Checkpoint plain;
+  original->ToCheckpoint(&plain);
+  auto again = MakeServer(hopper_, SmallOptions(7));
+  ASSERT_TRUE(again->Restore(plain).ok());
+  EXPECT_EQ(again->Status().model_version, a.model_version);
+}
+
 TEST_F(ModelServerTest, MismatchedCheckpointIsRejectedAndChangesNothing) {
   auto reacher = Load("reacher");
   auto other_task = MakeServer(reacher, SmallOptions());
