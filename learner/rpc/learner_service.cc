@@ -108,9 +108,14 @@ class LearnerService::Pusher final
           "PushTrajectories: a second StreamHeader; send only chunks after "
           "the first"));
     } else {
-      const absl::Status s = service_->Offer(*header_, request_.chunk());
-      if (!s.ok()) return Finish(rpc::ToGrpc(s));
-      summary_->set_accepted_chunks(summary_->accepted_chunks() + 1);
+      const absl::StatusOr<bool> admitted =
+          service_->Offer(*header_, request_.chunk());
+      if (!admitted.ok()) return Finish(rpc::ToGrpc(admitted.status()));
+      if (*admitted) {
+        summary_->set_accepted_chunks(summary_->accepted_chunks() + 1);
+      } else {
+        summary_->set_stale_chunks(summary_->stale_chunks() + 1);
+      }
     }
     StartRead(&request_);
   }
@@ -230,8 +235,8 @@ absl::Status LearnerService::CheckHeader(
   return absl::OkStatus();
 }
 
-absl::Status LearnerService::Offer(const proto::StreamHeader& header,
-                                   const proto::TrajectoryChunk& wire) {
+absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
+                                           const proto::TrajectoryChunk& wire) {
   const TaskSpec& spec = task_->spec();
   TrajectoryChunk chunk = FromProto(wire);
   absl::Status valid =
@@ -269,7 +274,7 @@ absl::Status LearnerService::Offer(const proto::StreamHeader& header,
     ++stale_chunks_;
     stale_steps_ += chunk.length();
     stale_since_batch_ += chunk.length();
-    return absl::OkStatus();
+    return false;
   }
   ++accepted_;
   if (chunk.policy_version == version) {
@@ -278,7 +283,7 @@ absl::Status LearnerService::Offer(const proto::StreamHeader& header,
   open_steps_ += chunk.length();
   open_.push_back(std::move(chunk));
   cv_.SignalAll();
-  return absl::OkStatus();
+  return true;
 }
 
 proto::PolicyUpdate LearnerService::MakeUpdate(int actor_id,

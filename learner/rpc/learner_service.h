@@ -82,9 +82,10 @@ class LearnerService final : public proto::Learner::CallbackService,
       ABSL_LOCKS_EXCLUDED(mu_);
   void RemoveSubscriber(Subscriber* s) ABSL_LOCKS_EXCLUDED(mu_);
   absl::Status CheckHeader(const proto::StreamHeader& header) const;
-  // Validates and files one chunk; the error is the stream's status.
-  absl::Status Offer(const proto::StreamHeader& header,
-                     const proto::TrajectoryChunk& chunk)
+  // Validates and files one chunk: true when admitted, false when stale;
+  // the error is the stream's status.
+  absl::StatusOr<bool> Offer(const proto::StreamHeader& header,
+                             const proto::TrajectoryChunk& chunk)
       ABSL_LOCKS_EXCLUDED(mu_);
   // Grants the steps the batch still lacks to the live actors.
   void Rebalance() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);

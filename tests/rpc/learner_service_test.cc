@@ -93,11 +93,13 @@ class LearnerServiceTest : public ::testing::Test {
     return r;
   }
 
-  // One PushTrajectories stream with `messages`; its final status.
+  // One PushTrajectories stream with `messages`; its final status (and
+  // its summary in last_summary_).
   grpc::Status Push(const std::vector<proto::PushRequest>& messages) {
     grpc::ClientContext context;
     context.set_deadline(rpc::Deadline(absl::Seconds(10)));
-    proto::PushSummary summary;
+    proto::PushSummary& summary = last_summary_;
+    summary.Clear();
     auto writer = stub_->PushTrajectories(&context, &summary);
     for (const proto::PushRequest& m : messages) {
       if (!writer->Write(m)) break;
@@ -161,6 +163,7 @@ class LearnerServiceTest : public ::testing::Test {
   std::unique_ptr<LearnerService> service_;
   rpc::StartedServer server_;
   std::unique_ptr<proto::Learner::Stub> stub_;
+  proto::PushSummary last_summary_;
 };
 
 TEST_F(LearnerServiceTest, ChunkBeforeHeaderIsFailedPrecondition) {
@@ -254,6 +257,8 @@ TEST_F(LearnerServiceTest, StaleChunkIsCountedNotUsed) {
   ASSERT_TRUE(first.get().ok());
   auto second = CollectAsync(1);
   ASSERT_TRUE(PushChunks(0, {old[0]}).ok());  // Version 0 again.
+  EXPECT_EQ(last_summary_.stale_chunks(), 1);
+  EXPECT_EQ(last_summary_.accepted_chunks(), 0);
   EXPECT_EQ(Status().stale_chunks(), 1);
   EXPECT_EQ(Status().batch_steps(), 0);
   const std::vector<TrajectoryChunk> fresh = Chunks(0, 1, 200);
