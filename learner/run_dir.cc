@@ -8,6 +8,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/checkpoint.h"
+#include "common/status_macros.h"
 
 namespace shrinkrl {
 
@@ -41,7 +42,7 @@ absl::Status CsvWriter::Append(const std::vector<std::string>& values) {
   return absl::OkStatus();
 }
 
-absl::Status PrepareRunDirectory(const std::string& dir, bool resume) {
+absl::Status CheckRunDirectory(const std::string& dir, bool resume) {
   std::error_code ec;
   const bool holds_run = std::filesystem::exists(dir + "/config.json", ec);
   if (holds_run && !resume) {
@@ -54,6 +55,12 @@ absl::Status PrepareRunDirectory(const std::string& dir, bool resume) {
     return absl::NotFoundError(absl::StrCat(
         "--resume: run directory '", dir, "' does not exist (or has no run)"));
   }
+  return absl::OkStatus();
+}
+
+absl::Status PrepareRunDirectory(const std::string& dir, bool resume) {
+  RETURN_IF_ERROR(CheckRunDirectory(dir, resume));
+  std::error_code ec;
   for (const char* sub : {"checkpoints", "logs"}) {
     std::filesystem::create_directories(std::filesystem::path(dir) / sub, ec);
     if (ec) {

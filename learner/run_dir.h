@@ -37,6 +37,8 @@ class CsvWriter {
 // FAILED_PRECONDITION naming it when it holds one and `resume` is false,
 // NOT_FOUND when resuming one that holds none.
 absl::Status PrepareRunDirectory(const std::string& dir, bool resume);
+// Only the check of PrepareRunDirectory, creating nothing.
+absl::Status CheckRunDirectory(const std::string& dir, bool resume);
 
 // Checkpoint files of a run: <dir>/checkpoints/<kind>-<iteration>.ckpt,
 // kind "ckpt" (the main file, which commits an iteration) or "model" (the

@@ -3,6 +3,7 @@
 // --learner. Exits 0 when the learner finishes the run or on SIGTERM/SIGINT.
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "CLI/CLI.hpp"
@@ -45,11 +46,8 @@ int main(int argc, char** argv) {
                  "Exit 1 after this many seconds without a learner (0: never)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? cli::kExitOk : cli::kExitUsage;
+  if (const std::optional<int> code = cli::ParseCommandLine(app, argc, argv)) {
+    return *code;
   }
   auto fail = [](const absl::Status& s, int code) {
     std::fprintf(stderr, "shrinkrl-actor: %s\n",

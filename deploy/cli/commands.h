@@ -4,6 +4,7 @@
 #ifndef SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 #define SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,11 @@ void AddEvalCommand(CLI::App& app, int* exit_code);
 void AddPlotCommand(CLI::App& app, int* exit_code);
 // `shrinkrl health HOST:PORT`: the gRPC health check of a server.
 void AddHealthCommand(CLI::App& app, int* exit_code);
+
+// Parses the command line. Returns the exit code when parsing ends the
+// program (--help and friends: 0; a bad flag: kExitUsage, after CLI11's
+// message), or nullopt to go on.
+std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv);
 
 // The process's command line, kept by main for subcommands that pass flags
 // on to child processes.

@@ -24,19 +24,13 @@ void AddHealthCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->callback([flags, exit_code] {
-    if (absl::Status s = rpc::CheckAddress("address", flags->address, false);
-        !s.ok()) {
-      std::fprintf(stderr, "shrinkrl health: %s\n",
-                   std::string(s.message()).c_str());
-      *exit_code = kExitUsage;
-      return;
-    }
     const absl::Status s =
         rpc::CheckHealth(flags->address, absl::Seconds(flags->timeout_s));
     if (!s.ok()) {
       std::fprintf(stderr, "shrinkrl health: %s\n",
                    std::string(s.message()).c_str());
-      *exit_code = kExitFailure;
+      // A malformed address is the user's error; no answer is the server's.
+      *exit_code = absl::IsInvalidArgument(s) ? kExitUsage : kExitFailure;
       return;
     }
     std::printf("%s SERVING\n", flags->address.c_str());

@@ -20,6 +20,7 @@
 #include "common/file_util.h"
 #include "common/rpc/rpc.h"
 #include "common/status_macros.h"
+#include "learner/run_dir.h"
 #include "learner/training_loop.h"
 
 namespace shrinkrl::cli {
@@ -235,18 +236,9 @@ class Launcher {
 absl::Status LaunchLocal(const TrainConfig& config,
                          const std::vector<std::string>& train_args) {
   const std::string dir = RunDirectory(config);
+  // The learner prepares the directory; the logs need it first.
+  RETURN_IF_ERROR(CheckRunDirectory(dir, config.resume));
   std::error_code ec;
-  const bool holds_run = std::filesystem::exists(dir + "/config.json", ec);
-  if (holds_run && !config.resume) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "run directory '", dir,
-        "' already exists; pass --resume to continue it or choose another "
-        "--name"));
-  }
-  if (!holds_run && config.resume) {
-    return absl::NotFoundError(absl::StrCat(
-        "--resume: run directory '", dir, "' does not exist (or has no run)"));
-  }
   std::filesystem::create_directories(dir + "/logs", ec);
   if (ec) {
     return absl::InternalError(

@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "CLI/CLI.hpp"
@@ -57,7 +58,7 @@ int Run(LearnerFlags& f) {
 
   // A fresh id per process, so actors notice a restart.
   const std::string run_id = absl::StrCat(
-      RunDirectory(*config).substr(RunDirectory(*config).rfind('/') + 1), "-",
+      config->name.empty() ? DefaultRunName(*config) : config->name, "-",
       absl::ToUnixMillis(absl::Now()), "-", getpid());
   LearnerService service(*task, {.run_id = run_id,
                                  .batch_steps = config->batch_steps,
@@ -116,11 +117,8 @@ int main(int argc, char** argv) {
   app.add_option("--model-server", flags.model_server,
                  "HOST:PORT of the model server (PPO-MBS)")
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kExitOk : kExitUsage;
+  if (const std::optional<int> code = ParseCommandLine(app, argc, argv)) {
+    return *code;
   }
   return Run(flags);
 }

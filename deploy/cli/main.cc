@@ -2,6 +2,7 @@
 // subcommand to its library; a user error is one message on stderr and
 // exit 2 (CLI11's own parse-error codes are folded into 2).
 #include <cstdio>
+#include <optional>
 
 #include "CLI/CLI.hpp"
 #include "deploy/cli/commands.h"
@@ -18,12 +19,9 @@ int main(int argc, char** argv) {
   shrinkrl::cli::AddPlotCommand(app, &exit_code);
   shrinkrl::cli::AddHealthCommand(app, &exit_code);
   shrinkrl::cli::SetCommandLine(argc, argv);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // --help and friends are "errors" with code 0; keep them successful.
-    const int code = app.exit(e);
-    return code == 0 ? shrinkrl::cli::kExitOk : shrinkrl::cli::kExitUsage;
+  if (const std::optional<int> code =
+          shrinkrl::cli::ParseCommandLine(app, argc, argv)) {
+    return *code;
   }
   return exit_code;
 }

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <system_error>
 
@@ -134,11 +135,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--sync-model", flags.sync_model,
                "Train inside AddTransitions (deterministic runs)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kExitOk : kExitUsage;
+  if (const std::optional<int> code =
+          shrinkrl::cli::ParseCommandLine(app, argc, argv)) {
+    return *code;
   }
   return shrinkrl::cli::Run(flags);
 }

@@ -67,6 +67,18 @@ bool WaitUntil(F done, int seconds) {
   return done();
 }
 
+// The port a server wrote to its --port-file within 60 s, or 0.
+int WaitForPortFile(const std::string& path) {
+  int port = 0;
+  WaitUntil(
+      [&] {
+        return absl::SimpleAtoi(absl::StripAsciiWhitespace(ReadTextFile(path)),
+                                &port);
+      },
+      60);
+  return port;
+}
+
 // Processes (other than this test) whose working directory is `dir`: the
 // launcher and every child it started there.
 std::vector<int> ProcessesIn(const std::string& dir) {
@@ -227,13 +239,8 @@ TEST(DistributedRunTest, ActorRejoinsARestartedLearner) {
       "shrinkrl-learner",
       learner_args + " --listen 127.0.0.1:0 --port-file port", dir,
       "learner1.log");
-  int port = 0;
-  ASSERT_TRUE(WaitUntil(
-      [&] {
-        return absl::SimpleAtoi(
-            absl::StripAsciiWhitespace(ReadTextFile(dir + "/port")), &port);
-      },
-      60));
+  const int port = WaitForPortFile(dir + "/port");
+  ASSERT_GT(port, 0);
   const int actor = testing::StartProgram(
       "shrinkrl-actor",
       absl::StrCat("--env hopper --actor-id 0 --learner 127.0.0.1:", port), dir,
@@ -275,13 +282,8 @@ TEST(DistributedRunTest, HealthCheckAnswersServingThenFailsWhenGone) {
       "shrinkrl-model-server",
       "--env hopper --listen 127.0.0.1:0 --port-file port --state-dir state",
       dir, "server.log");
-  int port = 0;
-  ASSERT_TRUE(WaitUntil(
-      [&] {
-        return absl::SimpleAtoi(
-            absl::StripAsciiWhitespace(ReadTextFile(dir + "/port")), &port);
-      },
-      60));
+  const int port = WaitForPortFile(dir + "/port");
+  ASSERT_GT(port, 0);
   const std::string address = absl::StrCat("127.0.0.1:", port);
   const testing::RunResult up = RunShrinkrl("health " + address);
   EXPECT_EQ(up.exit_code, 0) << up.err;
