@@ -1,5 +1,5 @@
 // Evaluation of a policy snapshot: the deterministic (mean) policy on fresh
-// environments, either for a budget of environment steps (DESIGN.md §4
+// environments, either for a budget of environment steps (docs/design.md §4
 // "Evaluation") or for a number of whole episodes (`shrinkrl eval`).
 // Self-contained; thread-safe across calls.
 #ifndef SHRINKRL_ACTOR_EVALUATE_H_

@@ -28,7 +28,7 @@ class GaussianPolicy {
       : mean_net_(Sizes(obs_dim, hidden, act_dim), Activation::kTanh),
         log_std_(Vec::Zero(act_dim)) {}
 
-  // DESIGN.md §4: orthogonal, gain sqrt(2) hidden, 0.01 on the mean head.
+  // docs/design.md §4: orthogonal, gain sqrt(2) hidden, 0.01 on the mean head.
   void Init(Rng& rng) {
     mean_net_.OrthogonalInit(rng, std::sqrt(2.0), 0.01);
     log_std_.setZero();

@@ -1,4 +1,4 @@
-// The STS target (DESIGN.md §4 "STS"): a recency-weighted average of past
+// The STS target (docs/design.md §4 "STS"): a recency-weighted average of past
 // raw gradients, t = Σ_s w_s g_s / Σ_s w_s, the newest entry weighted most.
 // Kept incrementally as a numerator vector and a weight sum, O(dim) per Add,
 // so no history is stored. A GradientSmoother owns its state and is not

@@ -1,6 +1,6 @@
 // PPO losses and their gradients with respect to every parameter, and the
 // sub-batch gradient statistics the James–Stein shrinkage needs
-// (DESIGN.md §4 "Inner loop").
+// (docs/design.md §4 "Inner loop").
 //
 // Loss convention: everything here is a loss to MINIMIZE (the negated PPO
 // objective), and every gradient is d(loss)/d(flat parameters) in the

@@ -1,8 +1,8 @@
 // Positive-part James–Stein shrinkage of an unbiased gradient x towards a
-// target t with diagonal covariance Q (DESIGN.md §4 "James–Stein"), and the
-// fixed-α combination of the paper's fixed-weight baselines.
-// Pure functions on caller-owned vectors: no state, safe from any thread.
-// All statistics are in double; inputs are never modified.
+// target t with diagonal covariance Q (docs/design.md §4 "James–Stein"), and
+// the fixed-α combination of the paper's fixed-weight baselines. Pure functions
+// on caller-owned vectors: no state, safe from any thread. All statistics are
+// in double; inputs are never modified.
 #ifndef SHRINKRL_COMMON_SHRINKAGE_H_
 #define SHRINKRL_COMMON_SHRINKAGE_H_
 
@@ -72,7 +72,7 @@ struct ShrinkageResult {
 // c > 0). ell = +∞ (a coordinate with zero variance that disagrees) gives 1.
 double JamesSteinAlpha(double ell, double c, bool positive_part = true);
 
-// Shrinks x towards target with diagonal covariance q_diag (DESIGN.md §4).
+// Shrinks x towards target with diagonal covariance q_diag (docs/design.md §4).
 // REQUIRES (checked, programmer errors): equal sizes; every q_i finite and
 // >= 0; valid options. Non-finite x or target are not checked: they give a
 // non-finite alpha, which the caller's divergence checks then see.

@@ -9,7 +9,7 @@ target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::learner_rpc
                       PRIVATE shrinkrl_warnings)
 target_compile_definitions(shrinkrl_cli PUBLIC SHRINKRL_VERSION="${PROJECT_VERSION}")
 
-# The front end and the three processes of DESIGN.md §1, which `shrinkrl
+# The front end and the three processes of docs/design.md §1, which `shrinkrl
 # train` starts as children (it finds them beside itself).
 set(SHRINKRL_BINARIES shrinkrl shrinkrl-actor shrinkrl-learner
     shrinkrl-model-server)

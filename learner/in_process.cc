@@ -15,7 +15,7 @@ namespace shrinkrl {
 namespace {
 
 // The actors as components: each collects its quota of ⌈B / N⌉ steps per
-// version (DESIGN.md §4 flow control), actor by actor.
+// version (docs/design.md §4 flow control), actor by actor.
 class LocalActors final : public BatchSource {
  public:
   LocalActors(const TrainConfig& config, std::shared_ptr<const LoadedTask> task)

@@ -1,6 +1,6 @@
 // `shrinkrl train --in-process`: learner, model server and actors as
 // components of one process with direct calls, deterministic for a seed.
-// Writes the run directory of DESIGN.md §6. One thread; not reentrant.
+// Writes the run directory of docs/design.md §6. One thread; not reentrant.
 #ifndef SHRINKRL_LEARNER_IN_PROCESS_H_
 #define SHRINKRL_LEARNER_IN_PROCESS_H_
 

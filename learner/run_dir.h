@@ -1,4 +1,4 @@
-// The run directory (DESIGN.md §6): runs/<name>/ with config.json,
+// The run directory (docs/design.md §6): runs/<name>/ with config.json,
 // metrics.csv, eval.csv and checkpoints/. CSV rows are appended and flushed
 // one at a time, so a killed run leaves whole rows. Not thread-safe.
 #ifndef SHRINKRL_LEARNER_RUN_DIR_H_

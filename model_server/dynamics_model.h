@@ -1,4 +1,4 @@
-// The learned dynamics model of PPO-MBS (DESIGN.md §4): an MLP
+// The learned dynamics model of PPO-MBS (docs/design.md §4): an MLP
 // (s_in, a) -> hidden (ReLU) -> Δs = s' - s over the whole model state, where
 // s_in is s without the task's translation coordinates (absolute x is an
 // output, never an input). Inputs and targets are normalized by mean/std of

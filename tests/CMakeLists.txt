@@ -31,7 +31,7 @@ if(SHRINKRL_BUILD_TESTS)
   target_link_libraries(shrinkrl_test_support PUBLIC shrinkrl::envs
                         GTest::gtest PRIVATE shrinkrl_warnings)
   target_compile_definitions(shrinkrl_test_support PUBLIC
-    SHRINKRL_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    SHRINKRL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     SHRINKRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
   # Each test folder links only the library it tests, so a folder's tests

@@ -1,8 +1,8 @@
 // The actor process's transport: subscribes to the learner's policy
 // versions, steps an ActorCore under the newest one within the steps the
-// learner granted (DESIGN.md §4 flow control), and streams the chunks back.
-// When the learner is away it retries with bounded exponential backoff, one
-// log line per attempt; its environments keep their state across
+// learner granted (docs/design.md §4 flow control), and streams the chunks
+// back. When the learner is away it retries with bounded exponential backoff,
+// one log line per attempt; its environments keep their state across
 // reconnects.
 //
 // Not thread-safe: one thread calls Run (it starts one reader thread per

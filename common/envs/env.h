@@ -49,7 +49,7 @@ class LoadedTask {
   // Control step: frame_skip * timestep.
   double dt() const;
   // CRC-32C of the spec and the model file's bytes: processes exchanging
-  // chunks check they simulate the same task (DESIGN.md §2).
+  // chunks check they simulate the same task (docs/design.md §2).
   uint32_t spec_hash() const { return spec_hash_; }
 
  private:

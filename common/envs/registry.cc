@@ -16,7 +16,7 @@ namespace {
 // lifetime of the process (LoadedTask keeps raw pointers to them).
 std::vector<const Task*>* BuildRegistry() {
   auto* tasks = new std::vector<const Task*>;
-  // DESIGN.md §8 order.
+  // docs/design.md §8 order.
   tasks->push_back(MakeHopperTask().release());
   tasks->push_back(MakeWalker2dTask().release());
   tasks->push_back(MakeHalfCheetahTask().release());

@@ -26,7 +26,7 @@
 namespace shrinkrl {
 
 struct TaskSpec {
-  std::string id;          // Our id, e.g. "hopper" (DESIGN.md §8).
+  std::string id;          // Our id, e.g. "hopper" (docs/design.md §8).
   std::string gym_id;      // e.g. "Hopper-v3".
   std::string model_file;  // File name under the asset directory.
   int obs_dim = 0;

@@ -1,5 +1,5 @@
 // Factories of the built-in tasks (one .cc file per task) and the registry
-// that maps ids (DESIGN.md §8: "hopper", Gym ids such as "Hopper-v3", any
+// that maps ids (docs/design.md §8: "hopper", Gym ids such as "Hopper-v3", any
 // case) to them. Thread-safe: the registry is immutable.
 #ifndef SHRINKRL_COMMON_ENVS_TASKS_H_
 #define SHRINKRL_COMMON_ENVS_TASKS_H_
@@ -24,7 +24,7 @@ std::unique_ptr<Task> MakePusherTask();
 std::unique_ptr<Task> MakeInvertedPendulumTask();
 std::unique_ptr<Task> MakeInvertedDoublePendulumTask();
 
-// Every registered task, in the order of DESIGN.md §8.
+// Every registered task, in the order of docs/design.md §8.
 const std::vector<const Task*>& AllTasks();
 
 // The task for `id` (our id or Gym id, case-insensitive), or INVALID_ARGUMENT

@@ -1,5 +1,5 @@
-// `shrinkrl-actor`: the actor process (DESIGN.md §1): N environments of one
-// task with local policy inference, streaming chunks to the learner at
+// `shrinkrl-actor`: the actor process (docs/design.md §1): N environments of
+// one task with local policy inference, streaming chunks to the learner at
 // --learner. Exits 0 when the learner finishes the run or on SIGTERM/SIGINT.
 #include <cstdio>
 #include <memory>

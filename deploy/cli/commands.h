@@ -23,7 +23,7 @@ void AddEnvsCommand(CLI::App& app, int* exit_code);
 // `shrinkrl replay --env ID [--reset-noise X] [--seed N]`: steps a task
 // with the actions read from stdin and prints one CSV line per step.
 void AddReplayCommand(CLI::App& app, int* exit_code);
-// `shrinkrl train ...`: see deploy/cli/train.cc and DESIGN.md §8.
+// `shrinkrl train ...`: see deploy/cli/train.cc and docs/design.md §8.
 void AddTrainCommand(CLI::App& app, int* exit_code);
 // `shrinkrl eval RUN_OR_CHECKPOINT ...`: see deploy/cli/eval.cc.
 void AddEvalCommand(CLI::App& app, int* exit_code);

@@ -1,6 +1,6 @@
-// `shrinkrl-learner`: the learner process (DESIGN.md §1). Serves the Learner
-// service to actors, uses the model server at --model-server (PPO-MBS), and
-// writes the run directory exactly as `shrinkrl train --in-process` does.
+// `shrinkrl-learner`: the learner process (docs/design.md §1). Serves the
+// Learner service to actors, uses the model server at --model-server (PPO-MBS),
+// and writes the run directory exactly as `shrinkrl train --in-process` does.
 // Takes the training flags of `shrinkrl train`.
 #include <unistd.h>
 

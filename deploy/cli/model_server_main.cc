@@ -1,6 +1,6 @@
-// `shrinkrl-model-server`: the model server process of DESIGN.md §1. Serves
-// proto::ModelServer (and gRPC health) on --listen for one task, keeps its
-// snapshots in --state-dir, and exits 0 on SIGTERM/SIGINT after a graceful
+// `shrinkrl-model-server`: the model server process of docs/design.md §1.
+// Serves proto::ModelServer (and gRPC health) on --listen for one task, keeps
+// its snapshots in --state-dir, and exits 0 on SIGTERM/SIGINT after a graceful
 // shutdown. Usage errors exit 2, run-time failures 1.
 #include <cstdio>
 #include <filesystem>

@@ -1,6 +1,6 @@
 // `shrinkrl replay`: a deterministic stepping tool. Reads one action per
 // stdin line, steps the task, prints `step,reward,terminated,obs...` per
-// step with %.17g (the format of shared/reference/*.csv).
+// step with %.17g (the format of tests/data/*.csv).
 #include <charconv>
 #include <cmath>
 #include <cstdio>

@@ -301,7 +301,7 @@ TEST(JamesSteinShrinkTest, MonteCarloWhitenedRiskMatchesSteinClosedForm) {
   EXPECT_LT(loss_js, loss_x);  // And both beat x (whitened risk p).
 }
 
-// The decisive case (DESIGN.md §4): p = 5000 with per-draw variances
+// The decisive case (docs/design.md §4): p = 5000 with per-draw variances
 // log-uniform over 1e0..1e6, Q̂ estimated from K = 16 sub-batch draws as the
 // learner does. With an exact target, whitened gives α⁺ ≈ 1 − 13/15 ≈ 0.13.
 struct CalibrationData {
@@ -333,7 +333,7 @@ struct CalibrationData {
 // Measured (seed 5000): whitened α⁺ = 0.1560 (ℓ/p = 1.1844, α0 = 0.1337),
 // combined whitened error 123.9 vs x's 5091.8 (2.4 %). `bock` on the same
 // data: p̃ = 211.1, c = 209.1, α⁺ = 0.9647 (α0 = 0.9638) — it barely shrinks,
-// the failure DESIGN.md §4 describes.
+// the failure docs/design.md §4 describes.
 TEST(JamesSteinShrinkTest, WhitenedShrinksHardTowardsAnExactTarget) {
   const CalibrationData data;
   const ShrinkageResult r =

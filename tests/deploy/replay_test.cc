@@ -1,5 +1,5 @@
 // `shrinkrl replay` and `shrinkrl envs`, run as the real built binary: the
-// noise-0 reference trajectories of shared/reference/, the output format,
+// noise-0 reference trajectories of tests/data/, the output format,
 // the episode end, and malformed input (exit 2 naming the line).
 #include <sys/wait.h>
 
@@ -30,7 +30,7 @@ using testing::ReadTextFile;
 using testing::RunResult;
 using testing::RunShrinkrl;
 
-// The reference action sequence (shared/reference/README.md), one line each,
+// The reference action sequence (tests/data/README.md), one line each,
 // printed with %.17g so the binary reads the exact doubles.
 std::string ReferenceActions(int steps, int act_dim) {
   std::string text;
@@ -66,7 +66,7 @@ std::vector<std::vector<double>> ParseCsv(const std::string& text) {
 void ExpectMatchesReference(const std::string& env, const std::string& file,
                             int act_dim) {
   const auto reference =
-      ParseCsv(ReadTextFile(testing::SharedDir() + "/reference/" + file));
+      ParseCsv(ReadTextFile(testing::TestDataDir() + "/" + file));
   ASSERT_EQ(reference.size(), 40u);
   const RunResult run =
       RunShrinkrl("replay --env " + env, ReferenceActions(40, act_dim));

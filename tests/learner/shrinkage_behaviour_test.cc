@@ -1,4 +1,4 @@
-// Learner-level behaviour of the shrinkage targets (DESIGN.md §4): the STS
+// Learner-level behaviour of the shrinkage targets (docs/design.md §4): the STS
 // history's contents and weights, the MBS fallback, and what α⁺ does for an
 // exact (oracle), a biased and a random imagination model. Everything runs
 // at small sizes on Hopper; numbers quoted in comments were measured with
@@ -447,7 +447,7 @@ const TargetStudy& OracleStudy() {
 }
 
 // An exact-dynamics target acts as an unbiased one: its α⁺ is the α⁺ an
-// unbiased target of its measured variance gets. DESIGN.md's α₀ = 1 −
+// unbiased target of its measured variance gets. docs/design.md's α₀ = 1 −
 // c/(p(K−1)/(K−3)) assumes Gaussian sub-batch gradients; here (Hopper's
 // initial policy, unnormalized observations, K = 16) the whitened distance
 // of g_c from the mean of independent real batches is 3–4 p, not 1.15 p,
@@ -525,7 +525,8 @@ TEST(MbsTargetTest, UntrainedModelGivesAlphaAboveNinetyPercent) {
 
 // The initial learner's PPO batch and policy rebuilt from public pieces
 // only (seeded init, GAE, reward scaling by the discounted-return std,
-// advantage normalization; DESIGN.md §4), independently of Learner::Prepare.
+// advantage normalization; docs/design.md §4), independently of
+// Learner::Prepare.
 struct Replica {
   GaussianPolicy<float> policy{11, 3};
   PpoBatch<float> batch;

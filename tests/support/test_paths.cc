@@ -8,10 +8,7 @@
 
 namespace shrinkrl::testing {
 
-std::string SharedDir() {
-  if (const char* env = std::getenv("SHRINKRL_SHARED_DIR")) return env;
-  return SHRINKRL_SHARED_DIR;
-}
+std::string TestDataDir() { return SHRINKRL_TEST_DATA_DIR; }
 
 std::string BinaryDir() { return SHRINKRL_BINARY_DIR; }
 

@@ -1,5 +1,5 @@
-// Paths tests need: the shared/ folder beside the checkout (reference
-// trajectories) and the build tree (binaries under test).
+// Paths tests need: the repository's tests/data/ (reference trajectories)
+// and the build tree (binaries under test).
 #ifndef SHRINKRL_TESTS_SUPPORT_TEST_PATHS_H_
 #define SHRINKRL_TESTS_SUPPORT_TEST_PATHS_H_
 
@@ -7,8 +7,8 @@
 
 namespace shrinkrl::testing {
 
-// `../shared` seen from the source tree.
-std::string SharedDir();
+// `tests/data` of the source tree (see its README.md).
+std::string TestDataDir();
 // The CMake build directory (binaries are under it).
 std::string BinaryDir();
 // A fresh, empty directory under the test's temporary directory.

@@ -1,6 +1,6 @@
 <!-- shrinkrl HalfCheetah: a planar two-legged runner (torso with head, back
      and front legs of thigh, shin, foot) matching the Gym v3 HalfCheetah
-     problem (shared/ENVIRONMENTS.md). Local coordinates, angles in radians;
+     problem (docs/envs.md). Local coordinates, angles in radians;
      the total mass is rescaled to 14. -->
 <mujoco model="half_cheetah">
   <compiler angle="radian" coordinate="local" inertiafromgeom="true"

@@ -1,5 +1,5 @@
 <!-- shrinkrl Hopper: a planar one-legged hopper (torso, thigh, leg, foot)
-     matching the Gym v3 Hopper problem (shared/ENVIRONMENTS.md). Positions
+     matching the Gym v3 Hopper problem (docs/envs.md). Positions
      are global coordinates, angles in degrees. -->
 <mujoco model="hopper">
   <compiler angle="degree" coordinate="global" inertiafromgeom="true"/>

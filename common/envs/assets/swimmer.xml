@@ -1,5 +1,5 @@
 <!-- shrinkrl Swimmer: a three-link planar swimmer in a viscous fluid
-     matching the Gym v3 Swimmer problem (shared/ENVIRONMENTS.md). Local
+     matching the Gym v3 Swimmer problem (docs/envs.md). Local
      coordinates, angles in degrees; no contacts (collision="predefined"
      without pairs). -->
 <mujoco model="swimmer">

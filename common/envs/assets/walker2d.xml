@@ -1,5 +1,5 @@
 <!-- shrinkrl Walker2d: a planar biped (torso, two legs of thigh, leg, foot)
-     matching the Gym v3 Walker2d problem (shared/ENVIRONMENTS.md). Positions
+     matching the Gym v3 Walker2d problem (docs/envs.md). Positions
      are global coordinates, angles in degrees. -->
 <mujoco model="walker2d">
   <compiler angle="degree" coordinate="global" inertiafromgeom="true"/>

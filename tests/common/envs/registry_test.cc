@@ -1,4 +1,4 @@
-// The task registry: DESIGN.md §8 ids and order, Gym ids and any case
+// The task registry: docs/design.md §8 ids and order, Gym ids and any case
 // accepted, unknown ids rejected with the list; every task's spec is
 // consistent with its model file.
 #include <string>
