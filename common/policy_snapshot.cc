@@ -1,5 +1,7 @@
 #include "common/policy_snapshot.h"
 
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
 
@@ -29,10 +31,23 @@ absl::Status LoadSnapshot(const PolicySnapshot& snapshot,
         " parameters, expected ", policy->num_params(), " for obs ",
         snapshot.obs_dim, " act ", snapshot.act_dim));
   }
+  for (size_t i = 0; i < snapshot.params.size(); ++i) {
+    if (!std::isfinite(snapshot.params[i])) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "policy snapshot v", snapshot.version, " holds a non-finite ",
+          "parameter (", snapshot.params[i], " at index ", i, ")"));
+    }
+  }
   policy->SetFlatParams(Eigen::Map<const Eigen::VectorXf>(
       snapshot.params.data(), snapshot.params.size()));
   *normalizer = RunningNormalizer(snapshot.obs_dim);
-  return normalizer->FromProto(snapshot.obs_normalizer);
+  RETURN_IF_ERROR(normalizer->FromProto(snapshot.obs_normalizer));
+  if (!normalizer->mean().allFinite() || !normalizer->variance().allFinite()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("policy snapshot v", snapshot.version,
+                     " has a non-finite observation normalizer"));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace shrinkrl

@@ -32,7 +32,7 @@ PolicySnapshot MakeSnapshot(int64_t version,
                             const RunningNormalizer& normalizer);
 
 // Builds the policy and normalizer a snapshot describes; errors name the
-// mismatching size.
+// mismatching size or the non-finite value (such a policy is never used).
 absl::Status LoadSnapshot(const PolicySnapshot& snapshot,
                           GaussianPolicy<float>* policy,
                           RunningNormalizer* normalizer);

@@ -1,6 +1,7 @@
 #include "common/trajectory.h"
 
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -8,11 +9,10 @@
 namespace shrinkrl {
 namespace {
 
-bool AllFinite(const std::vector<double>& v) {
-  for (double x : v) {
-    if (!std::isfinite(x)) return false;
-  }
-  return true;
+// The networks compute in single precision: a double beyond the float
+// range (1e39, say) is finite here but infinite there.
+bool FitsFloat(double x) {
+  return std::isfinite(x) && std::abs(x) <= std::numeric_limits<float>::max();
 }
 
 }  // namespace
@@ -49,14 +49,18 @@ absl::Status ValidateChunk(const TrajectoryChunk& chunk, int state_dim,
       {"log_probs", &chunk.log_probs},
       {"rewards", &chunk.rewards}};
   for (const auto& [name, values] : fields) {
-    if (!AllFinite(*values)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("chunk field '", name, "' holds a non-finite number"));
+    for (size_t i = 0; i < values->size(); ++i) {
+      if (!FitsFloat((*values)[i])) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "chunk field '", name, "' holds ", (*values)[i], " at index ", i,
+            ", not a finite single-precision number (|x| <= 3.4e38)"));
+      }
     }
   }
-  if (!std::isfinite(chunk.episode_return)) {
+  if (!FitsFloat(chunk.episode_return)) {
     return absl::InvalidArgumentError(
-        "chunk field 'episode_return' is not finite");
+        absl::StrCat("chunk field 'episode_return' is ", chunk.episode_return,
+                     ", not a finite single-precision number (|x| <= 3.4e38)"));
   }
   for (size_t i = 0; i < t; ++i) {
     if (chunk.episode_steps[i] < 0 ||

@@ -94,6 +94,10 @@ absl::Status ActorClient::Run() {
 
 absl::Status ActorClient::RunSession(Session& session) {
   const TaskSpec& spec = task_->spec();
+  // The learner's grants belong to one Subscribe stream: a new stream owes
+  // nothing of an earlier one, and its first update sets the quota.
+  version_ = -1;
+  quota_ = 0;
   proto::SubscribeRequest request;
   request.set_actor_id(summary_.actor_id);
   request.set_env_id(spec.id);

@@ -91,6 +91,12 @@ absl::StatusOr<PolicySnapshot> SnapshotFromCheckpoint(
         absl::StrCat("checkpoint '", file, "' has no 'obs' normalizer"));
   }
   snapshot.obs_normalizer = obs->second;
+  GaussianPolicy<float> policy = shape;
+  RunningNormalizer normalizer(spec.obs_dim);
+  if (absl::Status s = LoadSnapshot(snapshot, &policy, &normalizer); !s.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint '", file, "': ", s.message()));
+  }
   return snapshot;
 }
 

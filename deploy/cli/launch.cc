@@ -7,11 +7,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <optional>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -26,11 +29,24 @@
 namespace shrinkrl::cli {
 namespace {
 
+// A dead actor or model server is started again, at most this many times
+// within kRestartWindow; the learner is never restarted (the run is its).
+constexpr int kMaxRestarts = 5;
+constexpr absl::Duration kRestartWindow = absl::Minutes(10);
+
 struct Child {
-  std::string name;  // "learner", "model-server", "actor-0", ...
+  std::string name;               // "learner", "model-server", "actor-0", ...
+  std::string binary;             // shrinkrl-<binary>.
+  std::vector<std::string> args;  // Its flags, to start it again.
   pid_t pid = -1;
   std::optional<int> exit_code;  // Once reaped (128 + signal if killed).
+  std::vector<absl::Time> restarts;
 };
+
+std::string DescribeExit(int code) {
+  return code > 128 ? absl::StrCat("code ", code, " (signal ", code - 128, ")")
+                    : absl::StrCat("code ", code);
+}
 
 // The directory of this executable, where the process binaries live.
 std::string BinaryDir() {
@@ -42,8 +58,8 @@ std::string BinaryDir() {
 
 // Starts `argv` with stdin from /dev/null, stdout to `stdout_fd` and stderr
 // to `log_fd`; the child gets SIGTERM when the launcher dies.
-absl::StatusOr<pid_t> Spawn(const std::vector<std::string>& argv, int stdout_fd,
-                            int log_fd) {
+absl::StatusOr<pid_t> SpawnProcess(const std::vector<std::string>& argv,
+                                   int stdout_fd, int log_fd) {
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) {
@@ -74,49 +90,59 @@ class Launcher {
 
   // Starts shrinkrl-<binary> as `name`.
   absl::Status Start(const std::string& name, const std::string& binary,
-                     std::vector<std::string> argv, bool pipe_stdout) {
-    const std::string log = absl::StrCat(dir_, "/logs/", name, ".log");
-    const int log_fd =
-        open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (log_fd < 0) {
-      return absl::InternalError(absl::StrCat("cannot open '", log, "'"));
-    }
-    int out_fd = log_fd;
-    int pipe_fds[2] = {-1, -1};
-    if (pipe_stdout) {
-      if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
-        close(log_fd);
-        return absl::InternalError("pipe failed");
-      }
-      out_fd = pipe_fds[1];
-    }
-    argv.insert(argv.begin(), absl::StrCat(BinaryDir(), "/shrinkrl-", binary));
-    absl::StatusOr<pid_t> pid = Spawn(argv, out_fd, log_fd);
-    if (pipe_stdout) close(pipe_fds[1]);
-    if (!pid.ok()) {
-      close(log_fd);
-      return pid.status();
-    }
-    if (pipe_stdout) {
-      progress_fd_ = pipe_fds[0];
-      progress_log_fd_ = log_fd;
-    } else {
-      close(log_fd);
-    }
-    children_.push_back({.name = name, .pid = *pid, .exit_code = std::nullopt});
+                     std::vector<std::string> args, bool pipe_stdout) {
+    ASSIGN_OR_RETURN(const pid_t pid, Spawn(name, binary, args, pipe_stdout));
+    children_.push_back({.name = name,
+                         .binary = binary,
+                         .args = std::move(args),
+                         .pid = pid,
+                         .exit_code = std::nullopt,
+                         .restarts = {}});
     return absl::OkStatus();
   }
+
+  // Starts the exited child `name` again, with `args` when given; fails once
+  // it was restarted kMaxRestarts times within kRestartWindow.
+  absl::Status Restart(const std::string& name,
+                       std::optional<std::vector<std::string>> args = {}) {
+    Child* c = Find(name);
+    const absl::Time now = absl::Now();
+    std::erase_if(c->restarts,
+                  [&](absl::Time t) { return now - t > kRestartWindow; });
+    if (c->restarts.size() >= kMaxRestarts) {
+      return absl::UnavailableError(absl::StrCat(
+          name, " exited with ", DescribeExit(*c->exit_code), " after ",
+          kMaxRestarts, " restarts within ",
+          absl::FormatDuration(kRestartWindow), "; see ", dir_, "/logs/", name,
+          ".log (the run continues with --resume)"));
+    }
+    c->restarts.push_back(now);
+    if (args) c->args = *std::move(args);
+    const std::string why = absl::StrCat(
+        name, " exited with ", DescribeExit(*c->exit_code), "; restarting it (",
+        c->restarts.size(), " of at most ", kMaxRestarts, " within ",
+        absl::FormatDuration(kRestartWindow), ")");
+    Note(why);
+    AppendToLog(name, absl::StrCat("=== shrinkrl train: ", why, "\n"));
+    ASSIGN_OR_RETURN(c->pid, Spawn(name, c->binary, c->args, false));
+    c->exit_code.reset();
+    return absl::OkStatus();
+  }
+
+  Child* Find(const std::string& name) {
+    for (Child& c : children_) {
+      if (c.name == name) return &c;
+    }
+    return nullptr;
+  }
+
+  // A launcher line, kept apart from the learner's updating progress line.
+  void Note(const std::string& line) { ShowLine("shrinkrl train: " + line); }
 
   // Reaps children that exited; returns the first one not yet reported.
   const Child* Reap() {
     for (Child& c : children_) {
-      if (c.exit_code) continue;
-      int status = 0;
-      if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
-        c.exit_code =
-            WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        return &c;
-      }
+      if (ReapOne(c)) return &c;
     }
     return nullptr;
   }
@@ -134,10 +160,11 @@ class Launcher {
           port > 0) {
         return port;
       }
-      if (const Child* c = Reap()) {
+      // Only `name`: another child's exit is the caller's to handle later.
+      if (Child* c = Find(name); ReapOne(*c)) {
         return absl::UnavailableError(absl::StrCat(
-            c->name, " exited with code ", *c->exit_code,
-            " before listening; see ", dir_, "/logs/", c->name, ".log"));
+            name, " exited with ", DescribeExit(*c->exit_code),
+            " before listening; see ", dir_, "/logs/", name, ".log"));
       }
       absl::SleepFor(absl::Milliseconds(50));
     }
@@ -208,6 +235,64 @@ class Launcher {
   const std::vector<Child>& children() const { return children_; }
 
  private:
+  // Whether `c` exited just now (its exit code is then set).
+  bool ReapOne(Child& c) {
+    int status = 0;
+    if (c.exit_code || waitpid(c.pid, &status, WNOHANG) != c.pid) return false;
+    c.exit_code =
+        WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return true;
+  }
+
+  std::string LogPath(const std::string& name) const {
+    return absl::StrCat(dir_, "/logs/", name, ".log");
+  }
+
+  void AppendToLog(const std::string& name, const std::string& text) const {
+    const int fd = open(LogPath(name).c_str(),
+                        O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd < 0) return;  // The log is best effort.
+    if (write(fd, text.data(), text.size()) < 0) {
+    }
+    close(fd);
+  }
+
+  // Starts shrinkrl-<binary> with its log (and, with `pipe_stdout`, its
+  // stdout piped to the progress display).
+  absl::StatusOr<pid_t> Spawn(const std::string& name,
+                              const std::string& binary,
+                              std::vector<std::string> argv, bool pipe_stdout) {
+    const std::string log = LogPath(name);
+    const int log_fd =
+        open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (log_fd < 0) {
+      return absl::InternalError(absl::StrCat("cannot open '", log, "'"));
+    }
+    int out_fd = log_fd;
+    int pipe_fds[2] = {-1, -1};
+    if (pipe_stdout) {
+      if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
+        close(log_fd);
+        return absl::InternalError("pipe failed");
+      }
+      out_fd = pipe_fds[1];
+    }
+    argv.insert(argv.begin(), absl::StrCat(BinaryDir(), "/shrinkrl-", binary));
+    absl::StatusOr<pid_t> pid = SpawnProcess(argv, out_fd, log_fd);
+    if (pipe_stdout) close(pipe_fds[1]);
+    if (!pid.ok()) {
+      close(log_fd);
+      return pid.status();
+    }
+    if (pipe_stdout) {
+      progress_fd_ = pipe_fds[0];
+      progress_log_fd_ = log_fd;
+    } else {
+      close(log_fd);
+    }
+    return *pid;
+  }
+
   // Iteration lines rewrite one line on a terminal; others stay.
   void ShowLine(const std::string& line) {
     if (!tty_) {
@@ -253,6 +338,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
   learner_args.insert(
       learner_args.end(),
       {"--listen", "127.0.0.1:0", "--port-file", dir + "/logs/learner.port"});
+  int model_server_port = 0;
   if (config.algo == Algo::kPpoMbs) {
     std::vector<std::string> args = {
         "--env",       config.env,
@@ -264,10 +350,11 @@ absl::Status LaunchLocal(const TrainConfig& config,
     RETURN_IF_ERROR(
         launcher.Start("model-server", "model-server", args, false));
     ASSIGN_OR_RETURN(
-        const int port,
+        model_server_port,
         launcher.WaitForPort("model-server", dir + "/logs/model-server.port"));
-    learner_args.insert(learner_args.end(),
-                        {"--model-server", absl::StrCat("127.0.0.1:", port)});
+    learner_args.insert(
+        learner_args.end(),
+        {"--model-server", absl::StrCat("127.0.0.1:", model_server_port)});
   }
   RETURN_IF_ERROR(launcher.Start("learner", "learner", learner_args, true));
   ASSIGN_OR_RETURN(const int learner_port,
@@ -309,13 +396,27 @@ absl::Status LaunchLocal(const TrainConfig& config,
       }
       return absl::OkStatus();
     }
-    if (*c->exit_code != 0 || c->name == "model-server") {
-      const std::string name = c->name;
-      const int code = *c->exit_code;
+    // An actor that exits 0 was told the run is over.
+    if (c->name != "model-server" && *c->exit_code == 0) continue;
+    const std::string name = c->name;
+    absl::Status restarted;
+    if (name == "model-server") {
+      // On its old port, which the learner knows; with its --state-dir.
+      const std::string port_file = dir + "/logs/model-server.port";
+      std::filesystem::remove(port_file, ec);
+      std::vector<std::string> args = launcher.Find(name)->args;
+      std::replace(args.begin(), args.end(), std::string("127.0.0.1:0"),
+                   absl::StrCat("127.0.0.1:", model_server_port));
+      restarted = launcher.Restart(name, std::move(args));
+      if (restarted.ok()) {
+        restarted = launcher.WaitForPort(name, port_file).status();
+      }
+    } else {
+      restarted = launcher.Restart(name);
+    }
+    if (!restarted.ok()) {
       launcher.StopAll();
-      return absl::InternalError(absl::StrCat(
-          name, " exited with code ", code, " during the run; see ", dir,
-          "/logs/", name, ".log (the run continues with --resume)"));
+      return restarted;
     }
   }
 }

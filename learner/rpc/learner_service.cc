@@ -212,9 +212,16 @@ void LearnerService::RemoveSubscriber(Subscriber* s) {
   absl::MutexLock lock(&mu_);
   auto it = subscribers_.find(s);
   if (it == subscribers_.end()) return;
-  rpc::Log("actor %d left; %d connected", it->second,
+  const int id = it->second;
+  rpc::Log("actor %d left; %d connected", id,
            static_cast<int>(subscribers_.size()) - 1);
   subscribers_.erase(it);
+  // Its grant dies with its stream: nothing is owed by a stream that no
+  // longer exists, so the steps it lacked are granted afresh (to the others,
+  // or to the actor itself when it subscribes again, even with the same id).
+  if (auto g = grants_.find(id); g != grants_.end()) {
+    g->second.granted = g->second.received;
+  }
   cv_.SignalAll();
 }
 

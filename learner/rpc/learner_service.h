@@ -1,13 +1,16 @@
 // The learner's gRPC service (proto/learner.proto) and the batch source the
 // training loop collects from when actors are separate processes.
 //
-// Flow control (DESIGN.md §3–§4): for each version the service grants every
-// subscribed actor ⌈B / N⌉ steps (--max-policy-lag 0) and the batch closes
-// when it holds B steps and every live actor has delivered its grant; when
-// an actor leaves mid-batch, the missing steps are granted to the others.
+// Flow control (docs/design.md §3–§4): for each version the service grants
+// every subscribed actor ⌈B / N⌉ steps (--max-policy-lag 0) and the batch
+// closes when it holds B steps and every live actor has delivered its grant;
+// when an actor leaves mid-batch, the missing steps are granted to the others.
 // With --max-policy-lag k > 0 actors collect without quotas and chunks up to
-// k versions old are admitted. The closed batch is ordered by actor id, each
-// actor's chunks in the order it sent them — what the in-process run builds.
+// k versions old are admitted. A grant belongs to one Subscribe stream: when
+// the stream ends, what it still owed is granted again, so an actor that
+// reconnects (with its old id or a new one) is granted its share afresh. The
+// closed batch is ordered by actor id, each actor's chunks in the order it sent
+// them — what the in-process run builds.
 //
 // Thread-safety: RPC callbacks run on gRPC's threads; Collect and Finish on
 // the training loop's thread. All shared state is under one mutex.

@@ -1,6 +1,7 @@
 // `shrinkrl eval` end to end through the real binary on a run trained by the
 // test itself: episode count, determinism for a seed, run directory versus
 // checkpoint file, and the one-line errors for bad paths and files.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -175,6 +176,32 @@ TEST_F(EvalTest, CheckpointOfUnknownTaskExitsTwoNamingTheTask) {
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_THAT(run.err, HasSubstr("no_such_task"));
   EXPECT_EQ(Lines(run.err).size(), 1u) << run.err;
+}
+
+// Issue 10, defect 3: a policy with a NaN or a value beyond the float range
+// is refused (it used to evaluate to return 0 with exit 0).
+TEST_F(EvalTest, NonFinitePolicyExitsTwoNamingTheFile) {
+  for (const double bad : {std::nan(""), 1e39}) {
+    absl::StatusOr<proto::Checkpoint> checkpoint =
+        ReadCheckpoint(NewestCheckpoint());
+    ASSERT_TRUE(checkpoint.ok()) << checkpoint.status();
+    bool changed = false;
+    for (proto::Tensor& t : *checkpoint->mutable_tensors()) {
+      if (t.name() == "policy") {
+        t.set_values(7, bad);
+        changed = true;
+      }
+    }
+    ASSERT_TRUE(changed);
+    const std::string path = testing::MakeTempDir("nonfinite") + "/x.ckpt";
+    ASSERT_TRUE(WriteCheckpoint(path, *checkpoint).ok());
+    const testing::RunResult run = RunShrinkrl("eval '" + path + "'");
+    EXPECT_EQ(run.exit_code, 2) << bad;
+    EXPECT_THAT(run.err, HasSubstr("non-finite parameter"));
+    EXPECT_THAT(run.err, HasSubstr("at index 7"));
+    EXPECT_THAT(run.err, HasSubstr(path));
+    EXPECT_EQ(run.out, "");
+  }
 }
 
 }  // namespace

@@ -239,6 +239,11 @@ INSTANTIATE_TEST_SUITE_P(
                      [](TrajectoryChunk& c) { c.states.pop_back(); }, "states"},
         Malformation{"NonFiniteReward",
                      [](TrajectoryChunk& c) { c.rewards[0] = NAN; }, "rewards"},
+        // Finite as a double, infinite as the float the networks use.
+        Malformation{"StateBeyondFloat",
+                     [](TrajectoryChunk& c) { c.states[3] = 1e39; },
+                     "'states' holds 1e+39 at index 3, not a finite "
+                     "single-precision number"},
         Malformation{"OtherEnv",
                      [](TrajectoryChunk& c) { c.env_id = "walker2d"; },
                      "env_id"},
@@ -324,6 +329,38 @@ TEST_F(LearnerServiceTest, GrantsSplitTheBatchAndMoveWhenAnActorLeaves) {
   EXPECT_EQ(update.policy().version(), 0);
   EXPECT_EQ(update.grant_steps(), 500);
   ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 1000)).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(Steps(got->chunks), 1000);
+}
+
+// Issue 10, defect 1: the only actor leaves 300 steps into a 1 000-step
+// batch and comes back with the same id; it is granted the 700 steps the
+// batch still lacks (before the fix the old grant outlived its stream, the
+// new stream was granted nothing and the batch waited for good).
+TEST_F(LearnerServiceTest, ActorThatReconnectsWithItsIdIsGrantedWhatIsMissing) {
+  Start(1000, 0, 1);
+  auto first = Subscribe(0);
+  for (int i = 0; i < 200 && Status().actors() < 1; ++i) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  auto batch = CollectAsync(0);
+  proto::PolicyUpdate update;
+  ASSERT_TRUE(first->reader->Read(&update));  // The version, grant 0.
+  ASSERT_TRUE(first->reader->Read(&update));
+  ASSERT_EQ(update.grant_steps(), 1000);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 300)).ok());
+  first.reset();  // Cancels the stream.
+  for (int i = 0; i < 200 && Status().actors() > 0; ++i) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  auto second = Subscribe(0);
+  ASSERT_TRUE(second->reader->Read(&update));
+  EXPECT_EQ(update.policy().version(), 0);
+  EXPECT_EQ(update.grant_steps(), 0);
+  ASSERT_TRUE(second->reader->Read(&update));  // Within its 30 s deadline.
+  EXPECT_EQ(update.grant_steps(), 700);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 700)).ok());
   absl::StatusOr<CollectedBatch> got = batch.get();
   ASSERT_TRUE(got.ok());
   EXPECT_EQ(Steps(got->chunks), 1000);
