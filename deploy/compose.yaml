@@ -22,7 +22,12 @@
 # podman-compose 1.0 ignores `--scale` and depends_on health conditions:
 # scale by SHRINKRL_ACTORS (read into deploy.replicas) and rely on every
 # process waiting for and retrying its peers itself, which they do.
-name: shrinkrl
+#
+# No top-level `name:` (Debian 12's docker-compose 1.29 rejects it): the
+# project is named by `-p` or COMPOSE_PROJECT_NAME, else after this folder.
+# Every variable has a default, so `docker-compose config -q` passes bare
+# (SHRINKRL_LEARNER_FLAGS's is one space: podman-compose 1.0 leaves an
+# empty default `${VAR:-}` in the command unexpanded).
 
 x-common: &common
   image: ${SHRINKRL_IMAGE:-localhost/shrinkrl:latest}
@@ -40,7 +45,7 @@ services:
       - --state-dir=/runs/${SHRINKRL_NAME:-compose}-model-server
       - --seed=${SHRINKRL_SEED:-0}
     healthcheck:
-      test: ["CMD-SHELL", "shrinkrl health 127.0.0.1:${MODEL_SERVER_PORT:-50052}"]
+      test: ["CMD-SHELL", "shrinkrl health ${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052}"]
       interval: 5s
       timeout: 5s
       retries: 12
@@ -57,12 +62,12 @@ services:
       --out=/runs --name=${SHRINKRL_NAME:-compose}
       --listen=${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}
       --model-server=${SHRINKRL_MODEL_SERVER_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052}
-      ${SHRINKRL_LEARNER_FLAGS}
+      ${SHRINKRL_LEARNER_FLAGS:- }
     depends_on:
       model-server:
         condition: service_healthy
     healthcheck:
-      test: ["CMD-SHELL", "shrinkrl health 127.0.0.1:${LEARNER_PORT:-50051}"]
+      test: ["CMD-SHELL", "shrinkrl health ${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}"]
       interval: 5s
       timeout: 5s
       retries: 12

@@ -25,6 +25,15 @@ command -v podman-compose >/dev/null || skip "podman-compose is missing"
 command -v debootstrap >/dev/null || skip "debootstrap is missing"
 [ "$(id -u)" -eq 0 ] || skip "needs root (rootful podman with runc and cgroupfs)"
 
+# The file validates with Debian 12's docker-compose 1.29 as it stands (no
+# variable set: every one has a default, so no "not set" warning either).
+command -v docker-compose >/dev/null || skip "docker-compose is missing (deploy/install-deps.sh deploy)"
+if ! out=$(env -u SHRINKRL_LEARNER_FLAGS docker-compose -f "$src/deploy/compose.yaml" config -q 2>&1) ||
+   [ -n "$out" ]; then
+  say "FAIL: docker-compose config -q: $out"; exit 1
+fi
+say "docker-compose $(docker-compose version --short) validates deploy/compose.yaml"
+
 work=$(mktemp -d /tmp/shrinkrl-compose.XXXXXX)
 project=shrinkrl-test-$$
 # What works on these machines: runc (crun fails on their cgroups),
