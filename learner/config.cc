@@ -31,6 +31,10 @@ const char* StsHistoryName(StsHistory history) {
   return history == StsHistory::kBatch ? "batch" : "inner";
 }
 
+const char* MbsStartStatesName(MbsStartStates start) {
+  return start == MbsStartStates::kCurrent ? "current" : "buffer";
+}
+
 absl::Status ApplyPreset(const std::string& preset, TrainConfig* config) {
   config->preset = preset;
   if (preset == "paper") return absl::OkStatus();
@@ -45,6 +49,11 @@ absl::Status ApplyPreset(const std::string& preset, TrainConfig* config) {
     config->adam_eps = 1e-5;
     config->max_grad_norm = 0.5;
     config->value_clip = true;
+    config->reward_clip = 10.0;
+    config->bootstrap_truncation = false;
+    config->minibatch_adv_norm = true;
+    config->joint_grad_clip = true;
+    config->value_loss_coef = 0.5;
     return absl::OkStatus();
   }
   return Bad("--preset",
@@ -184,6 +193,11 @@ std::string ConfigToJson(const TrainConfig& c) {
   add("gae_lambda", num(c.gae_lambda));
   add("normalize_obs", boolean(c.normalize_obs));
   add("scale_reward", boolean(c.scale_reward));
+  add("reward_clip", num(c.reward_clip));
+  add("bootstrap_truncation", boolean(c.bootstrap_truncation));
+  add("minibatch_adv_norm", boolean(c.minibatch_adv_norm));
+  add("joint_grad_clip", boolean(c.joint_grad_clip));
+  add("value_loss_coef", num(c.value_loss_coef));
   add("js_c", JsonQuote(std::string(JsConstantName(c.js_c))));
   add("js_c_scale", num(c.js_c_scale));
   add("js_blockwise", boolean(c.js_blockwise));
@@ -192,6 +206,7 @@ std::string ConfigToJson(const TrainConfig& c) {
   add("sts_history", JsonQuote(StsHistoryName(c.sts_history)));
   add("mbs_horizon", absl::StrCat(c.mbs_horizon));
   add("mbs_imagined_steps", absl::StrCat(c.mbs_imagined_steps));
+  add("mbs_start_states", JsonQuote(MbsStartStatesName(c.mbs_start_states)));
   add("mbs_strict", boolean(c.mbs_strict));
   add("sync_model", boolean(c.sync_model));
   add("checkpoint_every", absl::StrCat(c.checkpoint_every));

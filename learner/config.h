@@ -1,4 +1,4 @@
-// The training configuration: every flag of DESIGN.md §8 with its default,
+// The training configuration: every flag of docs/design.md §8 with its default,
 // the two presets, validation with one-line errors naming the flag, and the
 // resolved-config JSON written into the run directory. Plain data.
 #ifndef SHRINKRL_LEARNER_CONFIG_H_
@@ -15,6 +15,12 @@ namespace shrinkrl {
 
 enum class Algo { kPpo, kPpoSts, kPpoMbs };
 enum class StsHistory { kBatch, kInner };
+// Where PPO-MBS starts its imaginary rollouts. kCurrent (the paper's
+// Algorithm 1): the iteration's batch goes to the model server first, then
+// the rollouts start from its states with the newest model ready. kBuffer
+// (the ablation, and this project's order before): imagine first, from the
+// whole replay buffer of earlier batches, then forward the batch.
+enum class MbsStartStates { kCurrent, kBuffer };
 
 struct TrainConfig {
   std::string env = "hopper";
@@ -55,6 +61,16 @@ struct TrainConfig {
   double gae_lambda = 0.95;
   bool normalize_obs = true;
   bool scale_reward = true;
+  // CleanRL's choices (preset cleanrl; no flags): scaled rewards clipped to
+  // +-reward_clip (0 = off); a truncated episode not bootstrapped (treated
+  // as terminated); advantages normalized per minibatch; one gradient-norm
+  // clip (max_grad_norm) over policy and value together, the value gradient
+  // weighted by value_loss_coef, instead of one clip per network.
+  double reward_clip = 0.0;
+  bool bootstrap_truncation = true;
+  bool minibatch_adv_norm = false;
+  bool joint_grad_clip = false;
+  double value_loss_coef = 1.0;
 
   // Shrinkage.
   JsConstant js_c = JsConstant::kWhitened;
@@ -65,6 +81,7 @@ struct TrainConfig {
   StsHistory sts_history = StsHistory::kBatch;
   int mbs_horizon = 30;
   int mbs_imagined_steps = 25000;
+  MbsStartStates mbs_start_states = MbsStartStates::kCurrent;
   bool mbs_strict = false;
   bool sync_model = false;
 
@@ -80,6 +97,7 @@ struct TrainConfig {
 
 const char* AlgoName(Algo algo);
 const char* StsHistoryName(StsHistory history);
+const char* MbsStartStatesName(MbsStartStates start);
 
 // Applies `preset` ("paper" or "cleanrl") to the fields it governs. Call
 // before user overrides.

@@ -15,8 +15,24 @@
 
 namespace shrinkrl {
 
+namespace {
+
 // Smallest block --js-blockwise shrinks on its own.
 constexpr int kMinShrinkageBlock = 16;
+
+// (x - mean) / (std + 1e-8), std unbiased: CleanRL's per-minibatch
+// advantage normalization.
+void NormalizeInPlace(Vector<float>& x) {
+  const Eigen::Index n = x.size();
+  if (n < 2) return;
+  const double mean = x.cast<double>().mean();
+  const double var = (x.cast<double>().array() - mean).square().sum() / (n - 1);
+  x = ((x.cast<double>().array() - mean) / (std::sqrt(var) + 1e-8))
+          .cast<float>()
+          .matrix();
+}
+
+}  // namespace
 
 // A batch flattened in (actor, env, step) order, with GAE done.
 struct Learner::Prepared {
@@ -53,10 +69,13 @@ Learner::Learner(const TrainConfig& config,
       policy_adam_(policy_.num_params(),
                    {.learning_rate = config.policy_lr,
                     .epsilon = config.adam_eps,
-                    .max_grad_norm = config.max_grad_norm}),
-      value_adam_(value_.num_params(), {.learning_rate = config.value_lr,
-                                        .epsilon = config.adam_eps,
-                                        .max_grad_norm = config.max_grad_norm}),
+                    .max_grad_norm =
+                        config.joint_grad_clip ? 0.0 : config.max_grad_norm}),
+      value_adam_(value_.num_params(),
+                  {.learning_rate = config.value_lr,
+                   .epsilon = config.adam_eps,
+                   .max_grad_norm =
+                       config.joint_grad_clip ? 0.0 : config.max_grad_norm}),
       obs_normalizer_(task_->spec().obs_dim),
       return_normalizer_(1),
       smoother_(policy_.num_params()),
@@ -154,6 +173,11 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
         1.0 / std::sqrt(return_normalizer_.variance()(0) + 1e-8);
     for (double& r : rewards) r *= scale;
   }
+  if (config_.reward_clip > 0) {
+    for (double& r : rewards) {
+      r = std::clamp(r, -config_.reward_clip, config_.reward_clip);
+    }
+  }
   // Values of every state, then GAE chunk by chunk.
   Mlp<float>::Workspace ws;
   value_.Forward(all_obs, &ws);
@@ -169,7 +193,11 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
                     .value = v(srow + t, 0),
                     .next_value = v(srow + t + 1, 0)};
       }
-      steps.back().terminated = c.terminated;
+      // Real episodes cut by the time limit bootstrap unless the preset
+      // says not to (CleanRL); imaginary rollouts (actor -1) always do.
+      steps.back().terminated =
+          c.terminated ||
+          (c.truncated && !config_.bootstrap_truncation && c.actor_id >= 0);
       steps.back().segment_end = true;
       ComputeGae(steps, config_.gamma, config_.gae_lambda,
                  std::span<double>(advantages).subspan(row, c.length()),
@@ -206,7 +234,7 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
   p.adv_mean = mean;
   p.adv_std = n > 1 ? std::sqrt(var / (n - 1)) : 1.0;
   // Imaginary advantages are normalized with the real batch's statistics,
-  // so a scale mismatch does not read as bias (DESIGN.md §4 "MBS").
+  // so a scale mismatch does not read as bias (docs/design.md §4 "MBS").
   const double m = real ? real->adv_mean : p.adv_mean;
   const double s = real ? real->adv_std : p.adv_std;
   p.batch.advantages.resize(n);
@@ -222,7 +250,12 @@ ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
                            Eigen::VectorXd* combined) {
   if (config_.fixed_alpha) {
     *combined = FixedAlphaCombine(stats.gradient, target, *config_.fixed_alpha);
-    return {.alpha = *config_.fixed_alpha};
+    const double norm = stats.gradient.norm();
+    return {.measured = false,
+            .alpha = *config_.fixed_alpha,
+            .relative_change =
+                norm > 0 ? (*combined - stats.gradient).norm() / norm : 0.0,
+            .distance = (stats.gradient - target).norm()};
   }
   const ShrinkageOptions options{.constant = config_.js_c,
                                  .c_scale = config_.js_c_scale,
@@ -256,6 +289,28 @@ ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
 }
 
 absl::StatusOr<IterationStats> Learner::Update(
+    std::vector<TrajectoryChunk> batch,
+    const std::vector<TrajectoryChunk>* imagined) {
+  Learner before(*this);
+  ASSIGN_OR_RETURN(IterationStats stats,
+                   UpdateOrPoison(std::move(batch), imagined));
+  if (AllFinite()) return stats;
+  const int64_t next = version_;
+  *this = std::move(before);
+  version_ = next;
+  stats.skipped = true;
+  return stats;
+}
+
+bool Learner::AllFinite() const {
+  const auto finite = [](const RunningNormalizer& n) {
+    return n.mean().allFinite() && n.variance().allFinite();
+  };
+  return policy_.FlatParams().allFinite() && value_.params().allFinite() &&
+         finite(obs_normalizer_) && finite(return_normalizer_);
+}
+
+absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
     std::vector<TrajectoryChunk> batch,
     const std::vector<TrajectoryChunk>* imagined) {
   if (batch.empty()) return absl::InvalidArgumentError("empty batch");
@@ -327,6 +382,7 @@ absl::StatusOr<IterationStats> Learner::Update(
             order.begin() + static_cast<long>(n) * (m + 1) / mb);
         std::sort(rows.begin(), rows.end());
         sub = real.Rows(rows);
+        if (config_.minibatch_adv_norm) NormalizeInPlace(sub.batch.advantages);
         view = &sub;
       }
       const PolicyGradientStats stats = PpoPolicyGradient(
@@ -366,15 +422,25 @@ absl::StatusOr<IterationStats> Learner::Update(
       if (config_.entropy_coef > 0) {
         combined += EntropyBonusGradient(policy_, config_.entropy_coef);
       }
-      Eigen::VectorXf flat = policy_.FlatParams();
-      policy_adam_.Step<float>(flat, combined);
-      policy_.SetFlatParams(flat);
-
-      const ValueLoss vl =
+      // The value loss does not depend on the policy: both gradients are
+      // taken at the step's parameters, then (CleanRL) clipped together.
+      ValueLoss vl =
           ValueLossAndGradient(value_, view->batch.obs, view->returns,
                                config_.value_clip ? &view->old_values : nullptr,
                                config_.clip_epsilon);
       step.value_loss = vl.loss;
+      vl.gradient *= config_.value_loss_coef;
+      if (config_.joint_grad_clip && config_.max_grad_norm > 0) {
+        const double norm =
+            std::sqrt(combined.squaredNorm() + vl.gradient.squaredNorm());
+        if (norm > config_.max_grad_norm) {
+          combined *= config_.max_grad_norm / norm;
+          vl.gradient *= config_.max_grad_norm / norm;
+        }
+      }
+      Eigen::VectorXf flat = policy_.FlatParams();
+      policy_adam_.Step<float>(flat, combined);
+      policy_.SetFlatParams(flat);
       value_adam_.Step<float>(value_.params(), vl.gradient);
       out.inner.push_back(step);
       ++inner_steps;
@@ -386,30 +452,34 @@ absl::StatusOr<IterationStats> Learner::Update(
                   std::pow(config_.sts_rho, inner_steps));
   }
   // Means over the inner steps (JS fields: over the steps that shrank).
-  int shrunk = 0;
   for (const InnerStepStats& st : out.inner) {
     out.approx_kl += st.approx_kl / inner_steps;
     out.clip_frac += st.clip_frac / inner_steps;
     out.policy_loss += st.policy_loss / inner_steps;
     out.value_loss += st.value_loss / inner_steps;
-    if (st.shrink) ++shrunk;
   }
   out.entropy /= inner_steps;
-  auto mean = [&](double ShrinkStep::*field) -> std::optional<double> {
-    if (shrunk == 0) return std::nullopt;
+  // Over the steps that shrank (`js_only`: and measured the JS statistics).
+  auto mean = [&](double ShrinkStep::*field,
+                  bool js_only = false) -> std::optional<double> {
     double sum = 0.0;
+    int count = 0;
     for (const InnerStepStats& st : out.inner) {
-      if (st.shrink) sum += (*st.shrink).*field;
+      if (st.shrink && (st.shrink->measured || !js_only)) {
+        sum += (*st.shrink).*field;
+        ++count;
+      }
     }
-    return sum / shrunk;
+    if (count == 0) return std::nullopt;
+    return sum / count;
   };
   out.alpha = mean(&ShrinkStep::alpha);
-  out.ell_over_p = mean(&ShrinkStep::ell_over_p);
-  out.js_c = mean(&ShrinkStep::js_c);
-  out.p_tilde = mean(&ShrinkStep::p_tilde);
-  out.alpha0 = mean(&ShrinkStep::alpha0);
-  out.clamped_low_frac = mean(&ShrinkStep::clamped_low);
-  out.clamped_high_frac = mean(&ShrinkStep::clamped_high);
+  out.ell_over_p = mean(&ShrinkStep::ell_over_p, true);
+  out.js_c = mean(&ShrinkStep::js_c, true);
+  out.p_tilde = mean(&ShrinkStep::p_tilde, true);
+  out.alpha0 = mean(&ShrinkStep::alpha0, true);
+  out.clamped_low_frac = mean(&ShrinkStep::clamped_low, true);
+  out.clamped_high_frac = mean(&ShrinkStep::clamped_high, true);
   out.relative_change = mean(&ShrinkStep::relative_change);
   out.distance = mean(&ShrinkStep::distance);
   if (config_.normalize_obs) obs_normalizer_.Update(real.raw_obs);

@@ -1,4 +1,4 @@
-// The learner's logic without transport (DESIGN.md §3–§4): turns one
+// The learner's logic without transport (docs/design.md §3–§4): turns one
 // on-policy batch of trajectory chunks (plus, for PPO-MBS, the imaginary
 // chunks of the same version) into the next policy version. It is the only
 // writer of the policy and value parameters and of the normalizers.
@@ -30,8 +30,11 @@
 
 namespace shrinkrl {
 
-// The James–Stein diagnostics of one inner step (DESIGN.md §4).
+// The James–Stein diagnostics of one inner step (docs/design.md §4).
 struct ShrinkStep {
+  // The JS statistics (ell_over_p, js_c, p_tilde, alpha0, the clamps) were
+  // computed; false with --fixed-alpha, where they are not measured.
+  bool measured = true;
   double alpha = 1.0;
   double ell_over_p = 0.0;
   double js_c = 0.0;
@@ -58,6 +61,9 @@ struct IterationStats {
   int batch_steps = 0;
   int imagined_steps = 0;
   bool fallback = false;  // MBS without imaginary data: plain PPO.
+  // The update made a parameter or a normalizer statistic non-finite and
+  // was undone: the new version has the old version's parameters.
+  bool skipped = false;
   // JS diagnostics (means over inner steps that shrank; unset when no inner
   // step had a target, e.g. PPO, STS without history, MBS fallback).
   std::optional<double> alpha, ell_over_p, js_c, p_tilde, alpha0,
@@ -88,7 +94,9 @@ class Learner {
   // One policy iteration. `batch`: chunks of the current version (the
   // caller filtered stale ones); `imagined`: the imaginary chunks for
   // PPO-MBS, or null when the model server had none (fallback). Chunks must
-  // have passed ValidateChunk.
+  // have passed ValidateChunk. An update that leaves any parameter or
+  // normalizer statistic non-finite is undone (stats.skipped) rather than
+  // published, so no snapshot or checkpoint ever holds a NaN or an Inf.
   absl::StatusOr<IterationStats> Update(
       std::vector<TrajectoryChunk> batch,
       const std::vector<TrajectoryChunk>* imagined);
@@ -102,6 +110,14 @@ class Learner {
   struct Prepared;  // A flattened batch with advantages.
 
   Learner(const TrainConfig& config, std::shared_ptr<const LoadedTask> task);
+  Learner(const Learner&) = default;  // For Update's undo.
+  Learner& operator=(const Learner&) = default;
+
+  absl::StatusOr<IterationStats> UpdateOrPoison(
+      std::vector<TrajectoryChunk> batch,
+      const std::vector<TrajectoryChunk>* imagined);
+  // Every parameter and normalizer statistic is finite.
+  bool AllFinite() const;
 
   Prepared Prepare(const std::vector<TrajectoryChunk>& chunks,
                    bool update_reward_scaler, const Prepared* real);

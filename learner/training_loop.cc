@@ -42,7 +42,7 @@ const std::vector<std::string>& MetricsColumns() {
       "model_val_loss", "approx_kl",       "clip_frac",      "ratio_dev_first",
       "policy_loss",    "value_loss",      "entropy",        "steps_per_s",
       "collect_s",      "update_s",        "imagine_s",      "model_wait_s",
-      "stale_steps",    "policy_lag_mean", "policy_lag_max"};
+      "stale_steps",    "policy_lag_mean", "policy_lag_max", "update_skipped"};
   return *columns;
 }
 
@@ -221,7 +221,9 @@ absl::Status RunTraining(const TrainConfig& config,
                       {"iteration", "env_steps", "wall_s", "eval_return_mean",
                        "eval_return_std", "episodes"}));
 
-  bool fallback_said = false;
+  bool had_model = false;    // A rollout was served in this process.
+  bool outage_said = false;  // The current unexpected fallback was logged.
+  int64_t unexpected_fallbacks = 0;
   double alpha0_sum = 0.0;
   int alpha0_count = 0;
   const Clock::time_point start = Clock::now();
@@ -233,8 +235,32 @@ absl::Status RunTraining(const TrainConfig& config,
     ASSIGN_OR_RETURN(CollectedBatch collected, source.Collect(snapshot));
     std::vector<TrajectoryChunk> batch = std::move(collected.chunks);
     const double collect_s = Seconds(t0);
-    // PPO-MBS: imaginary rollouts under this batch's version, once per
-    // batch; without a model yet the iteration falls back to plain PPO.
+    int batch_steps = 0;
+    for (const TrajectoryChunk& c : batch) batch_steps += c.length();
+    // PPO-MBS forwards the real transitions to the model server, whose
+    // scheduled training then runs: in the paper's order (--mbs-start-states
+    // current) before imagining, so that the rollouts start from this
+    // batch's states with the newest model ready; with `buffer` after the
+    // update, the rollouts starting from earlier batches' states.
+    const bool forward_first =
+        config.mbs_start_states == MbsStartStates::kCurrent;
+    std::string model_val_loss;  // For metrics.csv; empty without a model.
+    double model_val_number = 0.0;
+    double model_s = 0.0;
+    const auto forward = [&](const std::vector<TrajectoryChunk>& real) {
+      const Clock::time_point t_model = Clock::now();
+      RETURN_IF_ERROR(model->AddIteration(iteration, real));
+      ASSIGN_OR_RETURN(const ModelServerStatus status, model->Status());
+      if (status.has_model) {
+        model_val_loss = CsvNumber(status.val_loss);
+        model_val_number = status.val_loss;
+      }
+      model_s = Seconds(t_model);
+      return absl::OkStatus();
+    };
+    if (model != nullptr && forward_first) RETURN_IF_ERROR(forward(batch));
+    // Imaginary rollouts under this batch's version, once per batch; with
+    // no model (or no rollout) the iteration falls back to plain PPO.
     const Clock::time_point t_imagine = Clock::now();
     std::optional<std::vector<TrajectoryChunk>> imagined;
     if (model != nullptr) {
@@ -242,17 +268,29 @@ absl::Status RunTraining(const TrainConfig& config,
           .policy = snapshot,
           .num_steps = config.mbs_imagined_steps,
           .horizon = config.mbs_horizon,
-          .seed = Rng(config.seed).Fork(2'000'000 + iteration).Next()};
+          .seed = Rng(config.seed).Fork(2'000'000 + iteration).Next(),
+          .start_from_newest = forward_first ? batch_steps : 0};
       absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
           ImagineOrWait(*model, request, config.mbs_strict, progress);
-      if (rollouts.ok()) {
+      if (rollouts.ok() && !rollouts->empty()) {
         imagined = std::move(*rollouts);
-      } else if (absl::IsFailedPrecondition(rollouts.status())) {
+        had_model = true;
+        outage_said = false;
+      } else if (rollouts.ok() ||
+                 absl::IsFailedPrecondition(rollouts.status())) {
         ++run.fallbacks;
-        if (!fallback_said && progress != nullptr) {
-          std::fprintf(progress, "PPO-MBS falls back to PPO: %s\n",
-                       std::string(rollouts.status().message()).c_str());
-          fallback_said = true;
+        // Until the first model is served, falling back is by design.
+        if (had_model) {
+          ++unexpected_fallbacks;
+          if (!outage_said && progress != nullptr) {
+            std::fprintf(
+                progress, "iteration %lld: PPO-MBS falls back to PPO: %s\n",
+                static_cast<long long>(iteration),
+                rollouts.ok()
+                    ? "the model server imagined no rollout"
+                    : std::string(rollouts.status().message()).c_str());
+            outage_said = true;
+          }
         }
       } else {
         return rollouts.status();
@@ -260,21 +298,13 @@ absl::Status RunTraining(const TrainConfig& config,
     }
     const double imagine_s = Seconds(t_imagine);
     std::vector<TrajectoryChunk> real_copy;
-    if (model != nullptr) real_copy = batch;
+    if (model != nullptr && !forward_first) real_copy = batch;
     const Clock::time_point t1 = Clock::now();
     ASSIGN_OR_RETURN(
         const IterationStats stats,
         learner->Update(std::move(batch), imagined ? &*imagined : nullptr));
     const double update_s = Seconds(t1);
-    // Forward the real transitions; the scheduled model training runs now.
-    const Clock::time_point t_model = Clock::now();
-    std::string model_val_loss;
-    if (model != nullptr) {
-      RETURN_IF_ERROR(model->AddIteration(iteration, real_copy));
-      ASSIGN_OR_RETURN(const ModelServerStatus status, model->Status());
-      if (status.has_model) model_val_loss = CsvNumber(status.val_loss);
-    }
-    const double model_s = Seconds(t_model);
+    if (model != nullptr && !forward_first) RETURN_IF_ERROR(forward(real_copy));
     run.env_steps += stats.batch_steps;
     if (stats.alpha0) {
       alpha0_sum += *stats.alpha0;
@@ -313,16 +343,25 @@ absl::Status RunTraining(const TrainConfig& config,
          CsvNumber(model_s),
          absl::StrCat(collected.stale_steps),
          CsvNumber(collected.mean_lag),
-         absl::StrCat(collected.max_lag)}));
+         absl::StrCat(collected.max_lag),
+         stats.skipped ? "1" : "0"}));
+    if (stats.skipped && progress != nullptr) {
+      std::fprintf(progress,
+                   "iteration %lld: the update made the policy non-finite; "
+                   "it was undone (update_skipped in metrics.csv)\n",
+                   static_cast<long long>(iteration));
+    }
 
     for (size_t k = 0; k < stats.inner.size(); ++k) {
       const InnerStepStats& st = stats.inner[k];
-      const auto js = [&](double ShrinkStep::*field) {
-        return st.shrink ? CsvNumber((*st.shrink).*field) : std::string();
+      const auto js = [&](double ShrinkStep::*field, bool js_only = false) {
+        return st.shrink && (st.shrink->measured || !js_only)
+                   ? CsvNumber((*st.shrink).*field)
+                   : std::string();
       };
       RETURN_IF_ERROR(inner->Append(
           {absl::StrCat(iteration), absl::StrCat(k), js(&ShrinkStep::alpha),
-           js(&ShrinkStep::ell_over_p), js(&ShrinkStep::alpha0),
+           js(&ShrinkStep::ell_over_p, true), js(&ShrinkStep::alpha0, true),
            js(&ShrinkStep::relative_change), js(&ShrinkStep::distance),
            CsvNumber(st.approx_kl), CsvNumber(st.clip_frac),
            CsvNumber(st.policy_loss), CsvNumber(st.value_loss)}));
@@ -384,8 +423,11 @@ absl::Status RunTraining(const TrainConfig& config,
           stats.alpha ? absl::StrFormat("%.3f", *stats.alpha).c_str() : "-",
           model_val_loss.empty()
               ? ""
-              : absl::StrCat(" model ", model_val_loss).c_str(),
-          stats.fallback ? " (MBS fallback)" : "", eval_text.c_str(),
+              : absl::StrFormat(" model %.4g", model_val_number).c_str(),
+          !stats.fallback ? ""
+          : had_model     ? " (MBS fallback)"
+                          : " (MBS warm-up)",
+          eval_text.c_str(),
           EtaText(config.steps - run.env_steps, rate).c_str());
       std::fflush(progress);
     }
@@ -397,13 +439,12 @@ absl::Status RunTraining(const TrainConfig& config,
                  "cannot act with this constant (see --js-c)\n",
                  alpha0_sum / alpha0_count);
   }
-  if (progress != nullptr && model != nullptr &&
-      run.fallbacks > 0.05 * run.iteration) {
+  if (progress != nullptr && unexpected_fallbacks > 0) {
     std::fprintf(progress,
-                 "warning: PPO-MBS fell back to PPO on %lld of %lld "
-                 "iterations (more than 5 %%)\n",
-                 static_cast<long long>(run.fallbacks),
-                 static_cast<long long>(run.iteration));
+                 "warning: PPO-MBS fell back to PPO on %lld iterations after "
+                 "its first model (%lld in all, with the warm-up)\n",
+                 static_cast<long long>(unexpected_fallbacks),
+                 static_cast<long long>(run.fallbacks));
   }
   source.Finish();
   return absl::OkStatus();

@@ -1,11 +1,12 @@
-// The learner's outer loop (DESIGN.md §3–§6) over two seams, so that the
+// The learner's outer loop (docs/design.md §3–§6) over two seams, so that the
 // same loop runs with every component in one process (in_process.h) and
 // with actors and the model server behind gRPC (learner/rpc/):
 //
 //   for each iteration: publish the policy and collect its batch
-//   (BatchSource), imagine rollouts (ModelClient, PPO-MBS), update
-//   (Learner), forward the real transitions (ModelClient), evaluate, log,
-//   checkpoint.
+//   (BatchSource); for PPO-MBS forward the batch to the model server and
+//   imagine rollouts from its states (ModelClient; --mbs-start-states
+//   buffer: imagine from earlier batches first, forward after the update);
+//   update (Learner); evaluate, log, checkpoint.
 //
 // It owns the run directory: config.json, provenance.json, metrics.csv,
 // inner.csv, eval.csv and checkpoints/ (the newest three are kept).

@@ -109,6 +109,11 @@ absl::Status CheckRequest(const TaskSpec& spec, const ImagineRequest& r) {
         absl::StrCat("Imagine: horizon = ", r.horizon, ", expected in [1, ",
                      spec.max_episode_steps, "] for task '", spec.id, "'"));
   }
+  if (r.start_from_newest < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Imagine: start_from_newest = ", r.start_from_newest,
+                     ", expected >= 0 (0: the whole buffer)"));
+  }
   return absl::OkStatus();
 }
 
@@ -288,12 +293,16 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
           "the model server has no trained dynamics model yet");
     }
     model = served_;
-    const std::vector<int> starts =
-        buffer_.SlotsWithEpisodeStepAtMost(max_start_step);
+    const std::vector<int> starts = buffer_.SlotsWithEpisodeStepAtMost(
+        max_start_step, request.start_from_newest);
     if (starts.empty()) {
       return absl::FailedPreconditionError(absl::StrCat(
           "the replay buffer holds no real state with episode time <= ",
-          max_start_step, " to start imaginary rollouts from"));
+          max_start_step,
+          request.start_from_newest > 0
+              ? absl::StrCat(" among its newest ", request.start_from_newest)
+              : std::string(),
+          " to start imaginary rollouts from"));
     }
     for (int i = 0; i < num_rollouts; ++i) {
       const int slot = starts[rng.UniformInt(starts.size())];

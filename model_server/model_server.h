@@ -1,4 +1,4 @@
-// The model server's logic without a transport (DESIGN.md §1, §4 "MBS"):
+// The model server's logic without a transport (docs/design.md §1, §4 "MBS"):
 // it owns the replay buffer of real transitions, trains the dynamics model on
 // the paper's schedule (in a background thread, or inline in sync mode) and
 // answers Imagine requests with short rollouts of the latest finished model
@@ -60,6 +60,9 @@ struct ImagineRequest {
   int num_steps = 25'000;
   int horizon = 30;  // T_p.
   uint64_t seed = 0;
+  // Start states only from the newest this many transitions of the buffer
+  // (the batch just added); 0: from the whole buffer.
+  int start_from_newest = 0;
 };
 
 struct ModelServerStatus {
@@ -111,8 +114,9 @@ class ModelServer {
   void WaitForTraining() ABSL_LOCKS_EXCLUDED(control_mu_);
 
   // Imaginary rollouts of the served model under the request's policy, from
-  // start states drawn uniformly from the buffer's real states with episode
-  // time <= max_episode_steps - horizon (Reacher: episode time 0). Actions
+  // start states drawn uniformly from the buffer's real states (the newest
+  // request.start_from_newest, when set) with episode time <=
+  // max_episode_steps - horizon (Reacher: episode time 0). Actions
   // are sampled on the normalized observation prefix and clipped for the
   // model and the reward; chunks store the unclipped samples and their
   // log-probs. A rollout ends terminated when done(s') fires (no bootstrap)

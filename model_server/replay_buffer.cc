@@ -77,10 +77,10 @@ std::vector<int> ReplayBuffer::ValidationSlots() const {
   return slots;
 }
 
-std::vector<int> ReplayBuffer::SlotsWithEpisodeStepAtMost(
-    int max_episode_step) const {
+std::vector<int> ReplayBuffer::SlotsWithEpisodeStepAtMost(int max_episode_step,
+                                                          int newest) const {
   std::vector<int> slots;
-  for (int i = 0; i < size_; ++i) {
+  for (int i = newest > 0 ? std::max(0, size_ - newest) : 0; i < size_; ++i) {
     const int slot = SlotOf(i);
     if (episode_steps_[slot] <= max_episode_step) slots.push_back(slot);
   }

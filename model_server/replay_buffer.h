@@ -49,8 +49,10 @@ class ReplayBuffer {
   std::vector<int> TrainSlots() const;
   std::vector<int> ValidationSlots() const;
   // Slots whose state has episode time <= max_episode_step (the start
-  // states of imaginary rollouts), oldest first.
-  std::vector<int> SlotsWithEpisodeStepAtMost(int max_episode_step) const;
+  // states of imaginary rollouts), oldest first; among the newest `newest`
+  // transitions only, when it is > 0.
+  std::vector<int> SlotsWithEpisodeStepAtMost(int max_episode_step,
+                                              int newest = 0) const;
 
   const double* state(int slot) const {
     return states_.data() + static_cast<size_t>(slot) * state_dim_;

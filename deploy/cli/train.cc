@@ -6,12 +6,46 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "absl/time/clock.h"
+#include "common/file_util.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/launch.h"
 #include "deploy/cli/train_flags.h"
 #include "learner/in_process.h"
+#include "learner/training_loop.h"
 
 namespace shrinkrl::cli {
+namespace {
+
+// The one line a finished run ends with: its last evaluation, wall time,
+// directory and how to plot it.
+void PrintSummary(const TrainConfig& config, absl::Duration wall) {
+  const std::string dir = RunDirectory(config);
+  std::string eval = "no evaluation";
+  if (absl::StatusOr<std::string> text = ReadFile(dir + "/eval.csv");
+      text.ok()) {
+    const std::vector<std::string> rows =
+        absl::StrSplit(*text, '\n', absl::SkipEmpty());
+    std::vector<std::string> last;
+    if (rows.size() > 1) last = absl::StrSplit(rows.back(), ',');
+    double value = 0.0;
+    if (last.size() > 3 && absl::SimpleAtod(last[3], &value)) {
+      eval = absl::StrFormat("final eval return %.4g (at %s steps)", value,
+                             last[1]);
+    }
+  }
+  std::printf(
+      "done: %s; wall %s; run directory %s; plots: shrinkrl plot %s (writes "
+      "%s/learning_curve.png)\n",
+      eval.c_str(),
+      absl::FormatDuration(absl::Trunc(wall, absl::Seconds(1))).c_str(),
+      dir.c_str(), dir.c_str(), dir.c_str());
+}
+
+}  // namespace
 
 void AddTrainCommand(CLI::App& app, int* exit_code) {
   struct Flags {
@@ -36,10 +70,12 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
     };
     absl::StatusOr<TrainConfig> config = ResolveTrainFlags(flags->train);
     if (!config.ok()) return fail(config.status());
+    const absl::Time start = absl::Now();
     if (flags->in_process) {
       if (absl::Status s = RunInProcess(*config, stdout); !s.ok()) {
         return fail(s);
       }
+      PrintSummary(*config, absl::Now() - start);
       *exit_code = kExitOk;
       return;
     }
@@ -58,6 +94,7 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
       return;
     }
     if (!s.ok()) return fail(s);
+    PrintSummary(*config, absl::Now() - start);
     *exit_code = kExitOk;
   });
 }

@@ -25,6 +25,11 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   c.anneal_lr = preset.anneal_lr;
   c.adam_eps = preset.adam_eps;
   c.value_clip = preset.value_clip;
+  c.reward_clip = preset.reward_clip;
+  c.bootstrap_truncation = preset.bootstrap_truncation;
+  c.minibatch_adv_norm = preset.minibatch_adv_norm;
+  c.joint_grad_clip = preset.joint_grad_clip;
+  c.value_loss_coef = preset.value_loss_coef;
 
   absl::StatusOr<const Task*> task = FindTask(c.env);
   if (!task.ok()) return task.status();
@@ -42,6 +47,9 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   c.kl_penalty = f.ppo_form == "kl";
   c.sts_history =
       f.sts_history == "inner" ? StsHistory::kInner : StsHistory::kBatch;
+  c.mbs_start_states = f.mbs_start_states == "buffer"
+                           ? MbsStartStates::kBuffer
+                           : MbsStartStates::kCurrent;
   absl::StatusOr<JsConstant> js = ParseJsConstant(f.js_c);
   if (!js.ok()) return js.status();
   c.js_c = *js;
@@ -120,6 +128,12 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
       ->check(CLI::IsMember({"batch", "inner"}))
       ->capture_default_str();
   cmd->add_option("--mbs-horizon", c.mbs_horizon, "Imaginary horizon T_p")
+      ->capture_default_str();
+  cmd->add_option("--mbs-start-states", flags->mbs_start_states,
+                  "current (forward the batch, then imagine from its states: "
+                  "the paper's order) | buffer (imagine from the replay "
+                  "buffer first)")
+      ->check(CLI::IsMember({"current", "buffer"}))
       ->capture_default_str();
   cmd->add_flag("--mbs-strict", c.mbs_strict,
                 "Wait for the model server instead of falling back");

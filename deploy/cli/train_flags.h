@@ -1,4 +1,4 @@
-// The training flags of DESIGN.md §8, shared by `shrinkrl train` and the
+// The training flags of docs/design.md §8, shared by `shrinkrl train` and the
 // `shrinkrl-learner` process (the launcher passes its flags through), and
 // their resolution into a TrainConfig: preset values apply unless the flag
 // is given.
@@ -19,6 +19,7 @@ struct TrainFlags {
   std::string algo = "ppo";
   std::string js_c = "whitened";
   std::string sts_history = "batch";
+  std::string mbs_start_states = "current";
   std::string ppo_form = "clip";
   double fixed_alpha = -1.0;
   // Options the preset governs, so an explicit flag wins over the preset.

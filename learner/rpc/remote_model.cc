@@ -122,6 +122,7 @@ absl::StatusOr<std::vector<TrajectoryChunk>> RemoteModel::Imagine(
   wire.set_num_steps(request.num_steps);
   wire.set_horizon(request.horizon);
   wire.set_seed(request.seed);
+  wire.set_start_from_newest(request.start_from_newest);
   std::vector<TrajectoryChunk> chunks;
   RETURN_IF_ERROR(
       Call("Imagine", kImagineDeadline, [&](grpc::ClientContext* context) {

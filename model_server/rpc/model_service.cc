@@ -59,6 +59,7 @@ class ImagineReactor final
     r.num_steps = request.num_steps();
     r.horizon = request.horizon();
     r.seed = request.seed();
+    r.start_from_newest = request.start_from_newest();
     service->Submit([this, service, r = std::move(r)] {
       OnComputed(service->core().Imagine(r));
     });

@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -30,24 +31,8 @@ using testing::ReadTextFile;
 using testing::RunShrinkrl;
 using testing::WithoutWallClock;
 
-using Rows = std::vector<std::map<std::string, std::string>>;
-
-Rows ReadCsv(const std::string& path) {
-  const std::vector<std::string> lines =
-      absl::StrSplit(ReadTextFile(path), '\n', absl::SkipEmpty());
-  Rows rows;
-  if (lines.empty()) return rows;
-  const std::vector<std::string> header = absl::StrSplit(lines[0], ',');
-  for (size_t i = 1; i < lines.size(); ++i) {
-    const std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
-    std::map<std::string, std::string> row;
-    for (size_t k = 0; k < header.size() && k < fields.size(); ++k) {
-      row[header[k]] = fields[k];
-    }
-    rows.push_back(row);
-  }
-  return rows;
-}
+using Rows = testing::CsvRows;
+using testing::ReadCsv;
 
 double Number(const std::string& text) {
   double v = 0.0;
@@ -96,6 +81,23 @@ std::vector<int> ProcessesIn(const std::string& dir) {
   return pids;
 }
 
+// The one process in `dir` whose command line holds `binary` and then
+// `flag` (e.g. "shrinkrl-actor", "--actor-id 1"), or 0.
+int ProcessIn(const std::string& dir, const std::string& binary,
+              const std::string& flag = "") {
+  int found = 0;
+  for (int pid : ProcessesIn(dir)) {
+    std::string cmdline = ReadTextFile(absl::StrCat("/proc/", pid, "/cmdline"));
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    if (cmdline.find("/" + binary + " ") != std::string::npos &&
+        (flag.empty() || cmdline.find(" " + flag + " ") != std::string::npos)) {
+      EXPECT_EQ(found, 0) << "two processes match " << binary << " " << flag;
+      found = pid;
+    }
+  }
+  return found;
+}
+
 constexpr char kSmall[] =
     "--env hopper --batch-steps 500 --inner-iters 3 "
     "--subbatches 4 --actors 2 --eval-every-steps 1500 --eval-steps 300 "
@@ -103,10 +105,10 @@ constexpr char kSmall[] =
 
 class DistributedTest : public ::testing::TestWithParam<const char*> {};
 
-// DESIGN.md §1: the distributed run differs from the in-process one only in
-// scheduling, which flow control keeps from changing what a batch holds —
-// so with --max-policy-lag 0 (and the model trained in step, for PPO-MBS)
-// every deterministic column is equal.
+// docs/design.md §1: the distributed run differs from the in-process one only
+// in scheduling, which flow control keeps from changing what a batch holds — so
+// with --max-policy-lag 0 (and the model trained in step, for PPO-MBS) every
+// deterministic column is equal.
 TEST_P(DistributedTest, RunMatchesTheInProcessRun) {
   const std::string dir = testing::MakeTempDir("distributed");
   const std::string algo = GetParam();
@@ -191,10 +193,10 @@ TEST(DistributedRunTest, ResumeContinuesFromTheSavedIteration) {
               HasSubstr("restored"));
 }
 
-// --mbs-strict: iteration 0 has no model to wait for and falls back; at
-// iteration 1 the first model is still training in the background (5 000
-// transitions, and no checkpoint waits for it), and the learner waits for it
-// instead of falling back. (Without --mbs-strict iteration 1 falls back
+// --mbs-strict: iteration 0 forwards its batch first (the paper's order),
+// so the first model is training in the background on those 5 000
+// transitions when the learner imagines, and the learner waits for it
+// instead of falling back. (Without --mbs-strict iteration 0 falls back
 // here.)
 TEST(DistributedRunTest, StrictMbsWaitsForTheFirstModel) {
   const std::string dir = testing::MakeTempDir("distributed_strict");
@@ -206,9 +208,10 @@ TEST(DistributedRunTest, StrictMbsWaitsForTheFirstModel) {
   ASSERT_EQ(run.exit_code, 0) << run.err << run.out;
   const Rows rows = ReadCsv(dir + "/runs/s/metrics.csv");
   ASSERT_EQ(rows.size(), 2u);
-  EXPECT_EQ(rows[0].at("fallback"), "1");
-  EXPECT_EQ(rows[1].at("fallback"), "0");
-  EXPECT_GT(Number(rows[1].at("imag_steps")), 0);
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.at("fallback"), "0");
+    EXPECT_GT(Number(row.at("imag_steps")), 0);
+  }
 }
 
 TEST(DistributedRunTest, InterruptStopsEveryProcess) {
@@ -226,6 +229,49 @@ TEST(DistributedRunTest, InterruptStopsEveryProcess) {
   EXPECT_TRUE(WaitUntil([&] { return ProcessesIn(dir).empty(); }, 10))
       << "left running: " << ProcessesIn(dir).size();
   EXPECT_THAT(ReadTextFile(dir + "/launcher.log"), HasSubstr("--resume"));
+}
+
+// Issue 10, defect 2: under `shrinkrl train`, kill -9 of an actor and of
+// the model server no longer ends the run: the launcher starts both again
+// (the model server on its port), says so, and training goes on with the
+// restarted actor in the batches.
+TEST(DistributedRunTest, LauncherRestartsAKilledActorAndModelServer) {
+  const std::string dir = testing::MakeTempDir("distributed_restart");
+  const int pid = testing::StartShrinkrl(
+      absl::StrCat("train ", kSmall,
+                   " --algo ppo-mbs --steps 1000000 --name k"),
+      dir, "launcher.log");
+  ASSERT_GT(pid, 0);
+  const std::string metrics = dir + "/runs/k/metrics.csv";
+  ASSERT_TRUE(WaitUntil([&] { return ReadCsv(metrics).size() >= 2; }, 120))
+      << ReadTextFile(dir + "/launcher.log");
+  const int actor = ProcessIn(dir, "shrinkrl-actor", "--actor-id 1");
+  const int model_server = ProcessIn(dir, "shrinkrl-model-server");
+  ASSERT_GT(actor, 0);
+  ASSERT_GT(model_server, 0);
+  ASSERT_EQ(kill(actor, SIGKILL), 0);
+  ASSERT_EQ(kill(model_server, SIGKILL), 0);
+  const size_t before = ReadCsv(metrics).size();
+  // Five more iterations while the launcher runs on.
+  EXPECT_TRUE(
+      WaitUntil([&] { return ReadCsv(metrics).size() >= before + 5; }, 120))
+      << ReadTextFile(dir + "/launcher.log");
+  const std::string log = ReadTextFile(dir + "/launcher.log");
+  EXPECT_THAT(log, HasSubstr("actor-1 exited with code 137 (signal 9); "
+                             "restarting it"));
+  EXPECT_THAT(log, HasSubstr("model-server exited with code 137 (signal 9); "
+                             "restarting it"));
+  const int restarted = ProcessIn(dir, "shrinkrl-actor", "--actor-id 1");
+  EXPECT_GT(restarted, 0);
+  EXPECT_NE(restarted, actor);
+  EXPECT_GT(ProcessIn(dir, "shrinkrl-model-server"), 0);
+  const std::vector<std::string> connections =
+      absl::StrSplit(ReadTextFile(dir + "/runs/k/logs/actor-1.log"),
+                     "connected to the learner");
+  EXPECT_GE(connections.size(), 3u);  // Once per process.
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  EXPECT_EQ(testing::WaitFor(pid), 130);
+  EXPECT_TRUE(WaitUntil([&] { return ProcessesIn(dir).empty(); }, 10));
 }
 
 // Ports the kernel gives out are not handed out again at once, so a port

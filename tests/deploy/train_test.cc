@@ -15,6 +15,7 @@ namespace shrinkrl {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using testing::ReadTextFile;
 using testing::RunShrinkrl;
 using testing::WithoutWallClock;
@@ -74,6 +75,84 @@ TEST(TrainTest, BadFlagValuesGetOneLineErrorsNamingTheFlag) {
     EXPECT_EQ(run.exit_code, 2) << args;
     EXPECT_THAT(run.err, HasSubstr(flag)) << args;
   }
+}
+
+constexpr char kSmallMbs[] =
+    "train --in-process --env hopper --algo ppo-mbs --steps 1200 "
+    "--batch-steps 400 --inner-iters 2 --subbatches 4 --eval-steps 0 "
+    "--mbs-horizon 10 --seed 5 --name m";
+
+// The paper's order (the default, --mbs-start-states current): iteration 0
+// forwards its batch, the model trains on it (iteration 0 is on the
+// schedule; one process trains in step) and the rollouts start from that
+// batch, so nothing falls back. With `buffer`, iteration 0 imagines before
+// any model exists and falls back, by design, without a warning.
+TEST(TrainTest, MbsImaginesAfterForwardingTheBatchByDefault) {
+  const std::string current = testing::MakeTempDir("train_mbs");
+  const testing::RunResult a = RunShrinkrl(kSmallMbs, "", current);
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const testing::CsvRows rows =
+      testing::ReadCsv(current + "/runs/m/metrics.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.at("fallback"), "0");
+    EXPECT_NE(row.at("imag_steps"), "0");
+  }
+  EXPECT_THAT(ReadTextFile(current + "/runs/m/config.json"),
+              HasSubstr("\"mbs_start_states\": \"current\""));
+
+  const std::string buffer = testing::MakeTempDir("train_mbs_buffer");
+  const testing::RunResult b = RunShrinkrl(
+      std::string(kSmallMbs) + " --mbs-start-states buffer", "", buffer);
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  const testing::CsvRows old = testing::ReadCsv(buffer + "/runs/m/metrics.csv");
+  ASSERT_EQ(old.size(), 3u);
+  EXPECT_EQ(old[0].at("fallback"), "1");
+  EXPECT_EQ(old[1].at("fallback"), "0");
+  EXPECT_THAT(b.out, HasSubstr("(MBS warm-up)"));
+  EXPECT_THAT(b.out, Not(HasSubstr("warning")));
+}
+
+// --fixed-alpha measures no James-Stein statistics: those columns stay empty
+// (they used to read alpha0 = 1, ell_over_p = js_c = 0) and no alpha0
+// warning is printed.
+TEST(TrainTest, FixedAlphaLeavesTheUnmeasuredColumnsEmpty) {
+  const std::string dir = testing::MakeTempDir("train_fixed");
+  const testing::RunResult run =
+      RunShrinkrl(std::string(kSmallRun) + " --fixed-alpha 0.5", "", dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const testing::CsvRows rows = testing::ReadCsv(dir + "/runs/r/metrics.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  // Iteration 0 has no STS history; then alpha is the fixed one.
+  EXPECT_EQ(rows[0].at("alpha"), "");
+  for (size_t i = 1; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].at("alpha"), "0.5");
+    for (const char* column : {"alpha0", "ell_over_p", "js_c", "p_tilde"}) {
+      EXPECT_EQ(rows[i].at(column), "") << column;
+    }
+    EXPECT_NE(rows[i].at("rel_change"), "");
+  }
+  EXPECT_THAT(run.out, Not(HasSubstr("warning")));
+}
+
+// The cleanrl preset carries CleanRL's recipe into the resolved config
+// (issue 14, item 4), and a short run with it trains.
+TEST(TrainTest, CleanrlPresetResolvesCleanrlsChoices) {
+  const std::string dir = testing::MakeTempDir("train_cleanrl");
+  const testing::RunResult run = RunShrinkrl(
+      "train --in-process --env hopper --algo ppo --preset cleanrl "
+      "--steps 4096 --eval-steps 0 --seed 1 --name c",
+      "", dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string config = ReadTextFile(dir + "/runs/c/config.json");
+  for (const char* line :
+       {"\"batch_steps\": 2048", "\"minibatches\": 32",
+        "\"max_grad_norm\": 0.5", "\"reward_clip\": 10",
+        "\"bootstrap_truncation\": false", "\"minibatch_adv_norm\": true",
+        "\"joint_grad_clip\": true", "\"value_loss_coef\": 0.5"}) {
+    EXPECT_THAT(config, HasSubstr(line));
+  }
+  EXPECT_EQ(testing::ReadCsv(dir + "/runs/c/metrics.csv").size(), 2u);
 }
 
 // Learning sanity (issue 4): PPO with the paper preset solves

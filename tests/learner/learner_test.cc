@@ -46,5 +46,33 @@ TEST(LearnerTest, RatiosAreOneAtInnerIterationZero) {
   }
 }
 
+// Issue 10, defect 3: an update that would make the policy non-finite (here
+// a NaN action, which ValidateChunk refuses on the wire) is undone: the next
+// version keeps every parameter, the iteration says so, and the learner goes
+// on to update normally.
+TEST(LearnerTest, NonFiniteUpdateIsUndoneAndCounted) {
+  auto task = Load("hopper");
+  auto learner = *Learner::Create(SmallConfig("hopper"), task);
+  ActorCore actor(task, {.num_envs = 2, .seed = 3});
+  std::vector<TrajectoryChunk> batch = Collect(actor, *learner, 200);
+  batch[0].actions[0] = std::nan("");
+  const PolicySnapshot before = learner->Snapshot();
+  absl::StatusOr<IterationStats> stats = learner->Update(batch, nullptr);
+  ASSERT_TRUE(stats.ok()) << stats.status();
+  EXPECT_TRUE(stats->skipped);
+  const PolicySnapshot after = learner->Snapshot();
+  EXPECT_EQ(after.version, before.version + 1);
+  EXPECT_EQ(after.params, before.params);
+  proto::Checkpoint checkpoint;
+  learner->SaveTo(&checkpoint);
+  for (const proto::Tensor& t : checkpoint.tensors()) {
+    for (double v : t.values()) ASSERT_TRUE(std::isfinite(v)) << t.name();
+  }
+  stats = learner->Update(Collect(actor, *learner, 200), nullptr);
+  ASSERT_TRUE(stats.ok()) << stats.status();
+  EXPECT_FALSE(stats->skipped);
+  EXPECT_NE(learner->Snapshot().params, before.params);
+}
+
 }  // namespace
 }  // namespace shrinkrl

@@ -352,6 +352,47 @@ TEST_F(ModelServerTest, ImagineStartsFromRealStatesEarlyEnoughForTheHorizon) {
   }
 }
 
+// The paper's order: with start_from_newest = N every rollout starts from
+// one of the N transitions added last (the learner's current batch), never
+// from an older batch still in the buffer.
+TEST_F(ModelServerTest, ImagineStartsFromTheNewestTransitionsWhenAsked) {
+  auto server = MakeServer(hopper_, SmallOptions());
+  AddAll(*server, data_);
+  const std::vector<TrajectoryChunk> newest =
+      testing::RandomActionChunks(hopper_, 500, 9);
+  AddAll(*server, newest);
+  ASSERT_TRUE(server->OnPolicyIteration(0).ok());
+  const int sd = hopper_->spec().model_state_dim();
+  std::set<std::vector<double>> current;
+  int n = 0;
+  for (const TrajectoryChunk& c : newest) {
+    for (int t = 0; t < c.length(); ++t, ++n) {
+      current.insert({c.state(t), c.state(t) + sd});
+    }
+  }
+  const TestPolicy p = MakePolicy(hopper_->spec(), data_);
+  ImagineRequest request = Request(p, 3000, 10, 4);
+  request.start_from_newest = n;
+  auto chunks = server->Imagine(request);
+  ASSERT_TRUE(chunks.ok()) << chunks.status();
+  ASSERT_FALSE(chunks->empty());
+  for (const TrajectoryChunk& c : *chunks) {
+    EXPECT_TRUE(current.count({c.state(0), c.state(0) + sd}))
+        << "rollout " << c.env_index << " starts outside the newest batch";
+  }
+  // Without it, the older transitions are starts too.
+  auto all = server->Imagine(Request(p, 3000, 10, 4));
+  ASSERT_TRUE(all.ok()) << all.status();
+  int outside = 0;
+  for (const TrajectoryChunk& c : *all) {
+    outside += current.count({c.state(0), c.state(0) + sd}) == 0;
+  }
+  EXPECT_GT(outside, 0);
+  request.start_from_newest = -1;
+  EXPECT_EQ(server->Imagine(request).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST(ModelServerReacherTest, ImagineStartsReacherOnlyFromInitialStates) {
   auto reacher = Load("reacher");
   auto server = MakeServer(reacher, SmallOptions());

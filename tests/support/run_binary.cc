@@ -38,6 +38,23 @@ RunResult RunShrinkrl(const std::string& args, const std::string& input,
   return result;
 }
 
+CsvRows ReadCsv(const std::string& path) {
+  const std::vector<std::string> lines =
+      absl::StrSplit(ReadTextFile(path), '\n', absl::SkipEmpty());
+  CsvRows rows;
+  if (lines.empty()) return rows;
+  const std::vector<std::string> header = absl::StrSplit(lines[0], ',');
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    std::map<std::string, std::string> row;
+    for (size_t k = 0; k < header.size() && k < fields.size(); ++k) {
+      row[header[k]] = fields[k];
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
 std::string WithoutWallClock(const std::string& csv) {
   const std::vector<std::string> lines =
       absl::StrSplit(csv, '\n', absl::SkipEmpty());

@@ -3,7 +3,9 @@
 #ifndef SHRINKRL_TESTS_SUPPORT_RUN_BINARY_H_
 #define SHRINKRL_TESTS_SUPPORT_RUN_BINARY_H_
 
+#include <map>
 #include <string>
+#include <vector>
 
 namespace shrinkrl::testing {
 
@@ -34,6 +36,10 @@ std::string WithoutWallClock(const std::string& csv);
 
 // The whole file, or "" when it cannot be read.
 std::string ReadTextFile(const std::string& path);
+
+// The rows of a CSV file with a header line, each as column -> field.
+using CsvRows = std::vector<std::map<std::string, std::string>>;
+CsvRows ReadCsv(const std::string& path);
 
 }  // namespace shrinkrl::testing
 
