@@ -4,8 +4,9 @@
 // otherwise), and stops them all when the learner is done or on
 // SIGINT/SIGTERM. An actor or the model server that dies is started again
 // (the model server on its port and --state-dir), at most 5 times within
-// 10 minutes, each restart logged; when the learner dies the run ends. Children get SIGTERM if the launcher dies
-// (PR_SET_PDEATHSIG), so none is orphaned. Logs: <run>/logs/<process>.log.
+// 10 minutes, each restart logged; when the learner dies the run ends.
+// Children get SIGTERM if the launcher dies (PR_SET_PDEATHSIG), so none is
+// orphaned. Logs: <run>/logs/<process>.log.
 #ifndef SHRINKRL_DEPLOY_CLI_LAUNCH_H_
 #define SHRINKRL_DEPLOY_CLI_LAUNCH_H_
 
