@@ -67,6 +67,12 @@ if(SHRINKRL_BUILD_TESTS)
     set_tests_properties(deploy/${_script} PROPERTIES
       LABELS deploy SKIP_RETURN_CODE 77 TIMEOUT 1200 RUN_SERIAL TRUE)
   endforeach()
+  # The Kubernetes manifests (deploy/k8s/) checked against the built
+  # binaries' --help: no root, no cluster, about a second.
+  add_test(NAME deploy/k8s
+    COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/deploy/k8s_test.sh"
+            "${PROJECT_BINARY_DIR}")
+  set_tests_properties(deploy/k8s PROPERTIES LABELS integration TIMEOUT 60)
 endif()
 
 if(SHRINKRL_BUILD_BENCH)
