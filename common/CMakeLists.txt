@@ -6,6 +6,19 @@ list(FILTER _common_sources EXCLUDE REGEX ".*/cpu_check\\.cc$")
 add_library(shrinkrl_common ${_common_sources})
 add_library(shrinkrl::common ALIAS shrinkrl_common)
 target_include_directories(shrinkrl_common PUBLIC "${PROJECT_SOURCE_DIR}")
+# OpenBLAS (Debian's libopenblas-dev) for the large float products of
+# common/gemm.cc; without it every product stays with Eigen.
+option(SHRINKRL_BLAS "Use OpenBLAS for large float matrix products" ON)
+if(SHRINKRL_BLAS)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
+  target_link_libraries(shrinkrl_common PRIVATE PkgConfig::OPENBLAS)
+  set_source_files_properties(gemm.cc PROPERTIES
+    COMPILE_DEFINITIONS SHRINKRL_HAVE_OPENBLAS=1)
+else()
+  set_source_files_properties(gemm.cc PROPERTIES
+    COMPILE_DEFINITIONS SHRINKRL_HAVE_OPENBLAS=0)
+endif()
 target_link_libraries(shrinkrl_common
   PUBLIC shrinkrl::proto Eigen3::Eigen
          absl::status absl::statusor absl::strings absl::str_format

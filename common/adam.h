@@ -36,11 +36,17 @@ class Adam {
   template <typename Scalar>
   void Step(Eigen::Ref<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> params,
             const Eigen::VectorXd& grad);
+  // The same for a single-precision gradient (no double copy of it).
+  void Step(Eigen::Ref<Eigen::VectorXf> params,
+            const Eigen::Ref<const Eigen::VectorXf>& grad);
 
   proto::AdamState ToProto(const std::string& name) const;
   absl::Status FromProto(const proto::AdamState& state);
 
  private:
+  template <typename Param, typename Grad>
+  void StepImpl(Param* params, const Grad* grad, int n);
+
   AdamOptions options_;
   int64_t t_ = 0;
   Eigen::VectorXd m_;

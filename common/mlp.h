@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "common/check.h"
+#include "common/gemm.h"
 #include "common/random.h"
 
 namespace shrinkrl {
@@ -78,8 +79,7 @@ class Mlp {
   int bias_offset(int l) const { return bias_offsets_[l]; }
 
   ConstMatrixMap weight(int l) const {
-    return ConstMatrixMap(params_.data() + weight_offsets_[l], sizes_[l],
-                          sizes_[l + 1]);
+    return ConstMatrixMap(weight_data(l), sizes_[l], sizes_[l + 1]);
   }
   MatrixMap weight(int l) {
     return MatrixMap(params_.data() + weight_offsets_[l], sizes_[l],
@@ -120,9 +120,13 @@ class Mlp {
     SHRINKRL_CHECK(input.cols() == input_dim(), "input width != MLP input");
     ws->layer_outputs.resize(sizes_.size());
     ws->layer_outputs[0] = input;
+    const int n = static_cast<int>(input.rows());
     for (int l = 0; l < num_layers(); ++l) {
       Matrix& out = ws->layer_outputs[l + 1];
-      out.noalias() = ws->layer_outputs[l] * weight(l);
+      out.resize(n, sizes_[l + 1]);
+      Gemm(false, false, n, sizes_[l + 1], sizes_[l],
+           ws->layer_outputs[l].data(), sizes_[l], weight_data(l),
+           sizes_[l + 1], Scalar(0), out.data(), sizes_[l + 1]);
       out.rowwise() += bias(l);
       if (l + 1 < num_layers()) ApplyActivation(&out);
     }
@@ -142,19 +146,28 @@ class Mlp {
     ws->delta = grad_output;
     for (int l = num_layers() - 1; l >= 0; --l) {
       const auto input = ws->layer_outputs[l].middleRows(row_begin, rows);
-      MatrixMap(grad_params.data() + weight_offsets_[l], sizes_[l],
-                sizes_[l + 1])
-          .noalias() += input.transpose() * ws->delta;
+      // dW += input^T delta.
+      Gemm(true, false, sizes_[l], sizes_[l + 1], rows, input.data(), sizes_[l],
+           ws->delta.data(), sizes_[l + 1], Scalar(1),
+           grad_params.data() + weight_offsets_[l], sizes_[l + 1]);
       RowVectorMap(grad_params.data() + bias_offsets_[l], sizes_[l + 1]) +=
           ws->delta.colwise().sum();
       if (l == 0) break;
-      ws->delta_next.noalias() = ws->delta * weight(l).transpose();
+      // delta_next = delta W^T.
+      ws->delta_next.resize(rows, sizes_[l]);
+      Gemm(false, true, rows, sizes_[l], sizes_[l + 1], ws->delta.data(),
+           sizes_[l + 1], weight_data(l), sizes_[l + 1], Scalar(0),
+           ws->delta_next.data(), sizes_[l]);
       ApplyActivationDerivative(input, &ws->delta_next);
       std::swap(ws->delta, ws->delta_next);
     }
   }
 
  private:
+  const Scalar* weight_data(int l) const {
+    return params_.data() + weight_offsets_[l];
+  }
+
   void ApplyActivation(Matrix* x) const {
     if (hidden_ == Activation::kTanh) {
       *x = x->array().tanh();

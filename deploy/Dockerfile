@@ -14,6 +14,7 @@ FROM ${BASE} AS runtime-base
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libgrpc++1.51 libprotobuf32 libabsl20220623 libmujoco2.2.2 \
+      libopenblas0-pthread \
  && rm -rf /var/lib/apt/lists/*
 RUN useradd --system --create-home --home-dir /home/shrinkrl shrinkrl \
  && mkdir -p /runs && chown shrinkrl /runs

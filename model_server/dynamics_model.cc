@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <type_traits>
 
 #include "absl/strings/str_cat.h"
 #include "common/check.h"
@@ -187,7 +188,11 @@ double DynamicsModel<Scalar>::TrainStep(const Eigen::Ref<const Matrix>& inputs,
                                         const Eigen::Ref<const Matrix>& targets,
                                         Workspace* ws) {
   const double loss = LossAndGradient(inputs, targets, ws);
-  adam_.Step<Scalar>(net_.params(), ws->grad.template cast<double>());
+  if constexpr (std::is_same_v<Scalar, float>) {
+    adam_.Step(net_.params(), ws->grad);
+  } else {
+    adam_.Step<Scalar>(net_.params(), ws->grad);
+  }
   return loss;
 }
 

@@ -15,6 +15,7 @@
 #include "absl/time/time.h"
 #include "common/envs/env.h"
 #include "common/file_util.h"
+#include "common/gemm.h"
 #include "common/random.h"
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
@@ -94,6 +95,9 @@ int Run(const Flags& f) {
     }
   }
   const std::string host = f.listen.substr(0, f.listen.rfind(':'));
+  if (const std::string advice = BlasKernelAdvice(); !advice.empty()) {
+    rpc::Log("%s", advice);
+  }
   rpc::Log("serving %s on %s:%d (state in %s, %s training, seed %d)",
            (*task)->spec().id, host, server->port, f.state_dir,
            f.sync_model ? "sync" : "background", f.seed);

@@ -7,10 +7,12 @@
 #include <benchmark/benchmark.h>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "common/envs/env.h"
 #include "common/gaussian_policy.h"
+#include "common/gemm.h"
 #include "common/normalizer.h"
 #include "model_server/dynamics_model.h"
 #include "model_server/model_server.h"
@@ -67,7 +69,10 @@ std::vector<TrajectoryChunk> RandomChunks(int num_steps, uint64_t seed) {
   return chunks;
 }
 
+// Arg blas: 1 = the large products through OpenBLAS (the default), 0 = all
+// through Eigen, in the same run.
 void BM_DynamicsTrainStep(benchmark::State& state) {
+  SetBlasEnabled(state.range(0) != 0);
   const TaskSpec& spec = Hopper()->spec();
   const int sd = spec.model_state_dim(), ad = spec.act_dim, batch = 512;
   Rng rng(1);
@@ -89,8 +94,55 @@ void BM_DynamicsTrainStep(benchmark::State& state) {
     benchmark::DoNotOptimize(model.TrainStep(x, y, &ws));
   }
   state.SetItemsProcessed(state.iterations() * batch);
+  // Multiply-adds of one step: forward, then both backward products of
+  // every layer but the first (which has no input gradient).
+  const std::vector<int> sizes = model.net().sizes();
+  double flops = 0.0;
+  for (size_t l = 0; l + 1 < sizes.size(); ++l) {
+    flops += 2.0 * batch * sizes[l] * sizes[l + 1] * (l == 0 ? 2 : 3);
+  }
+  state.counters["GFLOPs"] = benchmark::Counter(
+      flops * 1e-9 * state.iterations(), benchmark::Counter::kIsRate);
+  SetBlasEnabled(true);
 }
-BENCHMARK(BM_DynamicsTrainStep)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DynamicsTrainStep)
+    ->ArgName("blas")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond);
+
+// The machine's single-precision product rate: C = A B, 512 x 512 x 512,
+// through Gemm (blas:1, OpenBLAS) or Eigen (blas:0), checked once against
+// a double-precision product.
+void BM_Sgemm512(benchmark::State& state) {
+  SetBlasEnabled(state.range(0) != 0);
+  constexpr int kN = 512;
+  Rng rng(7);
+  RowMatrix<float> a(kN, kN), b(kN, kN), c(kN, kN);
+  for (float* m : {a.data(), b.data()}) {
+    for (int i = 0; i < kN * kN; ++i) m[i] = static_cast<float>(rng.Normal());
+  }
+  Gemm(false, false, kN, kN, kN, a.data(), kN, b.data(), kN, 0.0f, c.data(),
+       kN);
+  const RowMatrix<double> want = a.cast<double>() * b.cast<double>();
+  const double error = (c.cast<double>() - want).cwiseAbs().maxCoeff();
+  SHRINKRL_CHECK(error < 1e-3 * want.cwiseAbs().maxCoeff(),
+                 "sgemm disagrees with the double-precision product");
+  for (auto _ : state) {
+    Gemm(false, false, kN, kN, kN, a.data(), kN, b.data(), kN, 0.0f, c.data(),
+         kN);
+    benchmark::DoNotOptimize(c.data());
+  }
+  state.counters["GFLOPs"] =
+      benchmark::Counter(2.0 * kN * kN * kN * 1e-9 * state.iterations(),
+                         benchmark::Counter::kIsRate);
+  SetBlasEnabled(true);
+}
+BENCHMARK(BM_Sgemm512)
+    ->ArgName("blas")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond);
 
 void BM_Imagine(benchmark::State& state) {
   const auto task = Hopper();
@@ -132,4 +184,15 @@ BENCHMARK(BM_Imagine)->Arg(25'000)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace shrinkrl
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  // Which OpenBLAS kernel ran (0.3.21 may misdetect recent CPUs; only a
+  // benchmark run, never the library, may set OPENBLAS_CORETYPE).
+  benchmark::AddCustomContext(
+      "blas", shrinkrl::HaveBlas() ? "OpenBLAS " + shrinkrl::BlasCoreName()
+                                   : std::string("none (Eigen only)"));
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -23,7 +23,9 @@ RowMatrix<float> RandomRows(int rows, int cols, Rng& rng) {
   return m;
 }
 
+// Arg blas: 1 = large products through OpenBLAS, 0 = Eigen only.
 void BM_MlpForwardBackward(benchmark::State& state) {
+  SetBlasEnabled(state.range(0) != 0);
   Rng rng(0);
   Mlp<float> net({kObs, 64, 64, kAct}, Activation::kTanh);
   net.OrthogonalInit(rng, 1.41421356, 0.01);
@@ -38,8 +40,13 @@ void BM_MlpForwardBackward(benchmark::State& state) {
     benchmark::DoNotOptimize(grad.data());
   }
   state.SetItemsProcessed(state.iterations() * kBatch);
+  SetBlasEnabled(true);
 }
-BENCHMARK(BM_MlpForwardBackward)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MlpForwardBackward)
+    ->ArgName("blas")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond);
 
 void BM_PpoGradientWithSubBatchStats(benchmark::State& state) {
   const int k = static_cast<int>(state.range(0));

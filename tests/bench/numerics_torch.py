@@ -2,7 +2,8 @@
 forward+backward (5 000 x 17 -> 64 -> 64 -> 6, tanh, float32), the same
 PPO clipped-surrogate gradient with K sub-batch statistics (one forward, one
 backward per sub-batch via autograd), and the same dynamics-model training
-step (tests/bench/model_server_bench.cc), on one thread. Prints one line per case:
+step and the rollouts of Imagine (tests/bench/model_server_bench.cc), on
+one thread. Prints one line per case:
 `name ms_per_iteration`.
 
 Run with Debian's interpreter: /usr/bin/python3 tests/bench/numerics_torch.py
@@ -96,12 +97,44 @@ def bench_dynamics_train_step():
     return timeit(step)
 
 
+def bench_imagine(steps=25000, horizon=30):
+    # The rollout part of Imagine on Hopper: ceil(steps / horizon) rollouts
+    # of `horizon` steps, each step the policy (11 -> 64 -> 64 -> 3, tanh)
+    # on the observation prefix, a Gaussian sample clipped to [-1, 1], the
+    # dynamics model (20 -> 512 -> 512 -> 18, ReLU) for the next state and
+    # its log-prob; no rewards, termination or chunk assembly (which
+    # shrinkrl's Imagine also does), so this is a lower bound on its work.
+    policy = torch.nn.Sequential(
+        torch.nn.Linear(11, 64), torch.nn.Tanh(),
+        torch.nn.Linear(64, 64), torch.nn.Tanh(),
+        torch.nn.Linear(64, 3))
+    log_std = torch.zeros(3)
+    model = torch.nn.Sequential(
+        torch.nn.Linear(20, 512), torch.nn.ReLU(),
+        torch.nn.Linear(512, 512), torch.nn.ReLU(),
+        torch.nn.Linear(512, 18))
+    n = -(-steps // horizon)
+    start = torch.randn(n, 18)
+
+    @torch.no_grad()
+    def rollout():
+        s = start
+        for _ in range(horizon):
+            mean = policy(s[:, :11])
+            a = mean + log_std.exp() * torch.randn_like(mean)
+            logp = (-0.5 * ((a - mean) / log_std.exp()) ** 2).sum(1)
+            s = s + model(torch.cat([s[:, 1:], a.clamp(-1, 1)], 1))
+        return s, logp
+    return timeit(rollout)
+
+
 def main():
     print(f"torch {torch.__version__} threads {torch.get_num_threads()}")
     print(f"mlp_forward_backward {bench_mlp():.4f}")
     for k in (1, 16):
         print(f"ppo_gradient_k{k} {bench_ppo(k):.4f}")
     print(f"dynamics_train_step {bench_dynamics_train_step():.4f}")
+    print(f"imagine_25000_h30 {bench_imagine():.4f}")
 
 
 if __name__ == "__main__":
