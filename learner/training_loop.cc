@@ -224,6 +224,7 @@ absl::Status RunTraining(const TrainConfig& config,
   bool had_model = false;    // A rollout was served in this process.
   bool outage_said = false;  // The current unexpected fallback was logged.
   int64_t unexpected_fallbacks = 0;
+  int64_t model_transitions = 0;  // The model server's last report.
   double alpha0_sum = 0.0;
   int alpha0_count = 0;
   const Clock::time_point start = Clock::now();
@@ -251,6 +252,18 @@ absl::Status RunTraining(const TrainConfig& config,
       const Clock::time_point t_model = Clock::now();
       RETURN_IF_ERROR(model->AddIteration(iteration, real));
       ASSIGN_OR_RETURN(const ModelServerStatus status, model->Status());
+      // Fewer transitions than it had already reported: a model server
+      // restarted without its state (e.g. after kill -9).
+      if (status.transitions_added < model_transitions && progress != nullptr) {
+        std::fprintf(progress,
+                     "iteration %lld: the model server lost its state (it "
+                     "holds %lld transitions, it had %lld); PPO-MBS falls "
+                     "back to PPO until it has trained a model again\n",
+                     static_cast<long long>(iteration),
+                     static_cast<long long>(status.transitions_added),
+                     static_cast<long long>(model_transitions));
+      }
+      model_transitions = status.transitions_added;
       if (status.has_model) {
         model_val_loss = CsvNumber(status.val_loss);
         model_val_number = status.val_loss;

@@ -226,13 +226,23 @@ absl::Status ModelService::DoAddTransitions(
     steps += chunk.length();
     chunks.push_back(std::move(chunk));
   }
+  absl::MutexLock sequence(&sequence_mu_);
   const int64_t last = core_->Status().last_iteration;
-  if (iteration <= last || iteration < 0) {
+  if (iteration <= last || iteration < 0 ||
+      iteration > kLargestSnapshotIteration) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "AddTransitions(iteration ", iteration, "): iterations must be in 0..",
+        kLargestSnapshotIteration, " and increase; the last was ", last,
+        "; nothing was added"));
+  }
+  if (sequence_started_ && iteration != last + 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("AddTransitions(iteration ", iteration,
-                     "): iterations must be >= 0 and increase; the last was ",
-                     last, "; nothing was added"));
+                     "): the next iteration is ", last + 1,
+                     " (iterations come from the learner, one after another); "
+                     "nothing was added"));
   }
+  sequence_started_ = true;
   for (const TrajectoryChunk& chunk : chunks) {
     RETURN_IF_ERROR(core_->AddTransitions(chunk));
   }
@@ -314,6 +324,25 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
                                                    iteration, "): expected 0..",
                                                    kLargestSnapshotIteration));
   }
+  // Only the iteration just added: a snapshot of any other id would name a
+  // state it is not, and pruning by id could drop the snapshots the
+  // learner's checkpoints name. A fresh process that has been given no
+  // iteration yet (restarted between the learner's AddTransitions and its
+  // Snapshot) saves its empty state under the learner's id: that is the
+  // state the learner's checkpoint then truly has.
+  bool fresh = false;
+  {
+    absl::MutexLock sequence(&sequence_mu_);
+    fresh = !sequence_started_;
+  }
+  if (const int64_t last = core_->Status().last_iteration;
+      iteration != last && !(fresh && last == -1)) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("Snapshot(iteration ", iteration,
+                     "): the model server's last "
+                     "iteration is ",
+                     last, "; only that one can be snapshotted"));
+  }
   proto::Checkpoint checkpoint;
   {
     absl::MutexLock lock(&before_mu_);
@@ -363,6 +392,10 @@ absl::Status ModelService::DoRestore(const proto::RestoreRequest& request) {
   }
   ASSIGN_OR_RETURN(const proto::Checkpoint checkpoint, ReadCheckpoint(path));
   RETURN_IF_ERROR(core_->Restore(checkpoint));
+  {
+    absl::MutexLock sequence(&sequence_mu_);
+    sequence_started_ = true;  // The next iteration follows the snapshot's.
+  }
   {
     absl::MutexLock lock(&before_mu_);
     before_.reset();

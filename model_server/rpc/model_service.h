@@ -78,12 +78,19 @@ class ModelService final : public proto::ModelServer::CallbackService {
   const std::unique_ptr<ModelServer> core_;
   const std::string state_dir_;
 
-  // Rate limit of the AddTransitions progress line.
+  // The learner's iteration sequence: once an iteration arrived (or a
+  // snapshot was restored), the next must be the one after it, so a client
+  // cannot jump the sequence past the learner's (and have every real
+  // iteration refused). A fresh process takes any first iteration, for a
+  // model server restarted in the middle of a run.
+  absl::Mutex sequence_mu_;
+  bool sequence_started_ ABSL_GUARDED_BY(sequence_mu_) = false;
   // The core's state before the last AddTransitions' training (what a
   // Snapshot of that iteration writes without waiting for the training).
   absl::Mutex before_mu_;
   std::unique_ptr<proto::Checkpoint> before_ ABSL_GUARDED_BY(before_mu_);
   int64_t before_iteration_ ABSL_GUARDED_BY(before_mu_) = -1;
+  // Rate limit of the AddTransitions progress line.
   absl::Mutex log_mu_;
   absl::Time last_log_ ABSL_GUARDED_BY(log_mu_) = absl::InfinitePast();
   int64_t added_since_log_ ABSL_GUARDED_BY(log_mu_) = 0;

@@ -261,6 +261,7 @@ TEST(DistributedRunTest, LauncherRestartsAKilledActorAndModelServer) {
                              "restarting it"));
   EXPECT_THAT(log, HasSubstr("model-server exited with code 137 (signal 9); "
                              "restarting it"));
+  EXPECT_THAT(log, HasSubstr("the model server lost its state"));
   const int restarted = ProcessIn(dir, "shrinkrl-actor", "--actor-id 1");
   EXPECT_GT(restarted, 0);
   EXPECT_NE(restarted, actor);

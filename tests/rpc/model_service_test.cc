@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -288,6 +289,55 @@ TEST_F(ModelServiceTest, RepeatedIterationIsInvalidArgumentAndAddsNothing) {
   const auto after = model->Status();
   ASSERT_TRUE(after.ok()) << after.status();
   EXPECT_EQ(after->transitions_added, before->transitions_added);
+}
+
+// Issue 10, item 5: a client cannot jump the learner's iteration sequence
+// (AddTransitions with 2^63 - 1 used to be accepted, and every real
+// iteration after it refused).
+TEST_F(ModelServiceTest, IterationThatJumpsIsInvalidArgumentAndAddsNothing) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, {data_[0]}).ok());
+  const auto before = model->Status();
+  ASSERT_TRUE(before.ok()) << before.status();
+  for (const int64_t jump :
+       {int64_t{2}, int64_t{999'999}, std::numeric_limits<int64_t>::max()}) {
+    const absl::Status s = model->AddIteration(jump, {data_[1]});
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << jump << s;
+  }
+  const auto after = model->Status();
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_EQ(after->transitions_added, before->transitions_added);
+  EXPECT_EQ(after->last_iteration, 0);
+  EXPECT_TRUE(model->AddIteration(1, {data_[1]}).ok());
+}
+
+// Issue 10, item 5: Snapshot with ids 999 997-999 999 used to prune the
+// learner's real snapshots; now only the last added iteration can be
+// snapshotted, and a refused Snapshot writes and prunes nothing.
+TEST_F(ModelServiceTest, SnapshotOfAnotherIterationIsRefusedAndPrunesNothing) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  proto::Checkpoint main;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(model->AddIteration(i, {data_[i]}).ok());
+    ASSERT_TRUE(model->Save(i, &main).ok());
+  }
+  const auto files = [&] {
+    std::set<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(state_dir_)) {
+      names.insert(e.path().filename().string());
+    }
+    return names;
+  };
+  const std::set<std::string> kept = files();
+  EXPECT_EQ(kept.count("model-000000.ckpt"), 1u);
+  for (const int64_t id : {999'997, 999'998, 999'999, 1}) {
+    const absl::Status s = model->Save(id, &main);
+    EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition) << id << s;
+  }
+  EXPECT_EQ(files(), kept);
+  EXPECT_TRUE(model->Save(2, &main).ok());
 }
 
 TEST_F(ModelServiceTest, SnapshotRestoredIntoAFreshServerServesTheSame) {
