@@ -91,4 +91,21 @@ void PruneCheckpoints(const std::string& checkpoints, const std::string& kind,
   }
 }
 
+std::vector<std::string> RemoveUnfinishedWrites(const std::string& checkpoints,
+                                                const std::string& kind) {
+  std::vector<std::string> removed;
+  std::error_code ec;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(checkpoints, ec)) {
+    const std::string file = entry.path().filename().string();
+    if (file.starts_with("." + kind + "-") &&
+        file.find(".ckpt.tmp.") != std::string::npos &&
+        std::filesystem::remove(entry.path(), ec)) {
+      removed.push_back(file);
+    }
+  }
+  std::sort(removed.begin(), removed.end());
+  return removed;
+}
+
 }  // namespace shrinkrl

@@ -35,6 +35,12 @@ std::vector<std::string> CheckpointFiles(const std::string& checkpoints,
 // Removes all but the newest `keep` of those files.
 void PruneCheckpoints(const std::string& checkpoints, const std::string& kind,
                       size_t keep);
+// Removes the temporary files that writes of <kind>-*.ckpt left when their
+// process died mid-write (WriteFileAtomically's ".<name>.tmp.XXXXXX") and
+// returns their names. Only for a process's own kind, at its start: another
+// process may be writing its own kind in the same folder.
+std::vector<std::string> RemoveUnfinishedWrites(const std::string& checkpoints,
+                                                const std::string& kind);
 
 }  // namespace shrinkrl
 

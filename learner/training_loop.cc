@@ -175,6 +175,15 @@ absl::Status RunTraining(const TrainConfig& config,
   resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
   const std::string dir = RunDirectory(config);
   RETURN_IF_ERROR(PrepareRunDirectory(dir, config.resume));
+  // A learner killed while writing a checkpoint leaves its temporary file.
+  for (const std::string& f :
+       RemoveUnfinishedWrites(dir + "/checkpoints", "ckpt")) {
+    if (progress != nullptr) {
+      std::fprintf(progress,
+                   "removed %s/checkpoints/%s (an unfinished write)\n",
+                   dir.c_str(), f.c_str());
+    }
+  }
   if (config.resume) RETURN_IF_ERROR(CheckSameConfig(dir, resolved));
   ASSIGN_OR_RETURN(std::unique_ptr<Learner> learner,
                    Learner::Create(resolved, task));

@@ -13,6 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
+#include "common/checkpoint.h"
 #include "common/envs/env.h"
 #include "common/file_util.h"
 #include "common/gemm.h"
@@ -71,6 +72,9 @@ int Run(const Flags& f) {
   }
   if (absl::Status s = PrepareStateDir(f.state_dir); !s.ok()) {
     return fail(s, kExitUsage);
+  }
+  for (const std::string& file : RemoveUnfinishedWrites(f.state_dir, "model")) {
+    rpc::Log("removed %s/%s (an unfinished snapshot write)", f.state_dir, file);
   }
   ModelServerOptions options;
   options.sync_model = f.sync_model;

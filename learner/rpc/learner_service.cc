@@ -274,10 +274,12 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
         absl::StrCat("rejected chunk: ", valid.message()));
   }
   last_chunk_[chunk.actor_id] = absl::Now();
-  // A stream from before a learner restart, or a version the batch does not
-  // admit: counted, dropped.
+  // A stream from before a learner restart, a version the batch does not
+  // admit, or (no lag) a chunk of a version whose batch has closed:
+  // counted once, as stale, and dropped.
   if (header.run_id() != options_.run_id ||
-      chunk.policy_version < version - options_.max_policy_lag) {
+      chunk.policy_version < version - options_.max_policy_lag ||
+      (options_.max_policy_lag == 0 && !collecting_)) {
     ++stale_chunks_;
     stale_steps_ += chunk.length();
     stale_since_batch_ += chunk.length();
@@ -353,6 +355,7 @@ absl::StatusOr<CollectedBatch> LearnerService::Collect(
   absl::MutexLock lock(&mu_);
   ToProto(snapshot, &policy_);
   published_ = true;
+  collecting_ = true;
   grants_.clear();
   said_silent_.clear();
   // Chunks left from older versions: those the lag still admits stay.
@@ -394,6 +397,7 @@ absl::StatusOr<CollectedBatch> LearnerService::Collect(
     Rebalance();
     LogSilentActors();
   }
+  collecting_ = false;
   CollectedBatch batch;
   batch.chunks = std::move(open_);
   open_.clear();

@@ -103,8 +103,9 @@ class LearnerService final : public proto::Learner::CallbackService,
 
   mutable absl::Mutex mu_;
   absl::CondVar cv_;  // Signalled when chunks or subscribers change.
-  bool published_ ABSL_GUARDED_BY(mu_) = false;  // A version is out.
-  bool granting_ ABSL_GUARDED_BY(mu_) = false;   // min_actors were reached.
+  bool published_ ABSL_GUARDED_BY(mu_) = false;   // A version is out.
+  bool collecting_ ABSL_GUARDED_BY(mu_) = false;  // Its batch is open.
+  bool granting_ ABSL_GUARDED_BY(mu_) = false;    // min_actors were reached.
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
   proto::Policy policy_ ABSL_GUARDED_BY(mu_);
   std::map<Subscriber*, int> subscribers_ ABSL_GUARDED_BY(mu_);  // -> id

@@ -3,6 +3,8 @@
 #include <Eigen/Dense>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include "common/file_util.h"
 #include "common/state_codec.h"
@@ -77,6 +79,26 @@ TEST(CheckpointTest, TensorOfWrongSizeIsAnError) {
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(internal::GetTensor(Example(), "value", 3).status().code(),
             absl::StatusCode::kNotFound);
+}
+
+// Issue 10, item 6: a write killed mid-way leaves ".<name>.tmp.XXXXXX";
+// the next start of the same kind removes its own and nothing else (the
+// model server may be writing its snapshots in the same folder).
+TEST(CheckpointTest, UnfinishedWritesOfOneKindAreRemoved) {
+  const std::string dir = testing::MakeTempDir("ckpt");
+  for (const char* name :
+       {".ckpt-000003.ckpt.tmp.AbC123", ".model-000003.ckpt.tmp.XyZ789",
+        "ckpt-000002.ckpt", "notes.txt"}) {
+    std::ofstream(dir + "/" + name) << "x";
+  }
+  EXPECT_EQ(RemoveUnfinishedWrites(dir, "ckpt"),
+            std::vector<std::string>{".ckpt-000003.ckpt.tmp.AbC123"});
+  EXPECT_FALSE(std::filesystem::exists(dir + "/.ckpt-000003.ckpt.tmp.AbC123"));
+  for (const char* kept :
+       {".model-000003.ckpt.tmp.XyZ789", "ckpt-000002.ckpt", "notes.txt"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/" + kept)) << kept;
+  }
+  EXPECT_TRUE(RemoveUnfinishedWrites(dir, "ckpt").empty());
 }
 
 }  // namespace

@@ -276,6 +276,47 @@ TEST_F(LearnerServiceTest, StaleChunkIsCountedNotUsed) {
   }
 }
 
+// Issue 10, item 6: a chunk that arrives after its version's batch closed
+// (no lag) is counted once, as stale; it used to be counted accepted, then
+// stale again when the next version was published.
+TEST_F(LearnerServiceTest, LateChunkOfAClosedBatchIsCountedStaleOnce) {
+  Start(200);
+  auto first = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 300);
+  std::vector<TrajectoryChunk> head, late;
+  int64_t steps = 0;
+  for (const TrajectoryChunk& c : chunks) {
+    (steps < 200 ? head : late).push_back(c);
+    steps += c.length();
+  }
+  ASSERT_FALSE(late.empty());
+  ASSERT_TRUE(PushChunks(0, head).ok());
+  ASSERT_TRUE(first.get().ok());
+  const proto::LearnerStatus closed = Status();
+  ASSERT_TRUE(PushChunks(0, {late[0]}).ok());
+  EXPECT_EQ(last_summary_.accepted_chunks(), 0);
+  EXPECT_EQ(last_summary_.stale_chunks(), 1);
+  EXPECT_EQ(Status().accepted_chunks(), closed.accepted_chunks());
+  EXPECT_EQ(Status().stale_chunks(), closed.stale_chunks() + 1);
+  auto second = CollectAsync(1);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 1, 200)).ok());
+  absl::StatusOr<CollectedBatch> batch = second.get();
+  ASSERT_TRUE(batch.ok());
+  EXPECT_EQ(Status().stale_chunks(), closed.stale_chunks() + 1);
+  EXPECT_EQ(batch->stale_steps, late[0].length());
+}
+
+// Issue 10, item 6: gRPC's default SO_REUSEPORT let a second learner listen
+// on the first one's port and split its connections.
+TEST_F(LearnerServiceTest, SecondServerOnABusyPortFailsToStart) {
+  Start(100);
+  LearnerService other(task_, LearnerServiceOptions{.run_id = "other"});
+  const absl::StatusOr<rpc::StartedServer> second =
+      rpc::StartServer(absl::StrCat("127.0.0.1:", server_.port), {&other});
+  EXPECT_FALSE(second.ok());
+  EXPECT_THAT(second.status().message(), HasSubstr("cannot listen there"));
+}
+
 TEST_F(LearnerServiceTest, PolicyLagAdmitsOlderVersions) {
   Start(200, 1);
   auto first = CollectAsync(0);
