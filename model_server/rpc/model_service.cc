@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <utility>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
@@ -378,8 +379,13 @@ grpc::ServerUnaryReactor* ModelService::Restore(
 absl::Status ModelService::DoRestore(const proto::RestoreRequest& request) {
   const std::string& id = request.id();
   if (!IsSnapshotId(id)) {
+    // Quoted at most in part, escaped: the id is the client's, any bytes.
+    constexpr size_t kQuoted = 40;
+    std::string shown = absl::CHexEscape(id.substr(0, kQuoted));
+    if (id.size() > kQuoted)
+      absl::StrAppend(&shown, "... (", id.size(), " bytes)");
     return absl::InvalidArgumentError(
-        absl::StrCat("Restore: '", id,
+        absl::StrCat("Restore: '", shown,
                      "' is not a snapshot id; expected model-NNNNNN as "
                      "Snapshot returned it"));
   }

@@ -3,6 +3,7 @@
 #include "model_server/rpc/model_service.h"
 
 #include <fcntl.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -375,6 +376,19 @@ TEST_F(ModelServiceTest, RestoreOfAPathIsInvalidArgument) {
   auto model = Connect(served.address());
   const absl::Status s = model->Restore(WithSnapshotId("../x"));
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+}
+
+// Issue 10, item 6: a very long id used to be echoed whole into the status
+// and the log.
+TEST_F(ModelServiceTest, RestoreOfALongIdQuotesOnlyItsStart) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  const std::string id(1 << 20, 'x');
+  const absl::Status s = model->Restore(WithSnapshotId(id));
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+  EXPECT_LT(s.message().size(), 300u);
+  EXPECT_THAT(std::string(s.message()),
+              ::testing::HasSubstr("(1048576 bytes)"));
 }
 
 TEST_F(ModelServiceTest, RestoreOfAnUnknownIdIsNotFound) {
