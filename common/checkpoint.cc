@@ -66,16 +66,31 @@ absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path) {
   return DecodeCheckpoint(bytes, absl::StrCat("checkpoint '", path, "'"));
 }
 
+namespace {
+
+// The entries of `folder` whose file name satisfies `match` (none when the
+// folder cannot be read), in directory order.
+template <typename Match>
+std::vector<std::filesystem::path> EntriesNamed(const std::string& folder,
+                                                Match match) {
+  std::vector<std::filesystem::path> found;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
+    if (match(entry.path().filename().string())) found.push_back(entry.path());
+  }
+  return found;
+}
+
+}  // namespace
+
 std::vector<std::string> CheckpointFiles(const std::string& checkpoints,
                                          const std::string& kind) {
   std::vector<std::string> paths;
-  std::error_code ec;
-  for (const auto& entry :
-       std::filesystem::directory_iterator(checkpoints, ec)) {
-    const std::string file = entry.path().filename().string();
-    if (file.starts_with(kind + "-") && file.ends_with(".ckpt")) {
-      paths.push_back(entry.path().string());
-    }
+  for (const auto& path :
+       EntriesNamed(checkpoints, [&](const std::string& file) {
+         return file.starts_with(kind + "-") && file.ends_with(".ckpt");
+       })) {
+    paths.push_back(path.string());
   }
   // Zero-padded iterations sort as numbers.
   std::sort(paths.rbegin(), paths.rend());
@@ -94,14 +109,14 @@ void PruneCheckpoints(const std::string& checkpoints, const std::string& kind,
 std::vector<std::string> RemoveUnfinishedWrites(const std::string& checkpoints,
                                                 const std::string& kind) {
   std::vector<std::string> removed;
-  std::error_code ec;
-  for (const auto& entry :
-       std::filesystem::directory_iterator(checkpoints, ec)) {
-    const std::string file = entry.path().filename().string();
-    if (file.starts_with("." + kind + "-") &&
-        file.find(".ckpt.tmp.") != std::string::npos &&
-        std::filesystem::remove(entry.path(), ec)) {
-      removed.push_back(file);
+  for (const auto& path :
+       EntriesNamed(checkpoints, [&](const std::string& file) {
+         return file.starts_with("." + kind + "-") &&
+                file.find(".ckpt.tmp.") != std::string::npos;
+       })) {
+    std::error_code ec;
+    if (std::filesystem::remove(path, ec)) {
+      removed.push_back(path.filename().string());
     }
   }
   std::sort(removed.begin(), removed.end());
