@@ -43,6 +43,7 @@ find_package(absl CONFIG REQUIRED)
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(mujoco CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(OpenSSL 3 REQUIRED)  # Certificates checks and throwaway ones.
 
 # Where installed binaries find the task model files at run time.
 include(GNUInstallDirs)

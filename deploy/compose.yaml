@@ -15,6 +15,12 @@
 #   SHRINKRL_LEARNER_HOST / SHRINKRL_MODEL_SERVER_HOST  where clients find
 #                      the servers (127.0.0.1; another host's address when
 #                      actors run elsewhere, see docs/deploy.md)
+#   SHRINKRL_TLS_FLAGS / SHRINKRL_SERVER_TLS_FLAGS / SHRINKRL_CLIENT_TLS_FLAGS
+#                      TLS and token flags for every process / the servers /
+#                      the clients (health checks included), with the files
+#                      under /runs: `shrinkrl credentials RUNS/tls` prints
+#                      them for one machine; docs/deploy.md has the recipe
+#                      for several. Unset: plaintext, no token.
 #
 #   docker compose -f deploy/compose.yaml up -d [--scale actor=N]
 #   SHRINKRL_ACTORS=3 deploy/podman-compose -f deploy/compose.yaml up -d
@@ -26,8 +32,8 @@
 # No top-level `name:` (Debian 12's docker-compose 1.29 rejects it): the
 # project is named by `-p` or COMPOSE_PROJECT_NAME, else after this folder.
 # Every variable has a default, so `docker-compose config -q` passes bare
-# (SHRINKRL_LEARNER_FLAGS's is one space: podman-compose 1.0 leaves an
-# empty default `${VAR:-}` in the command unexpanded).
+# (the flag variables' is one space: podman-compose 1.0 leaves an empty
+# default `${VAR:-}` in the command unexpanded).
 
 x-common: &common
   image: ${SHRINKRL_IMAGE:-localhost/shrinkrl:latest}
@@ -38,14 +44,14 @@ x-common: &common
 services:
   model-server:
     <<: *common
-    command:
-      - shrinkrl-model-server
-      - --env=${SHRINKRL_ENV:-hopper}
-      - --listen=${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052}
-      - --state-dir=/runs/${SHRINKRL_NAME:-compose}-model-server
-      - --seed=${SHRINKRL_SEED:-0}
+    command: >-
+      shrinkrl-model-server --env=${SHRINKRL_ENV:-hopper}
+      --listen=${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052}
+      --state-dir=/runs/${SHRINKRL_NAME:-compose}-model-server
+      --seed=${SHRINKRL_SEED:-0}
+      ${SHRINKRL_TLS_FLAGS:- } ${SHRINKRL_SERVER_TLS_FLAGS:- }
     healthcheck:
-      test: ["CMD-SHELL", "shrinkrl health ${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052}"]
+      test: ["CMD-SHELL", "shrinkrl health ${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052} ${SHRINKRL_TLS_FLAGS:- } ${SHRINKRL_CLIENT_TLS_FLAGS:- }"]
       interval: 5s
       timeout: 5s
       retries: 12
@@ -62,12 +68,13 @@ services:
       --out=/runs --name=${SHRINKRL_NAME:-compose}
       --listen=${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}
       --model-server=${SHRINKRL_MODEL_SERVER_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052}
-      ${SHRINKRL_LEARNER_FLAGS:- }
+      ${SHRINKRL_TLS_FLAGS:- } ${SHRINKRL_SERVER_TLS_FLAGS:- }
+      ${SHRINKRL_CLIENT_TLS_FLAGS:- } ${SHRINKRL_LEARNER_FLAGS:- }
     depends_on:
       model-server:
         condition: service_healthy
     healthcheck:
-      test: ["CMD-SHELL", "shrinkrl health ${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}"]
+      test: ["CMD-SHELL", "shrinkrl health ${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${LEARNER_PORT:-50051} ${SHRINKRL_TLS_FLAGS:- } ${SHRINKRL_CLIENT_TLS_FLAGS:- }"]
       interval: 5s
       timeout: 5s
       retries: 12
@@ -75,11 +82,11 @@ services:
 
   actor:
     <<: *common
-    command:
-      - shrinkrl-actor
-      - --env=${SHRINKRL_ENV:-hopper}
-      - --learner=${SHRINKRL_LEARNER_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}
-      - --seed=${SHRINKRL_SEED:-0}
+    command: >-
+      shrinkrl-actor --env=${SHRINKRL_ENV:-hopper}
+      --learner=${SHRINKRL_LEARNER_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}
+      --seed=${SHRINKRL_SEED:-0}
+      ${SHRINKRL_TLS_FLAGS:- } ${SHRINKRL_CLIENT_TLS_FLAGS:- }
     depends_on:
       learner:
         condition: service_healthy

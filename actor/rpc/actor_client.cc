@@ -44,7 +44,8 @@ ActorClient::ActorClient(std::shared_ptr<const LoadedTask> task,
 }
 
 absl::Status ActorClient::Run() {
-  std::shared_ptr<grpc::Channel> channel = rpc::MakeChannel(options_.learner);
+  std::shared_ptr<grpc::Channel> channel =
+      rpc::MakeChannel(options_.learner, options_.security);
   rpc::Backoff backoff(absl::Milliseconds(200), options_.max_backoff);
   absl::Time unreachable_since = absl::Now();
   while (!rpc::StopRequested()) {

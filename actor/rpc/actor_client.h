@@ -17,6 +17,7 @@
 #include "absl/time/time.h"
 #include "actor/actor_core.h"
 #include "common/envs/env.h"
+#include "common/rpc/security.h"
 
 namespace shrinkrl {
 
@@ -30,6 +31,8 @@ struct ActorClientOptions {
   absl::Duration max_backoff = absl::Seconds(5);
   // Give up after this long without reaching the learner (0: never).
   absl::Duration give_up_after = absl::ZeroDuration();
+  // TLS and the token of the channel to the learner.
+  rpc::Security security;
 };
 
 struct ActorRunSummary {

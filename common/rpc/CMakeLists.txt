@@ -1,9 +1,10 @@
 # shrinkrl::rpc: the transport helpers the three processes share (server and
 # channel set-up with message limits and keepalive, the health check client,
-# backoff, deadlines, logging, stop signals). The rest of common/ stays free
+# backoff, deadlines, logging, stop signals) and who may connect (TLS,
+# tokens; OpenSSL checks certificate files and makes throwaway ones). The rest of common/ stays free
 # of gRPC; the services themselves live beside their cores.
 file(GLOB _rpc_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
 add_library(shrinkrl_rpc ${_rpc_sources})
 add_library(shrinkrl::rpc ALIAS shrinkrl_rpc)
 target_link_libraries(shrinkrl_rpc PUBLIC shrinkrl::common gRPC::grpc++
-                      PRIVATE shrinkrl_warnings)
+                      PRIVATE OpenSSL::Crypto shrinkrl_warnings)

@@ -2,6 +2,7 @@
 
 #include <grpcpp/ext/health_check_service_server_builder_option.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/support/client_interceptor.h>
 #include <signal.h>
 
 #include <cstdio>
@@ -32,6 +33,39 @@ std::string& LogName() {
   return *name;
 }
 
+// Puts the bearer token into every call's initial metadata (works on
+// plaintext channels too, where gRPC's call credentials are refused).
+class TokenInterceptor : public grpc::experimental::Interceptor {
+ public:
+  explicit TokenInterceptor(const std::string* header) : header_(header) {}
+  void Intercept(
+      grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::
+                PRE_SEND_INITIAL_METADATA)) {
+      methods->GetSendInitialMetadata()->insert({"authorization", *header_});
+    }
+    methods->Proceed();
+  }
+
+ private:
+  const std::string* header_;  // Owned by the factory (the channel's).
+};
+
+class TokenInterceptorFactory
+    : public grpc::experimental::ClientInterceptorFactoryInterface {
+ public:
+  explicit TokenInterceptorFactory(std::string header)
+      : header_(std::move(header)) {}
+  grpc::experimental::Interceptor* CreateClientInterceptor(
+      grpc::experimental::ClientRpcInfo*) override {
+    return new TokenInterceptor(&header_);
+  }
+
+ private:
+  const std::string header_;
+};
+
 }  // namespace
 
 absl::Status CheckAddress(const std::string& flag, const std::string& address,
@@ -58,11 +92,20 @@ absl::Status CheckAddress(const std::string& flag, const std::string& address,
 }
 
 absl::StatusOr<StartedServer> StartServer(
-    const std::string& listen, const std::vector<grpc::Service*>& services) {
+    const std::string& listen, const std::vector<grpc::Service*>& services,
+    const Security& security) {
+  if (const std::string risk = InsecureExposure(listen, security);
+      !risk.empty()) {
+    if (security.refuse_insecure) {
+      return absl::FailedPreconditionError(
+          absl::StrCat(risk, "; refused (--refuse-insecure)"));
+    }
+    Log("WARNING: %s", risk);
+  }
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
   StartedServer started;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(),
+  builder.AddListeningPort(listen, ServerCredentialsFor(security),
                            &started.port);
   builder.SetMaxReceiveMessageSize(kMaxMessageBytes);
   builder.SetMaxSendMessageSize(kMaxMessageBytes);
@@ -90,7 +133,8 @@ absl::Status WritePortFile(const std::string& path, int port) {
   return WriteFileAtomically(path, absl::StrCat(port, "\n"));
 }
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address) {
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
+                                           const Security& security) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxMessageBytes);
   args.SetMaxSendMessageSize(kMaxMessageBytes);
@@ -100,8 +144,18 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address) {
   args.SetInt(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(),
-                                   args);
+  std::shared_ptr<grpc::ChannelCredentials> credentials =
+      ChannelCredentialsFor(security, &args);
+  if (security.token.empty()) {
+    return grpc::CreateCustomChannel(address, credentials, args);
+  }
+  std::vector<
+      std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>>
+      interceptors;
+  interceptors.push_back(std::make_unique<TokenInterceptorFactory>(
+      absl::StrCat("Bearer ", security.token)));
+  return grpc::experimental::CreateCustomChannelWithInterceptors(
+      address, credentials, args, std::move(interceptors));
 }
 
 absl::Status FromGrpc(const grpc::Status& status) {
@@ -123,11 +177,12 @@ absl::Duration Backoff::Next() {
   return wait;
 }
 
-absl::Status CheckHealth(const std::string& address, absl::Duration timeout) {
+absl::Status CheckHealth(const std::string& address, absl::Duration timeout,
+                         const Security& security) {
   if (absl::Status s = CheckAddress("address", address, false); !s.ok()) {
     return s;
   }
-  auto stub = grpc::health::v1::Health::NewStub(MakeChannel(address));
+  auto stub = grpc::health::v1::Health::NewStub(MakeChannel(address, security));
   grpc::ClientContext context;
   context.set_deadline(Deadline(timeout));
   context.set_wait_for_ready(true);

@@ -5,6 +5,8 @@
 // vanished (a cut link, a killed host) ends its streams within ~15 s, and
 // serves the standard gRPC health service. Every client channel uses the
 // same limits and keepalive; every call sets a deadline (Deadline()).
+// Servers and channels take the process's Security (security.h): TLS,
+// mutual TLS and the token; the default is plaintext without a token.
 #ifndef SHRINKRL_COMMON_RPC_RPC_H_
 #define SHRINKRL_COMMON_RPC_RPC_H_
 
@@ -20,6 +22,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/time.h"
+#include "common/rpc/security.h"
 
 namespace shrinkrl::rpc {
 
@@ -37,15 +40,21 @@ struct StartedServer {
 };
 
 // Starts a server with `services` (and the health service, SERVING) on
-// `listen`; the error says the address could not be bound.
+// `listen`; the error says the address could not be bound. A `listen`
+// reachable from other machines without TLS and a token is warned about
+// once (InsecureExposure), or refused with security.refuse_insecure.
 absl::StatusOr<StartedServer> StartServer(
-    const std::string& listen, const std::vector<grpc::Service*>& services);
+    const std::string& listen, const std::vector<grpc::Service*>& services,
+    const Security& security = {});
 
 // Writes "<port>\n" to `path` atomically, for launchers that asked for port
 // 0 (`--port-file`).
 absl::Status WritePortFile(const std::string& path, int port);
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
+// A channel to `address`; with a token in `security`, every call on it
+// carries "authorization: Bearer <token>".
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
+                                           const Security& security = {});
 
 inline std::chrono::system_clock::time_point Deadline(absl::Duration d) {
   return std::chrono::system_clock::now() + absl::ToChronoMilliseconds(d);
@@ -75,7 +84,8 @@ class Backoff {
 
 // OK when the server at `address` answers the health check SERVING within
 // `timeout`; otherwise the error says what happened.
-absl::Status CheckHealth(const std::string& address, absl::Duration timeout);
+absl::Status CheckHealth(const std::string& address, absl::Duration timeout,
+                         const Security& security = {});
 
 // One line on stderr: "<UTC time> <process name>: <message>".
 void SetLogName(const std::string& name);

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   std::string env;
   ActorClientOptions options;
   double give_up_s = 0.0;
+  rpc::SecurityFiles security;
   app.add_option("--env", env, "Task id (see `shrinkrl envs`)")->required();
   app.add_option("--learner", options.learner, "HOST:PORT of the learner")
       ->capture_default_str();
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
                  "Exit 1 after this many seconds without a learner (0: never)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  cli::AddSecurityFlags(&app, &security, false, true);
   if (const std::optional<int> code = cli::ParseCommandLine(app, argc, argv)) {
     return *code;
   }
@@ -58,6 +60,9 @@ int main(int argc, char** argv) {
       !s.ok()) {
     return fail(s, cli::kExitUsage);
   }
+  absl::StatusOr<rpc::Security> loaded = rpc::LoadSecurity(security);
+  if (!loaded.ok()) return fail(loaded.status(), cli::kExitUsage);
+  options.security = *std::move(loaded);
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
       LoadedTask::Load(env);
   if (!task.ok()) return fail(task.status(), cli::kExitUsage);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "CLI/CLI.hpp"
+#include "common/rpc/security.h"
 
 namespace shrinkrl::cli {
 
@@ -31,11 +32,18 @@ void AddEvalCommand(CLI::App& app, int* exit_code);
 void AddPlotCommand(CLI::App& app, int* exit_code);
 // `shrinkrl health HOST:PORT`: the gRPC health check of a server.
 void AddHealthCommand(CLI::App& app, int* exit_code);
+// `shrinkrl credentials DIR`: see deploy/cli/credentials.cc.
+void AddCredentialsCommand(CLI::App& app, int* exit_code);
 
 // Parses the command line. Returns the exit code when parsing ends the
 // program (--help and friends: 0; a bad flag: kExitUsage, after CLI11's
 // message), or nullopt to go on.
 std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv);
+
+// Registers the TLS and token flags of a process that serves (`server`),
+// connects to servers (`client`) or both; `files` must outlive the parse.
+void AddSecurityFlags(CLI::App* app, rpc::SecurityFiles* files, bool server,
+                      bool client);
 
 // The process's command line, kept by main for subcommands that pass flags
 // on to child processes.

@@ -14,6 +14,7 @@ void AddHealthCommand(CLI::App& app, int* exit_code) {
   struct Flags {
     std::string address;
     double timeout_s = 5.0;
+    rpc::SecurityFiles security;
   };
   auto flags = std::make_shared<Flags>();
   CLI::App* cmd =
@@ -23,9 +24,14 @@ void AddHealthCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--timeout", flags->timeout_s, "Seconds to wait")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  AddSecurityFlags(cmd, &flags->security, false, true);
   cmd->callback([flags, exit_code] {
+    absl::StatusOr<rpc::Security> security = rpc::LoadSecurity(flags->security);
     const absl::Status s =
-        rpc::CheckHealth(flags->address, absl::Seconds(flags->timeout_s));
+        security.ok()
+            ? rpc::CheckHealth(flags->address, absl::Seconds(flags->timeout_s),
+                               *security)
+            : security.status();
     if (!s.ok()) {
       std::fprintf(stderr, "shrinkrl health: %s\n",
                    std::string(s.message()).c_str());

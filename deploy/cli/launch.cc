@@ -22,6 +22,7 @@
 #include "absl/time/clock.h"
 #include "common/file_util.h"
 #include "common/rpc/rpc.h"
+#include "common/rpc/security.h"
 #include "common/status_macros.h"
 #include "learner/run_dir.h"
 #include "learner/training_loop.h"
@@ -319,7 +320,8 @@ class Launcher {
 }  // namespace
 
 absl::Status LaunchLocal(const TrainConfig& config,
-                         const std::vector<std::string>& train_args) {
+                         const std::vector<std::string>& train_args,
+                         bool secure) {
   const std::string dir = RunDirectory(config);
   // The learner prepares the directory; the logs need it first.
   RETURN_IF_ERROR(CheckRunDirectory(dir, config.resume));
@@ -332,12 +334,31 @@ absl::Status LaunchLocal(const TrainConfig& config,
   for (const char* f : {"learner.port", "model-server.port"}) {
     std::filesystem::remove(absl::StrCat(dir, "/logs/", f), ec);
   }
+  // With `secure`, the flags each side of a channel gets.
+  std::vector<std::string> server_flags, client_flags;
+  if (secure) {
+    ASSIGN_OR_RETURN(const rpc::SecurityFiles tls,
+                     rpc::WriteLoopbackCredentials(dir + "/tls"));
+    server_flags = {"--tls-cert",        tls.tls_cert,       "--tls-key",
+                    tls.tls_key,         "--tls-client-ca",  tls.tls_client_ca,
+                    "--auth-token-file", tls.auth_token_file};
+    client_flags = {"--tls-cert",        tls.tls_cert,       "--tls-key",
+                    tls.tls_key,         "--tls-ca",         tls.tls_ca,
+                    "--auth-token-file", tls.auth_token_file};
+  }
   rpc::InstallStopHandler();
   Launcher launcher(dir);
   std::vector<std::string> learner_args = train_args;
   learner_args.insert(
       learner_args.end(),
       {"--listen", "127.0.0.1:0", "--port-file", dir + "/logs/learner.port"});
+  learner_args.insert(learner_args.end(), server_flags.begin(),
+                      server_flags.end());
+  if (secure) {
+    // The learner's certificate and token serve both sides; it adds the CA
+    // that the model server's certificate is checked against.
+    learner_args.insert(learner_args.end(), {"--tls-ca", dir + "/tls/ca.pem"});
+  }
   int model_server_port = 0;
   if (config.algo == Algo::kPpoMbs) {
     std::vector<std::string> args = {
@@ -347,6 +368,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
         "--state-dir", dir + "/checkpoints",
         "--seed",      absl::StrCat(config.seed)};
     if (config.sync_model) args.push_back("--sync-model");
+    args.insert(args.end(), server_flags.begin(), server_flags.end());
     RETURN_IF_ERROR(
         launcher.Start("model-server", "model-server", args, false));
     ASSIGN_OR_RETURN(
@@ -360,15 +382,23 @@ absl::Status LaunchLocal(const TrainConfig& config,
   ASSIGN_OR_RETURN(const int learner_port,
                    launcher.WaitForPort("learner", dir + "/logs/learner.port"));
   for (int a = 0; a < config.actors; ++a) {
-    RETURN_IF_ERROR(
-        launcher.Start(absl::StrCat("actor-", a), "actor",
-                       {"--env", config.env, "--learner",
-                        absl::StrCat("127.0.0.1:", learner_port), "--actor-id",
-                        absl::StrCat(a), "--seed", absl::StrCat(config.seed),
-                        "--envs-per-actor", absl::StrCat(config.envs_per_actor),
-                        "--reset-noise", absl::StrCat(config.reset_noise),
-                        "--chunk-length", absl::StrCat(config.chunk_length)},
-                       false));
+    std::vector<std::string> args = {"--env",
+                                     config.env,
+                                     "--learner",
+                                     absl::StrCat("127.0.0.1:", learner_port),
+                                     "--actor-id",
+                                     absl::StrCat(a),
+                                     "--seed",
+                                     absl::StrCat(config.seed),
+                                     "--envs-per-actor",
+                                     absl::StrCat(config.envs_per_actor),
+                                     "--reset-noise",
+                                     absl::StrCat(config.reset_noise),
+                                     "--chunk-length",
+                                     absl::StrCat(config.chunk_length)};
+    args.insert(args.end(), client_flags.begin(), client_flags.end());
+    RETURN_IF_ERROR(launcher.Start(absl::StrCat("actor-", a), "actor",
+                                   std::move(args), false));
   }
   std::printf("run %s: learner on 127.0.0.1:%d, %d actor(s); logs in %s/logs\n",
               dir.c_str(), learner_port, config.actors, dir.c_str());

@@ -19,8 +19,11 @@
 namespace shrinkrl::cli {
 
 // `train_args`: the user's training flags, passed on to shrinkrl-learner.
+// `secure`: every channel with mutual TLS and a token, from a throwaway CA,
+// certificate and token written to <run>/tls/ (0600) at each start.
 absl::Status LaunchLocal(const TrainConfig& config,
-                         const std::vector<std::string>& train_args);
+                         const std::vector<std::string>& train_args,
+                         bool secure);
 
 }  // namespace shrinkrl::cli
 

@@ -29,6 +29,7 @@ struct LearnerFlags {
   std::string listen = "127.0.0.1:50051";
   std::string port_file;
   std::string model_server = "127.0.0.1:50052";
+  rpc::SecurityFiles security;
 };
 
 int Run(LearnerFlags& f) {
@@ -50,6 +51,8 @@ int Run(LearnerFlags& f) {
       return fail(s);
     }
   }
+  absl::StatusOr<rpc::Security> security = rpc::LoadSecurity(f.security);
+  if (!security.ok()) return fail(security.status());
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
       LoadedTask::Load(config->env);
   if (!task.ok()) return fail(task.status());
@@ -63,13 +66,14 @@ int Run(LearnerFlags& f) {
   LearnerService service(*task, {.run_id = run_id,
                                  .batch_steps = config->batch_steps,
                                  .max_policy_lag = config->max_policy_lag,
-                                 .min_actors = config->actors});
+                                 .min_actors = config->actors,
+                                 .auth_token = security->token});
   absl::StatusOr<rpc::StartedServer> server =
-      rpc::StartServer(f.listen, {&service});
+      rpc::StartServer(f.listen, {&service}, *security);
   if (!server.ok()) return fail(server.status());
   const std::string bound =
       absl::StrCat(f.listen.substr(0, f.listen.rfind(':')), ":", server->port);
-  rpc::Log("listening on %s (run %s)", bound, run_id);
+  rpc::Log("listening on %s (%s; run %s)", bound, Describe(*security), run_id);
   if (!f.port_file.empty()) {
     if (absl::Status s = rpc::WritePortFile(f.port_file, server->port);
         !s.ok()) {
@@ -78,8 +82,8 @@ int Run(LearnerFlags& f) {
   }
   std::unique_ptr<RemoteModel> model;
   if (mbs) {
-    absl::StatusOr<std::unique_ptr<RemoteModel>> remote =
-        RemoteModel::Create(f.model_server, config->env);
+    absl::StatusOr<std::unique_ptr<RemoteModel>> remote = RemoteModel::Create(
+        f.model_server, config->env, absl::Minutes(5), *security);
     if (!remote.ok()) return fail(remote.status());
     model = std::move(*remote);
   }
@@ -117,6 +121,7 @@ int main(int argc, char** argv) {
   app.add_option("--model-server", flags.model_server,
                  "HOST:PORT of the model server (PPO-MBS)")
       ->capture_default_str();
+  AddSecurityFlags(&app, &flags.security, true, true);
   if (const std::optional<int> code = ParseCommandLine(app, argc, argv)) {
     return *code;
   }

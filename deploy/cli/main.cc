@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   shrinkrl::cli::AddEvalCommand(app, &exit_code);
   shrinkrl::cli::AddPlotCommand(app, &exit_code);
   shrinkrl::cli::AddHealthCommand(app, &exit_code);
+  shrinkrl::cli::AddCredentialsCommand(app, &exit_code);
   shrinkrl::cli::SetCommandLine(argc, argv);
   if (const std::optional<int> code =
           shrinkrl::cli::ParseCommandLine(app, argc, argv)) {

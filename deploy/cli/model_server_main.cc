@@ -33,6 +33,7 @@ struct Flags {
   std::string state_dir = "model-server-state";
   uint64_t seed = 0;
   bool sync_model = false;
+  rpc::SecurityFiles security;
 };
 
 // Creates the state directory and proves it writable now rather than at
@@ -70,6 +71,8 @@ int Run(const Flags& f) {
                     absl::StrCat("--env: ", task.status().message())),
                 kExitUsage);
   }
+  absl::StatusOr<rpc::Security> security = rpc::LoadSecurity(f.security);
+  if (!security.ok()) return fail(security.status(), kExitUsage);
   if (absl::Status s = PrepareStateDir(f.state_dir); !s.ok()) {
     return fail(s, kExitUsage);
   }
@@ -87,10 +90,14 @@ int Run(const Flags& f) {
 
   rpc::InstallStopHandler();
   // Declared before the server: the service must outlive it.
-  ModelService service(*task, *std::move(core), f.state_dir);
+  ModelService service(*task, *std::move(core), f.state_dir, security->token);
   absl::StatusOr<rpc::StartedServer> server =
-      rpc::StartServer(f.listen, {&service});
-  if (!server.ok()) return fail(server.status(), kExitFailure);
+      rpc::StartServer(f.listen, {&service}, *security);
+  if (!server.ok()) {
+    return fail(server.status(), absl::IsFailedPrecondition(server.status())
+                                     ? kExitUsage
+                                     : kExitFailure);
+  }
   if (!f.port_file.empty()) {
     if (absl::Status s = rpc::WritePortFile(f.port_file, server->port);
         !s.ok()) {
@@ -102,9 +109,9 @@ int Run(const Flags& f) {
   if (const std::string advice = BlasKernelAdvice(); !advice.empty()) {
     rpc::Log("%s", advice);
   }
-  rpc::Log("serving %s on %s:%d (state in %s, %s training, seed %d)",
-           (*task)->spec().id, host, server->port, f.state_dir,
-           f.sync_model ? "sync" : "background", f.seed);
+  rpc::Log("serving %s on %s:%d (%s; state in %s, %s training, seed %d)",
+           (*task)->spec().id, host, server->port, Describe(*security),
+           f.state_dir, f.sync_model ? "sync" : "background", f.seed);
   while (!rpc::SleepUnlessStopped(absl::Seconds(1))) {
   }
   rpc::Log("stop requested; shutting down");
@@ -143,6 +150,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--sync-model", flags.sync_model,
                "Train inside AddTransitions (deterministic runs)");
+  shrinkrl::cli::AddSecurityFlags(&app, &flags.security, true, false);
   if (const std::optional<int> code =
           shrinkrl::cli::ParseCommandLine(app, argc, argv)) {
     return *code;

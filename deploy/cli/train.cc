@@ -51,6 +51,7 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
   struct Flags {
     TrainFlags train;
     bool in_process = false;
+    bool secure = false;
   };
   auto flags = std::make_shared<Flags>();
   CLI::App* cmd = app.add_subcommand(
@@ -62,6 +63,11 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag(
       "--in-process", flags->in_process,
       "Learner, model server and actors in one deterministic process");
+  cmd->add_flag("--secure", flags->secure,
+                "Mutual TLS and a token on every channel between the "
+                "processes, from a throwaway CA, certificate and token in "
+                "<run>/tls/ (0600)")
+      ->excludes("--in-process");
   cmd->callback([flags, exit_code] {
     auto fail = [&](const absl::Status& s) {
       std::fprintf(stderr, "shrinkrl train: %s\n",
@@ -83,10 +89,10 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
     std::vector<std::string> args;
     bool after = false;
     for (const std::string& a : CommandLine()) {
-      if (after) args.push_back(a);
+      if (after && a != "--secure") args.push_back(a);
       after = after || a == "train";
     }
-    absl::Status s = LaunchLocal(*config, args);
+    absl::Status s = LaunchLocal(*config, args, flags->secure);
     if (absl::IsCancelled(s)) {
       std::fprintf(stderr, "shrinkrl train: %s\n",
                    std::string(s.message()).c_str());

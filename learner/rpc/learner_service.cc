@@ -136,18 +136,28 @@ LearnerService::LearnerService(std::shared_ptr<const LoadedTask> task,
 LearnerService::~LearnerService() { Stop(); }
 
 grpc::ServerWriteReactor<proto::PolicyUpdate>* LearnerService::Subscribe(
-    grpc::CallbackServerContext*, const proto::SubscribeRequest* request) {
+    grpc::CallbackServerContext* context,
+    const proto::SubscribeRequest* request) {
+  if (grpc::Status s = rpc::Authorize(*context, options_.auth_token); !s.ok()) {
+    return rpc::RefusedWriter<proto::PolicyUpdate>(s);
+  }
   return new Subscriber(this, *request);
 }
 
 grpc::ServerReadReactor<proto::PushRequest>* LearnerService::PushTrajectories(
-    grpc::CallbackServerContext*, proto::PushSummary* summary) {
+    grpc::CallbackServerContext* context, proto::PushSummary* summary) {
+  if (grpc::Status s = rpc::Authorize(*context, options_.auth_token); !s.ok()) {
+    return rpc::RefusedReader<proto::PushRequest>(s);
+  }
   return new Pusher(this, summary);
 }
 
 grpc::ServerUnaryReactor* LearnerService::Status(
     grpc::CallbackServerContext* context, const proto::LearnerStatusRequest*,
     proto::LearnerStatus* r) {
+  if (grpc::Status s = rpc::Authorize(*context, options_.auth_token); !s.ok()) {
+    return rpc::RefusedUnary(context, s);
+  }
   {
     absl::MutexLock lock(&mu_);
     r->set_run_id(options_.run_id);

@@ -42,6 +42,8 @@ struct LearnerServiceOptions {
   int min_actors = 1;
   // An actor that owes steps but sent nothing for this long is logged.
   absl::Duration silent_after = absl::Seconds(30);
+  // Every RPC must carry this token (rpc::Authorize); empty: none needed.
+  std::string auth_token = {};
 };
 
 class LearnerService final : public proto::Learner::CallbackService,

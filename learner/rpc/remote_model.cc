@@ -28,18 +28,19 @@ bool ServerNotReady(const grpc::Status& status) {
 }  // namespace
 
 RemoteModel::RemoteModel(std::string address, std::string env_id,
-                         absl::Duration max_wait)
+                         absl::Duration max_wait, const rpc::Security& security)
     : address_(std::move(address)),
       env_id_(std::move(env_id)),
       max_wait_(max_wait),
-      stub_(proto::ModelServer::NewStub(rpc::MakeChannel(address_))) {}
+      stub_(proto::ModelServer::NewStub(rpc::MakeChannel(address_, security))) {
+}
 
 absl::StatusOr<std::unique_ptr<RemoteModel>> RemoteModel::Create(
     const std::string& address, const std::string& env_id,
-    absl::Duration max_wait) {
+    absl::Duration max_wait, const rpc::Security& security) {
   RETURN_IF_ERROR(rpc::CheckAddress("--model-server", address, false));
   std::unique_ptr<RemoteModel> model(
-      new RemoteModel(address, env_id, max_wait));
+      new RemoteModel(address, env_id, max_wait, security));
   rpc::Backoff backoff;
   const absl::Time give_up = absl::Now() + max_wait;
   for (;;) {

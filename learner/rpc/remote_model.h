@@ -16,6 +16,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "common/rpc/security.h"
 #include "learner/training_loop.h"
 #include "proto/model_server.grpc.pb.h"
 
@@ -31,9 +32,11 @@ class RemoteModel final : public ModelClient {
   // waiting up to `max_wait` for it to answer; UNAVAILABLE after that,
   // naming the address and --model-server. FAILED_PRECONDITION when it
   // serves another task. `max_wait` also bounds the retries of each call.
+  // The channel uses `security` (TLS, the token).
   static absl::StatusOr<std::unique_ptr<RemoteModel>> Create(
       const std::string& address, const std::string& env_id,
-      absl::Duration max_wait = absl::Minutes(5));
+      absl::Duration max_wait = absl::Minutes(5),
+      const rpc::Security& security = {});
 
   absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
       const ImagineRequest& request) override;
@@ -47,7 +50,8 @@ class RemoteModel final : public ModelClient {
   const std::string& address() const { return address_; }
 
  private:
-  RemoteModel(std::string address, std::string env_id, absl::Duration max_wait);
+  RemoteModel(std::string address, std::string env_id, absl::Duration max_wait,
+              const rpc::Security& security);
 
   // Runs `attempt` (one RPC with a fresh context whose deadline is
   // `deadline`) until it succeeds, fails with something other than

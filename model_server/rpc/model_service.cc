@@ -137,10 +137,11 @@ class ImagineReactor final
 
 ModelService::ModelService(std::shared_ptr<const LoadedTask> task,
                            std::unique_ptr<ModelServer> core,
-                           std::string state_dir)
+                           std::string state_dir, std::string auth_token)
     : task_(std::move(task)),
       core_(std::move(core)),
-      state_dir_(std::move(state_dir)) {
+      state_dir_(std::move(state_dir)),
+      auth_token_(std::move(auth_token)) {
   SHRINKRL_CHECK(task_ != nullptr && core_ != nullptr,
                  "ModelService needs a task and a core");
   workers_.reserve(kWorkers);
@@ -189,6 +190,9 @@ grpc::ServerUnaryReactor* ModelService::AddTransitions(
     grpc::CallbackServerContext* context,
     const proto::AddTransitionsRequest* request,
     proto::AddTransitionsReply* reply) {
+  if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
+    return rpc::RefusedUnary(context, s);
+  }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   Submit([this, reactor, request, reply] {
     const absl::Status status = DoAddTransitions(*request, reply);
@@ -279,14 +283,20 @@ absl::Status ModelService::DoAddTransitions(
 }
 
 grpc::ServerWriteReactor<proto::ImaginedChunks>* ModelService::Imagine(
-    grpc::CallbackServerContext* /*context*/,
+    grpc::CallbackServerContext* context,
     const proto::ImagineRequest* request) {
+  if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
+    return rpc::RefusedWriter<proto::ImaginedChunks>(s);
+  }
   return new ImagineReactor(this, *request);
 }
 
 grpc::ServerUnaryReactor* ModelService::Status(
     grpc::CallbackServerContext* context,
     const proto::ModelStatusRequest* /*request*/, proto::ModelStatus* reply) {
+  if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
+    return rpc::RefusedUnary(context, s);
+  }
   // The core's Status only takes a short lock: answered inline.
   const ModelServerStatus s = core_->Status();
   reply->set_env_id(task_->spec().id);
@@ -308,6 +318,9 @@ grpc::ServerUnaryReactor* ModelService::Status(
 grpc::ServerUnaryReactor* ModelService::Snapshot(
     grpc::CallbackServerContext* context, const proto::SnapshotRequest* request,
     proto::SnapshotReply* reply) {
+  if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
+    return rpc::RefusedUnary(context, s);
+  }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   Submit([this, reactor, request, reply] {
     const absl::Status status = DoSnapshot(*request, reply);
@@ -367,6 +380,9 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
 grpc::ServerUnaryReactor* ModelService::Restore(
     grpc::CallbackServerContext* context, const proto::RestoreRequest* request,
     proto::RestoreReply* /*reply*/) {
+  if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
+    return rpc::RefusedUnary(context, s);
+  }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   Submit([this, reactor, request] {
     const absl::Status status = DoRestore(*request);

@@ -34,8 +34,10 @@ inline constexpr int kImaginedChunksPerMessage = 64;
 class ModelService final : public proto::ModelServer::CallbackService {
  public:
   // `core` serves `task`; snapshots go to `state_dir` (which must exist).
+  // Every RPC must carry `auth_token` (rpc::Authorize); empty: none needed.
   ModelService(std::shared_ptr<const LoadedTask> task,
-               std::unique_ptr<ModelServer> core, std::string state_dir);
+               std::unique_ptr<ModelServer> core, std::string state_dir,
+               std::string auth_token = "");
   ~ModelService() override;
   ModelService(const ModelService&) = delete;
   ModelService& operator=(const ModelService&) = delete;
@@ -77,6 +79,7 @@ class ModelService final : public proto::ModelServer::CallbackService {
   const std::shared_ptr<const LoadedTask> task_;
   const std::unique_ptr<ModelServer> core_;
   const std::string state_dir_;
+  const std::string auth_token_;
 
   // The learner's iteration sequence: once an iteration arrived (or a
   // snapshot was restored), the next must be the one after it, so a client

@@ -3,7 +3,8 @@
 # podman-compose. Builds a Debian 12 base image with debootstrap (cached in
 # $SHRINKRL_CACHE, default /var/cache/shrinkrl), the runtime image from the
 # binaries already built in BUILD_DIR (Dockerfile target runtime-prebuilt),
-# brings the stack up on loopback with 2 actors, checks the learner's
+# brings the stack up on loopback with 2 actors (mutual TLS and a token on
+# every channel, from `shrinkrl credentials`), checks the learner's
 # iterations advance with both actors in its batches, scales to 3 actors,
 # checks the third joins, and tears everything down.
 #
@@ -28,7 +29,8 @@ command -v debootstrap >/dev/null || skip "debootstrap is missing"
 # The file validates with Debian 12's docker-compose 1.29 as it stands (no
 # variable set: every one has a default, so no "not set" warning either).
 command -v docker-compose >/dev/null || skip "docker-compose is missing (deploy/install-deps.sh deploy)"
-if ! out=$(env -u SHRINKRL_LEARNER_FLAGS docker-compose -f "$src/deploy/compose.yaml" config -q 2>&1) ||
+if ! out=$(env -u SHRINKRL_LEARNER_FLAGS -u SHRINKRL_TLS_FLAGS \
+             -u SHRINKRL_SERVER_TLS_FLAGS -u SHRINKRL_CLIENT_TLS_FLAGS docker-compose -f "$src/deploy/compose.yaml" config -q 2>&1) ||
    [ -n "$out" ]; then
   say "FAIL: docker-compose config -q: $out"; exit 1
 fi
@@ -91,12 +93,22 @@ s = [socket.socket() for _ in range(2)]
 for x in s: x.bind(("127.0.0.1", 0))
 print(*[x.getsockname()[1] for x in s])')
 mkdir -m 777 "$work/runs"
+# Every channel under mutual TLS with a token, from files under /runs/tls
+# (the container sees the host's $work/runs as /runs).
+"$build/deploy/shrinkrl" credentials "$work/runs/tls" > "$work/credentials.txt"
+flags() { grep "($1)" "$work/credentials.txt" | sed 's/^[^:]*: //; s#'"$work"'/runs#/runs#g'; }
+export SHRINKRL_TLS_FLAGS=$(flags SHRINKRL_TLS_FLAGS) \
+  SHRINKRL_SERVER_TLS_FLAGS=$(flags SHRINKRL_SERVER_TLS_FLAGS) \
+  SHRINKRL_CLIENT_TLS_FLAGS=$(flags SHRINKRL_CLIENT_TLS_FLAGS)
+[ -n "$SHRINKRL_TLS_FLAGS" ] || { say "FAIL: shrinkrl credentials printed no flags"; exit 1; }
+# The files are 0600: they belong to the image's user.
+chown -R "$(podman run --rm --network host "$image" id -u)" "$work/runs/tls"
 export SHRINKRL_IMAGE=$image SHRINKRL_RUNS=$work/runs SHRINKRL_ENV=hopper \
   SHRINKRL_ALGO=ppo-mbs SHRINKRL_STEPS=10000000 SHRINKRL_NAME=ct \
   SHRINKRL_ACTORS=2 LEARNER_PORT=$learner_port MODEL_SERVER_PORT=$model_port \
   SHRINKRL_LEARNER_FLAGS="--batch-steps 1000 --inner-iters 3 --eval-steps 0"
 compose up -d > "$work/up.log" 2>&1 || { cat "$work/up.log"; dump; exit 1; }
-say "stack up: learner on 127.0.0.1:$learner_port, model server on :$model_port"
+say "stack up with mutual TLS and a token: learner on 127.0.0.1:$learner_port, model server on :$model_port"
 
 # wait_for SECONDS DESCRIPTION COMMAND...
 wait_for() {
@@ -121,6 +133,12 @@ wait_for 60 "healthy learner" podman healthcheck run "${project}_learner_1"
 wait_for 180 "3 iterations" bash -c "[ \$(( \$(wc -l < '$work/runs/ct/metrics.csv') - 1 )) -ge 3 ]"
 learner_log | grep -E "batch of version [0-9]+: [0-9]+ steps from actors 0=[0-9]+ 1=[0-9]+$" >/dev/null ||
   { say "FAIL: no batch with both actors"; dump; exit 1; }
+learner_log | grep "(mutual TLS, token; run" >/dev/null ||
+  { say "FAIL: the learner does not serve mutual TLS with a token"; dump; exit 1; }
+# A client without the credentials gets nothing but the handshake failure.
+if "$build/deploy/shrinkrl" health "127.0.0.1:$learner_port" --timeout 2 >/dev/null 2>&1; then
+  say "FAIL: a plaintext health check reached the TLS learner"; exit 1
+fi
 say "$(iterations) iterations, both actors in the batches"
 
 # Scale out: podman-compose 1.0 reads the replicas from SHRINKRL_ACTORS.

@@ -170,6 +170,29 @@ INSTANTIATE_TEST_SUITE_P(Algos, DistributedTest,
                            return name;
                          });
 
+// common/rpc/security.h: `--secure` puts every channel (actors to learner,
+// learner to model server) under mutual TLS with a token, and changes
+// nothing a run computes.
+TEST(DistributedRunTest, SecureRunMatchesTheInProcessRun) {
+  const std::string dir = testing::MakeTempDir("secure");
+  const std::string args =
+      absl::StrCat("train ", kSmall, " --steps 1500 --algo ppo-mbs");
+  const testing::RunResult local =
+      RunShrinkrl(args + " --in-process --name local", "", dir);
+  ASSERT_EQ(local.exit_code, 0) << local.err;
+  const testing::RunResult secure =
+      RunShrinkrl(args + " --sync-model --secure --name secure", "", dir);
+  ASSERT_EQ(secure.exit_code, 0) << secure.err << secure.out;
+  const std::string run = dir + "/runs/secure";
+  EXPECT_EQ(WithoutWallClock(ReadTextFile(run + "/metrics.csv")),
+            WithoutWallClock(ReadTextFile(dir + "/runs/local/metrics.csv")));
+  EXPECT_THAT(ReadTextFile(run + "/logs/learner.log"),
+              HasSubstr("(mutual TLS, token; run "));
+  EXPECT_THAT(ReadTextFile(run + "/logs/model-server.log"),
+              HasSubstr("(mutual TLS, token; state in"));
+  EXPECT_FALSE(ReadTextFile(run + "/tls/token").empty());
+}
+
 TEST(DistributedRunTest, ResumeContinuesFromTheSavedIteration) {
   const std::string dir = testing::MakeTempDir("distributed_resume");
   const std::string args =

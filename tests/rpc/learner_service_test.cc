@@ -37,18 +37,28 @@ class LearnerServiceTest : public ::testing::Test {
     }
   }
 
-  void Start(int batch_steps, int max_policy_lag = 0, int min_actors = 0) {
+  // `token`: the one every call must carry (stub_ sends it).
+  void Start(int batch_steps, int max_policy_lag = 0, int min_actors = 0,
+             const std::string& token = "") {
     service_ = std::make_unique<LearnerService>(
         task_, LearnerServiceOptions{.run_id = "test-run",
                                      .batch_steps = batch_steps,
                                      .max_policy_lag = max_policy_lag,
-                                     .min_actors = min_actors});
+                                     .min_actors = min_actors,
+                                     .auth_token = token});
     absl::StatusOr<rpc::StartedServer> started =
         rpc::StartServer("127.0.0.1:0", {service_.get()});
     ASSERT_TRUE(started.ok()) << started.status();
     server_ = std::move(*started);
-    stub_ = proto::Learner::NewStub(
-        rpc::MakeChannel(absl::StrCat("127.0.0.1:", server_.port)));
+    stub_ = StubWithToken(token);
+  }
+
+  std::unique_ptr<proto::Learner::Stub> StubWithToken(
+      const std::string& token) const {
+    rpc::Security security;
+    security.token = token;
+    return proto::Learner::NewStub(
+        rpc::MakeChannel(absl::StrCat("127.0.0.1:", server_.port), security));
   }
 
   PolicySnapshot Snapshot(int64_t version) const {
@@ -95,12 +105,15 @@ class LearnerServiceTest : public ::testing::Test {
 
   // One PushTrajectories stream with `messages`; its final status (and
   // its summary in last_summary_).
-  grpc::Status Push(const std::vector<proto::PushRequest>& messages) {
+  // Through `stub` when given.
+  grpc::Status Push(const std::vector<proto::PushRequest>& messages,
+                    proto::Learner::Stub* stub = nullptr) {
     grpc::ClientContext context;
     context.set_deadline(rpc::Deadline(absl::Seconds(10)));
     proto::PushSummary& summary = last_summary_;
     summary.Clear();
-    auto writer = stub_->PushTrajectories(&context, &summary);
+    auto writer = (stub != nullptr ? stub : stub_.get())
+                      ->PushTrajectories(&context, &summary);
     for (const proto::PushRequest& m : messages) {
       if (!writer->Write(m)) break;
     }
@@ -109,10 +122,11 @@ class LearnerServiceTest : public ::testing::Test {
   }
 
   grpc::Status PushChunks(int actor_id,
-                          const std::vector<TrajectoryChunk>& chunks) {
+                          const std::vector<TrajectoryChunk>& chunks,
+                          proto::Learner::Stub* stub = nullptr) {
     std::vector<proto::PushRequest> messages = {Header(actor_id)};
     for (const TrajectoryChunk& c : chunks) messages.push_back(ChunkMessage(c));
-    return Push(messages);
+    return Push(messages, stub);
   }
 
   proto::LearnerStatus Status() {
@@ -140,15 +154,17 @@ class LearnerServiceTest : public ::testing::Test {
     grpc::ClientContext context;
     std::unique_ptr<grpc::ClientReader<proto::PolicyUpdate>> reader;
   };
-  std::unique_ptr<Subscription> Subscribe(int actor_id,
-                                          const std::string& env = "hopper") {
+  std::unique_ptr<Subscription> Subscribe(
+      int actor_id, const std::string& env = "hopper",
+      proto::Learner::Stub* stub = nullptr) {
     auto s = std::make_unique<Subscription>();
     s->context.set_deadline(rpc::Deadline(absl::Seconds(30)));
     proto::SubscribeRequest request;
     request.set_actor_id(actor_id);
     request.set_env_id(env);
     request.set_spec_hash(task_->spec_hash());
-    s->reader = stub_->Subscribe(&s->context, request);
+    s->reader =
+        (stub != nullptr ? stub : stub_.get())->Subscribe(&s->context, request);
     return s;
   }
 
@@ -165,6 +181,47 @@ class LearnerServiceTest : public ::testing::Test {
   std::unique_ptr<proto::Learner::Stub> stub_;
   proto::PushSummary last_summary_;
 };
+
+// common/rpc/security.h: with a token, every RPC of the service refuses a
+// call without it (or with another) as UNAUTHENTICATED before it reads the
+// request, so the open batch, the counters and the subscribers stay as they
+// were; the same chunks with the token are then accepted.
+TEST_F(LearnerServiceTest, CallsWithoutTheTokenAreRefusedAndChangeNothing) {
+  const std::string token = "0123456789abcdef-learner";
+  Start(400, 0, 0, token);
+  const auto* service =
+      google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(
+          proto::Learner::service_full_name());
+  ASSERT_NE(service, nullptr);
+  ASSERT_EQ(service->method_count(), 3) << "a new RPC needs a case here";
+  auto future = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 400);
+  for (const std::string& other : {std::string(), token + "x"}) {
+    SCOPED_TRACE(other.empty() ? "no token" : "wrong token");
+    std::unique_ptr<proto::Learner::Stub> stranger = StubWithToken(other);
+    EXPECT_EQ(PushChunks(0, chunks, stranger.get()).error_code(),
+              grpc::StatusCode::UNAUTHENTICATED);
+    std::unique_ptr<Subscription> s = Subscribe(0, "hopper", stranger.get());
+    proto::PolicyUpdate update;
+    EXPECT_FALSE(s->reader->Read(&update));
+    EXPECT_EQ(s->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
+    grpc::ClientContext context;
+    context.set_deadline(rpc::Deadline(absl::Seconds(5)));
+    proto::LearnerStatus ignored;
+    EXPECT_EQ(stranger->Status(&context, {}, &ignored).error_code(),
+              grpc::StatusCode::UNAUTHENTICATED);
+  }
+  const proto::LearnerStatus before = Status();
+  EXPECT_EQ(before.batch_steps(), 0);
+  EXPECT_EQ(before.accepted_chunks(), 0);
+  EXPECT_EQ(before.rejected_chunks(), 0);
+  EXPECT_EQ(before.actors(), 0);
+
+  ASSERT_TRUE(PushChunks(0, chunks).ok());
+  absl::StatusOr<CollectedBatch> batch = future.get();
+  ASSERT_TRUE(batch.ok()) << batch.status();
+  EXPECT_EQ(batch->chunks.size(), chunks.size());
+}
 
 TEST_F(LearnerServiceTest, ChunkBeforeHeaderIsFailedPrecondition) {
   Start(100);

@@ -64,9 +64,10 @@ std::unique_ptr<ModelServer> MakeCore(std::shared_ptr<const LoadedTask> task) {
 // the service goes.
 class Served {
  public:
-  Served(std::shared_ptr<const LoadedTask> task, const std::string& state_dir)
-      : service_(
-            std::make_unique<ModelService>(task, MakeCore(task), state_dir)) {
+  Served(std::shared_ptr<const LoadedTask> task, const std::string& state_dir,
+         const std::string& token = "")
+      : service_(std::make_unique<ModelService>(task, MakeCore(task), state_dir,
+                                                token)) {
     auto started = rpc::StartServer("127.0.0.1:0", {service_.get()});
     SHRINKRL_CHECK(started.ok(), "cannot start the test server");
     server_ = std::move(started->server);
@@ -182,6 +183,78 @@ class ModelServiceTest : public ::testing::Test {
   std::vector<TrajectoryChunk> data_;
   std::string state_dir_;
 };
+
+// common/rpc/security.h: with a token, every RPC refuses a call without it
+// (or with another) as UNAUTHENTICATED before reading the request: nothing
+// is added, trained, snapshotted or restored.
+TEST_F(ModelServiceTest, CallsWithoutTheTokenAreRefusedAndChangeNothing) {
+  const std::string token = "0123456789abcdef-model";
+  Served served(hopper_, state_dir_, token);
+  const auto* service =
+      google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(
+          proto::ModelServer::service_full_name());
+  ASSERT_NE(service, nullptr);
+  ASSERT_EQ(service->method_count(), 5) << "a new RPC needs a case here";
+  for (const std::string& other : {std::string(), token + "x"}) {
+    SCOPED_TRACE(other.empty() ? "no token" : "wrong token");
+    rpc::Security security;
+    security.token = other;
+    auto stub = proto::ModelServer::NewStub(
+        rpc::MakeChannel(served.address(), security));
+    const auto call = [](auto rpc) {
+      grpc::ClientContext context;
+      context.set_deadline(rpc::Deadline(absl::Seconds(5)));
+      return rpc(&context).error_code();
+    };
+    constexpr auto kRefused = grpc::StatusCode::UNAUTHENTICATED;
+    proto::AddTransitionsRequest add;
+    add.set_iteration(0);
+    ToProto(data_[0], add.add_chunks());
+    proto::AddTransitionsReply add_reply;
+    EXPECT_EQ(call([&](grpc::ClientContext* c) {
+                return stub->AddTransitions(c, add, &add_reply);
+              }),
+              kRefused);
+    proto::ModelStatus status;
+    EXPECT_EQ(call([&](grpc::ClientContext* c) {
+                return stub->Status(c, {}, &status);
+              }),
+              kRefused);
+    proto::SnapshotRequest snapshot;
+    snapshot.set_iteration(0);
+    proto::SnapshotReply snapshot_reply;
+    EXPECT_EQ(call([&](grpc::ClientContext* c) {
+                return stub->Snapshot(c, snapshot, &snapshot_reply);
+              }),
+              kRefused);
+    proto::RestoreRequest restore;
+    restore.set_id("model-000000");
+    proto::RestoreReply restore_reply;
+    EXPECT_EQ(call([&](grpc::ClientContext* c) {
+                return stub->Restore(c, restore, &restore_reply);
+              }),
+              kRefused);
+    EXPECT_EQ(call([&](grpc::ClientContext* c) {
+                auto reader = stub->Imagine(c, proto::ImagineRequest());
+                proto::ImaginedChunks chunks;
+                while (reader->Read(&chunks)) {
+                }
+                return reader->Finish();
+              }),
+              kRefused);
+  }
+  rpc::Security security;
+  security.token = token;
+  auto model = RemoteModel::Create(served.address(), "hopper",
+                                   absl::Seconds(10), security);
+  ASSERT_TRUE(model.ok()) << model.status();
+  const auto status = (*model)->Status();
+  ASSERT_TRUE(status.ok()) << status.status();
+  EXPECT_EQ(status->transitions_added, 0);
+  EXPECT_EQ(status->last_iteration, -1);
+  EXPECT_TRUE(std::filesystem::is_empty(state_dir_));
+  EXPECT_TRUE((*model)->AddIteration(0, data_).ok());
+}
 
 TEST_F(ModelServiceTest, ImagineBeforeAnyModelIsFailedPrecondition) {
   Served served(hopper_, state_dir_);
