@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/random.h"
+#include "model_server/model_server.h"
 
 namespace shrinkrl {
 namespace {
@@ -113,6 +114,12 @@ absl::Status ValidateConfig(const TrainConfig& c) {
         std::pair{"--mbs-imagined-steps", double(c.mbs_imagined_steps)},
         std::pair{"--eval-every-steps", double(c.eval_every_steps)}}) {
     if (absl::Status s = positive(flag, v); !s.ok()) return s;
+  }
+  if (c.mbs_imagined_steps > kMaxImagineSteps) {
+    return Bad("--mbs-imagined-steps",
+               absl::StrCat("must be at most ", kMaxImagineSteps,
+                            " (the model server's limit per request), got ",
+                            c.mbs_imagined_steps));
   }
   if (c.checkpoint_every < 1) {
     return Bad("--checkpoint-every",

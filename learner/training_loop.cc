@@ -299,7 +299,8 @@ absl::Status RunTraining(const TrainConfig& config,
         had_model = true;
         outage_said = false;
       } else if (rollouts.ok() ||
-                 absl::IsFailedPrecondition(rollouts.status())) {
+                 absl::IsFailedPrecondition(rollouts.status()) ||
+                 absl::IsResourceExhausted(rollouts.status())) {
         ++run.fallbacks;
         // Until the first model is served, falling back is by design.
         if (had_model) {

@@ -58,7 +58,9 @@ class BatchSource {
 class ModelClient {
  public:
   virtual ~ModelClient() = default;
-  // FAILED_PRECONDITION while no model has been trained.
+  // FAILED_PRECONDITION while no model has been trained; RESOURCE_EXHAUSTED
+  // when the server has too many calls in progress. The loop falls back to
+  // PPO for the iteration on either (and on an empty answer).
   virtual absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
       const ImagineRequest& request) = 0;
   // Iteration `iteration`'s real transitions, then its scheduled training.

@@ -20,7 +20,6 @@ namespace {
 constexpr char kKind[] = "model_server";
 constexpr char kPrefix[] = "model_server/";
 // Bounds the memory one request can ask for (the default is 25 000).
-constexpr int kMaxImagineSteps = 10'000'000;
 
 absl::Status CheckOptions(const TaskSpec& spec, const ModelServerOptions& o) {
   auto bad = [](const std::string& what) {
@@ -347,6 +346,10 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
   std::vector<int> still_active;
   std::vector<double> clipped_row(act_dim);
   for (int step = 0; step < horizon && !active.empty(); ++step) {
+    if (request.cancelled != nullptr && request.cancelled->load()) {
+      return absl::CancelledError(absl::StrCat(
+          "Imagine: cancelled after ", step, " of ", horizon, " steps"));
+    }
     const int n = static_cast<int>(active.size());
     obs_d = states.leftCols(obs_dim);
     // Cast first, then normalize in float, exactly as the learner does.

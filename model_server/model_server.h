@@ -13,6 +13,7 @@
 #define SHRINKRL_MODEL_SERVER_MODEL_SERVER_H_
 
 #include <Eigen/Dense>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -51,6 +52,10 @@ struct ModelServerOptions {
   uint64_t seed = 0;
 };
 
+// The most steps one Imagine may ask for (about 0.5 GB of rollouts for
+// the largest task, Humanoid).
+inline constexpr int kMaxImagineSteps = 1'000'000;
+
 struct ImagineRequest {
   // The policy version to roll out (its version is copied into every
   // returned chunk; its normalizer normalizes the observation prefix).
@@ -63,6 +68,8 @@ struct ImagineRequest {
   // Start states only from the newest this many transitions of the buffer
   // (the batch just added); 0: from the whole buffer.
   int start_from_newest = 0;
+  // When set and true, Imagine stops before its next step (CANCELLED).
+  const std::atomic<bool>* cancelled = nullptr;
 };
 
 struct ModelServerStatus {

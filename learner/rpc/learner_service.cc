@@ -131,7 +131,12 @@ class LearnerService::Pusher final
 
 LearnerService::LearnerService(std::shared_ptr<const LoadedTask> task,
                                LearnerServiceOptions options)
-    : task_(std::move(task)), options_(std::move(options)) {}
+    : task_(std::move(task)),
+      options_(std::move(options)),
+      max_open_steps_(options_.max_open_steps > 0
+                          ? options_.max_open_steps
+                          : 4 * int64_t{options_.batch_steps} +
+                                kMaxChunkSteps) {}
 
 LearnerService::~LearnerService() { Stop(); }
 
@@ -263,6 +268,10 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
     valid = absl::InvalidArgumentError(absl::StrCat(
         "chunk env_id '", chunk.env_id, "', expected '", spec.id, "'"));
   }
+  if (valid.ok() && chunk.length() > kMaxChunkSteps) {
+    valid = absl::InvalidArgumentError(absl::StrCat(
+        "chunk of ", chunk.length(), " steps; at most ", kMaxChunkSteps));
+  }
   if (valid.ok() && chunk.actor_id != header.actor_id()) {
     valid = absl::InvalidArgumentError(
         absl::StrCat("chunk actor_id ", chunk.actor_id,
@@ -294,6 +303,17 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
     stale_steps_ += chunk.length();
     stale_since_batch_ += chunk.length();
     return false;
+  }
+  if (open_steps_ + chunk.length() > max_open_steps_) {
+    ++rejected_;
+    if (said_rejected_.insert(header.actor_id()).second) {
+      rpc::Log("refused a chunk of actor %d: the open batch is full (%d steps)",
+               header.actor_id(), open_steps_);
+    }
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "the open batch already holds ", open_steps_, " steps; a chunk of ",
+        chunk.length(), " would pass its bound of ", max_open_steps_,
+        " steps; send again later"));
   }
   ++accepted_;
   if (chunk.policy_version == version) {

@@ -10,7 +10,8 @@
 // the stream ends, what it still owed is granted again, so an actor that
 // reconnects (with its old id or a new one) is granted its share afresh. The
 // closed batch is ordered by actor id, each actor's chunks in the order it sent
-// them — what the in-process run builds.
+// them — what the in-process run builds. What the open batch buffers is
+// bounded (max_open_steps): a chunk past the bound is RESOURCE_EXHAUSTED.
 //
 // Thread-safety: RPC callbacks run on gRPC's threads; Collect and Finish on
 // the training loop's thread. All shared state is under one mutex.
@@ -33,6 +34,9 @@
 
 namespace shrinkrl {
 
+// The longest chunk admitted (the actor's --chunk-length limit).
+inline constexpr int64_t kMaxChunkSteps = 100'000;
+
 struct LearnerServiceOptions {
   std::string run_id;
   int batch_steps = 5000;
@@ -42,6 +46,10 @@ struct LearnerServiceOptions {
   int min_actors = 1;
   // An actor that owes steps but sent nothing for this long is logged.
   absl::Duration silent_after = absl::Seconds(30);
+  // The most steps the open batch buffers; a chunk that would pass it is
+  // RESOURCE_EXHAUSTED (the actor reconnects after a backoff). 0: 4 ×
+  // batch_steps + kMaxChunkSteps.
+  int64_t max_open_steps = 0;
   // Every RPC must carry this token (rpc::Authorize); empty: none needed.
   std::string auth_token = {};
 };
@@ -102,6 +110,7 @@ class LearnerService final : public proto::Learner::CallbackService,
 
   const std::shared_ptr<const LoadedTask> task_;
   const LearnerServiceOptions options_;
+  const int64_t max_open_steps_;
 
   mutable absl::Mutex mu_;
   absl::CondVar cv_;  // Signalled when chunks or subscribers change.

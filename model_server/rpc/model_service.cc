@@ -18,9 +18,6 @@
 namespace shrinkrl {
 namespace {
 
-// Workers: one for the learner's control calls (which the core serializes
-// anyway) and a few for concurrent rollouts and snapshots.
-constexpr int kWorkers = 4;
 // A message is cut before it would pass this size, whatever its chunk
 // count, so that long horizons stay under the transport's limit.
 constexpr size_t kMaxMessageBytes = rpc::kMaxMessageBytes / 4;
@@ -47,7 +44,17 @@ bool IsSnapshotId(const std::string& id) {
 class ImagineReactor final
     : public grpc::ServerWriteReactor<proto::ImaginedChunks> {
  public:
-  ImagineReactor(ModelService* service, const proto::ImagineRequest& request) {
+  ImagineReactor(ModelService* service, const proto::ImagineRequest& request)
+      : service_(service) {
+    if (!service->AdmitImagine()) {
+      Finish(grpc::Status(
+          grpc::StatusCode::RESOURCE_EXHAUSTED,
+          absl::StrCat("Imagine: ", kMaxImagineCalls,
+                       " calls are in progress, the most this server "
+                       "takes at once; try again later")));
+      return;
+    }
+    admitted_ = true;
     if (request.env_id() != service->spec().id) {
       Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                           absl::StrCat("Imagine: env_id '", request.env_id(),
@@ -61,7 +68,8 @@ class ImagineReactor final
     r.horizon = request.horizon();
     r.seed = request.seed();
     r.start_from_newest = request.start_from_newest();
-    service->Submit([this, service, r = std::move(r)] {
+    r.cancelled = &cancelled_flag_;
+    service->SubmitImagine([this, service, r = std::move(r)] {
       OnComputed(service->core().Imagine(r));
     });
   }
@@ -74,11 +82,16 @@ class ImagineReactor final
     }
     NextWrite();
   }
+  // The client cancelled or its deadline passed: the rollouts stop too.
   void OnCancel() override {
+    cancelled_flag_.store(true);
     absl::MutexLock lock(&mu_);
     cancelled_ = true;
   }
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    if (admitted_) service_->ReleaseImagine();
+    delete this;
+  }
 
  private:
   void OnComputed(absl::StatusOr<std::vector<TrajectoryChunk>> result) {
@@ -127,6 +140,9 @@ class ImagineReactor final
     }
   }
 
+  ModelService* const service_;
+  bool admitted_ = false;
+  std::atomic<bool> cancelled_flag_{false};  // Read by the core's Imagine.
   absl::Mutex mu_;
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   std::vector<proto::ImaginedChunks> messages_ ABSL_GUARDED_BY(mu_);
@@ -144,35 +160,38 @@ ModelService::ModelService(std::shared_ptr<const LoadedTask> task,
       auth_token_(std::move(auth_token)) {
   SHRINKRL_CHECK(task_ != nullptr && core_ != nullptr,
                  "ModelService needs a task and a core");
-  workers_.reserve(kWorkers);
-  for (int i = 0; i < kWorkers; ++i) {
-    workers_.emplace_back([this] { WorkerLoop(); });
-  }
 }
 
-ModelService::~ModelService() {
+ModelService::~ModelService() = default;
+
+WorkerPool::WorkerPool(int threads) {
+  threads_.reserve(threads);
+  for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { Loop(); });
+}
+
+WorkerPool::~WorkerPool() {
   {
-    absl::MutexLock lock(&queue_mu_);
+    absl::MutexLock lock(&mu_);
     stopping_ = true;
   }
-  queue_cv_.SignalAll();
-  for (std::thread& worker : workers_) worker.join();
+  cv_.SignalAll();
+  for (std::thread& t : threads_) t.join();
 }
 
-void ModelService::Submit(std::function<void()> work) {
+void WorkerPool::Submit(std::function<void()> work) {
   {
-    absl::MutexLock lock(&queue_mu_);
+    absl::MutexLock lock(&mu_);
     queue_.push_back(std::move(work));
   }
-  queue_cv_.Signal();
+  cv_.Signal();
 }
 
-void ModelService::WorkerLoop() {
+void WorkerPool::Loop() {
   for (;;) {
     std::function<void()> work;
     {
-      absl::MutexLock lock(&queue_mu_);
-      while (queue_.empty() && !stopping_) queue_cv_.Wait(&queue_mu_);
+      absl::MutexLock lock(&mu_);
+      while (queue_.empty() && !stopping_) cv_.Wait(&mu_);
       // Queued work still runs at shutdown: each item finishes an RPC.
       if (queue_.empty()) return;
       work = std::move(queue_.front());
@@ -180,6 +199,12 @@ void ModelService::WorkerLoop() {
     }
     work();
   }
+}
+
+bool ModelService::AdmitImagine() {
+  if (imagine_in_progress_.fetch_add(1) < kMaxImagineCalls) return true;
+  imagine_in_progress_.fetch_sub(1);
+  return false;
 }
 
 std::string ModelService::SnapshotPath(const std::string& id) const {
@@ -194,7 +219,7 @@ grpc::ServerUnaryReactor* ModelService::AddTransitions(
     return rpc::RefusedUnary(context, s);
   }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  Submit([this, reactor, request, reply] {
+  control_workers_.Submit([this, reactor, request, reply] {
     const absl::Status status = DoAddTransitions(*request, reply);
     if (!status.ok()) rpc::Log("AddTransitions failed: %s", status.ToString());
     reactor->Finish(rpc::ToGrpc(status));
@@ -310,6 +335,7 @@ grpc::ServerUnaryReactor* ModelService::Status(
   reply->set_training_in_flight(s.training_in_flight);
   reply->set_last_iteration(s.last_iteration);
   reply->set_trainings_skipped(s.trainings_skipped);
+  reply->set_imagine_in_progress(imagine_in_progress_.load());
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   reactor->Finish(grpc::Status::OK);
   return reactor;
@@ -322,7 +348,7 @@ grpc::ServerUnaryReactor* ModelService::Snapshot(
     return rpc::RefusedUnary(context, s);
   }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  Submit([this, reactor, request, reply] {
+  control_workers_.Submit([this, reactor, request, reply] {
     const absl::Status status = DoSnapshot(*request, reply);
     if (!status.ok()) rpc::Log("Snapshot failed: %s", status.ToString());
     reactor->Finish(rpc::ToGrpc(status));
@@ -384,7 +410,7 @@ grpc::ServerUnaryReactor* ModelService::Restore(
     return rpc::RefusedUnary(context, s);
   }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  Submit([this, reactor, request] {
+  control_workers_.Submit([this, reactor, request] {
     const absl::Status status = DoRestore(*request);
     if (!status.ok()) rpc::Log("Restore failed: %s", status.ToString());
     reactor->Finish(rpc::ToGrpc(status));

@@ -1,8 +1,11 @@
 // The gRPC ModelServer service (proto/model_server.proto): a thin adapter
 // over the transport-free ModelServer core, which it owns, with snapshots in
-// its own state directory. Calls that may block (sync-mode training,
-// checkpoints, rollouts) run on a small worker pool owned by the service, so
-// gRPC's callback threads only validate and hand over.
+// its own state directory. Calls that may block run on worker pools owned
+// by the service, so gRPC's callback threads only validate and hand over:
+// the learner's control calls (AddTransitions, Snapshot, Restore) on one,
+// rollouts on another, so that no number of Imagine calls delays them.
+// At most kMaxImagineCalls Imagine calls are in progress (queued or
+// running); more are RESOURCE_EXHAUSTED at once.
 //
 // Thread-safety: the service is called by gRPC from any thread. It must
 // outlive the grpc::Server it is registered with (shut the server down
@@ -12,6 +15,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <atomic>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -30,6 +34,25 @@ namespace shrinkrl {
 
 // At most this many chunks travel in one ImaginedChunks message.
 inline constexpr int kImaginedChunksPerMessage = 64;
+inline constexpr int kMaxImagineCalls = 4;
+
+// Threads that run submitted work in order of submission. The destructor
+// runs what is still queued (each item finishes an RPC), then joins.
+class WorkerPool {
+ public:
+  explicit WorkerPool(int threads);
+  ~WorkerPool();
+  void Submit(std::function<void()> work) ABSL_LOCKS_EXCLUDED(mu_);
+
+ private:
+  void Loop() ABSL_LOCKS_EXCLUDED(mu_);
+
+  absl::Mutex mu_;
+  absl::CondVar cv_;
+  std::deque<std::function<void()>> queue_ ABSL_GUARDED_BY(mu_);
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::vector<std::thread> threads_;
+};
 
 class ModelService final : public proto::ModelServer::CallbackService {
  public:
@@ -62,8 +85,13 @@ class ModelService final : public proto::ModelServer::CallbackService {
   // The snapshot file of `id` in the state directory.
   std::string SnapshotPath(const std::string& id) const;
 
-  // Runs `work` on a worker thread (exposed for the Imagine reactor).
-  void Submit(std::function<void()> work) ABSL_LOCKS_EXCLUDED(queue_mu_);
+  // For the Imagine reactor: a place among the kMaxImagineCalls in
+  // progress (false: none left), its release, and the rollout workers.
+  bool AdmitImagine();
+  void ReleaseImagine() { imagine_in_progress_.fetch_sub(1); }
+  void SubmitImagine(std::function<void()> work) {
+    imagine_workers_.Submit(std::move(work));
+  }
   ModelServer& core() { return *core_; }
   const TaskSpec& spec() const { return task_->spec(); }
 
@@ -74,7 +102,6 @@ class ModelService final : public proto::ModelServer::CallbackService {
   absl::Status DoSnapshot(const proto::SnapshotRequest& request,
                           proto::SnapshotReply* reply);
   absl::Status DoRestore(const proto::RestoreRequest& request);
-  void WorkerLoop() ABSL_LOCKS_EXCLUDED(queue_mu_);
 
   const std::shared_ptr<const LoadedTask> task_;
   const std::unique_ptr<ModelServer> core_;
@@ -98,11 +125,10 @@ class ModelService final : public proto::ModelServer::CallbackService {
   absl::Time last_log_ ABSL_GUARDED_BY(log_mu_) = absl::InfinitePast();
   int64_t added_since_log_ ABSL_GUARDED_BY(log_mu_) = 0;
 
-  absl::Mutex queue_mu_;
-  absl::CondVar queue_cv_;
-  std::deque<std::function<void()>> queue_ ABSL_GUARDED_BY(queue_mu_);
-  bool stopping_ ABSL_GUARDED_BY(queue_mu_) = false;
-  std::vector<std::thread> workers_;
+  std::atomic<int> imagine_in_progress_{0};
+  // Last, so that they finish their queued work while the rest is alive.
+  WorkerPool control_workers_{2};
+  WorkerPool imagine_workers_{2};
 };
 
 }  // namespace shrinkrl

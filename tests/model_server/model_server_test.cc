@@ -1,8 +1,10 @@
 #include "model_server/model_server.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <set>
 #include <utility>
@@ -124,6 +126,33 @@ TEST_F(ModelServerTest, ImagineWithoutATrainedModelFailsPrecondition) {
   EXPECT_EQ(server->Imagine(Request(p, 300, 30, 1)).status().code(),
             absl::StatusCode::kFailedPrecondition);
   EXPECT_FALSE(server->Status().has_model);
+}
+
+// Issue 10, item 4: a request is bounded in size, and one whose caller
+// gave up stops before its next step.
+TEST_F(ModelServerTest, ImagineBeyondTheStepLimitIsInvalidArgument) {
+  auto server = MakeServer(hopper_, SmallOptions());
+  const TestPolicy p = MakePolicy(hopper_->spec(), data_);
+  const absl::Status s =
+      server->Imagine(Request(p, kMaxImagineSteps + 1, 30, 1)).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(s.message()),
+              ::testing::HasSubstr("expected in [1, 1000000]"));
+}
+
+TEST_F(ModelServerTest, CancelledImagineStopsBeforeItsNextStep) {
+  auto server = MakeServer(hopper_, SmallOptions());
+  AddAll(*server, data_);
+  ASSERT_TRUE(server->OnPolicyIteration(0).ok());
+  const TestPolicy p = MakePolicy(hopper_->spec(), data_);
+  ImagineRequest request = Request(p, 3000, 30, 1);
+  ASSERT_TRUE(server->Imagine(request).ok());
+  std::atomic<bool> cancelled{true};
+  request.cancelled = &cancelled;
+  const absl::Status s = server->Imagine(request).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kCancelled);
+  EXPECT_THAT(std::string(s.message()),
+              ::testing::HasSubstr("after 0 of 30 steps"));
 }
 
 TEST_F(ModelServerTest, TrainsEveryFifthIterationAndResetsEveryFifteenth) {

@@ -39,12 +39,13 @@ class LearnerServiceTest : public ::testing::Test {
 
   // `token`: the one every call must carry (stub_ sends it).
   void Start(int batch_steps, int max_policy_lag = 0, int min_actors = 0,
-             const std::string& token = "") {
+             const std::string& token = "", int64_t max_open_steps = 0) {
     service_ = std::make_unique<LearnerService>(
         task_, LearnerServiceOptions{.run_id = "test-run",
                                      .batch_steps = batch_steps,
                                      .max_policy_lag = max_policy_lag,
                                      .min_actors = min_actors,
+                                     .max_open_steps = max_open_steps,
                                      .auth_token = token});
     absl::StatusOr<rpc::StartedServer> started =
         rpc::StartServer("127.0.0.1:0", {service_.get()});
@@ -310,6 +311,32 @@ INSTANTIATE_TEST_SUITE_P(
         Malformation{"OtherActor", [](TrajectoryChunk& c) { c.actor_id = 5; },
                      "actor_id"}),
     [](const auto& info) { return std::string(info.param.name); });
+
+// Issue 10, item 4: what waits for a batch is bounded. With a policy lag,
+// chunks arriving between batches are kept for the next one, up to
+// max_open_steps; the chunk past it ends its stream RESOURCE_EXHAUSTED.
+TEST_F(LearnerServiceTest, ChunkPastTheOpenBatchBoundIsResourceExhausted) {
+  Start(100, 1, 0, "", 250);
+  auto first = CollectAsync(0);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
+  ASSERT_TRUE(first.get().ok());
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 200)).ok());
+  EXPECT_EQ(Status().batch_steps(), 200);
+  // Chunks end at episode ends: those that still fit are admitted.
+  const std::vector<TrajectoryChunk> more = Chunks(0, 0, 100);
+  int64_t fits = 200;
+  for (const TrajectoryChunk& c : more) {
+    if (fits + c.length() > 250) break;
+    fits += c.length();
+  }
+  const grpc::Status refused = PushChunks(0, more);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(refused.error_message(),
+              ::testing::HasSubstr("its bound of 250 steps"));
+  const proto::LearnerStatus after = Status();
+  EXPECT_EQ(after.batch_steps(), fits);
+  EXPECT_EQ(after.rejected_chunks(), 1);
+}
 
 TEST_F(LearnerServiceTest, StaleChunkIsCountedNotUsed) {
   Start(200);

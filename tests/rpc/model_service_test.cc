@@ -256,6 +256,69 @@ TEST_F(ModelServiceTest, CallsWithoutTheTokenAreRefusedAndChangeNothing) {
   EXPECT_TRUE((*model)->AddIteration(0, data_).ok());
 }
 
+// Issue 10, item 4: at most kMaxImagineCalls Imagine calls are in
+// progress; a further one is refused at once, the control calls still
+// run, and the calls the clients cancel leave (the count returns to 0).
+TEST_F(ModelServiceTest, ImagineCallsBeyondTheLimitAreResourceExhausted) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, data_).ok());
+  ImagineRequest large = MakeRequest(hopper_->spec(), data_);
+  proto::ImagineRequest request;
+  request.set_env_id("hopper");
+  ToProto(large.policy, request.mutable_policy());
+  // Tens of megabytes: the replies wait on the stream's flow control for
+  // a client that does not read, so the calls stay in progress.
+  request.set_num_steps(200'000);
+  request.set_horizon(1000);
+  auto stub = proto::ModelServer::NewStub(rpc::MakeChannel(served.address()));
+  const auto in_progress = [&] {
+    grpc::ClientContext context;
+    context.set_deadline(rpc::Deadline(absl::Seconds(5)));
+    proto::ModelStatus status;
+    EXPECT_TRUE(stub->Status(&context, {}, &status).ok());
+    return status.imagine_in_progress();
+  };
+  struct Call {
+    grpc::ClientContext context;
+    std::unique_ptr<grpc::ClientReader<proto::ImaginedChunks>> reader;
+  };
+  std::vector<std::unique_ptr<Call>> calls;
+  for (int i = 0; i < kMaxImagineCalls; ++i) {
+    calls.push_back(std::make_unique<Call>());
+    calls.back()->context.set_deadline(rpc::Deadline(absl::Seconds(60)));
+    calls.back()->reader = stub->Imagine(&calls.back()->context, request);
+  }
+  for (int i = 0; i < 200 && in_progress() < kMaxImagineCalls; ++i) {
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  ASSERT_EQ(in_progress(), kMaxImagineCalls);
+  {
+    grpc::ClientContext context;
+    context.set_deadline(rpc::Deadline(absl::Seconds(10)));
+    auto reader = stub->Imagine(&context, request);
+    proto::ImaginedChunks message;
+    EXPECT_FALSE(reader->Read(&message));
+    const grpc::Status s = reader->Finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_THAT(s.error_message(),
+                ::testing::HasSubstr("4 calls are in progress"));
+  }
+  EXPECT_TRUE(model->AddIteration(1, {data_[0]}).ok());
+  EXPECT_EQ(in_progress(), kMaxImagineCalls);
+  for (auto& call : calls) {
+    call->context.TryCancel();
+    proto::ImaginedChunks message;
+    while (call->reader->Read(&message)) {
+    }
+    EXPECT_FALSE(call->reader->Finish().ok());
+  }
+  for (int i = 0; i < 1500 && in_progress() > 0; ++i) {
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  EXPECT_EQ(in_progress(), 0) << "cancelled calls still in progress after 30 s";
+}
+
 TEST_F(ModelServiceTest, ImagineBeforeAnyModelIsFailedPrecondition) {
   Served served(hopper_, state_dir_);
   auto model = Connect(served.address());
