@@ -59,10 +59,12 @@ services:
 
   learner:
     <<: *common
-    # The learner writes /runs/<name>; a finished or failed run is not
-    # restarted (it would refuse the existing directory without --resume).
+    # The learner writes /runs/<name>. A learner that dies is started again
+    # and continues from its newest checkpoint (--resume-if-exists); one
+    # that finished exits 0 and stays down (started again by hand, it
+    # refuses the finished run, exit 2, at most 3 times).
     command: >-
-      shrinkrl-learner --env=${SHRINKRL_ENV:-hopper}
+      shrinkrl-learner --resume-if-exists --env=${SHRINKRL_ENV:-hopper}
       --algo=${SHRINKRL_ALGO:-ppo-mbs} --steps=${SHRINKRL_STEPS:-100000}
       --seed=${SHRINKRL_SEED:-0} --actors=${SHRINKRL_ACTORS:-2}
       --out=/runs --name=${SHRINKRL_NAME:-compose}
@@ -78,7 +80,7 @@ services:
       interval: 5s
       timeout: 5s
       retries: 12
-    restart: "no"
+    restart: on-failure:3
 
   actor:
     <<: *common

@@ -160,6 +160,13 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ImagineOrWait(
 
 }  // namespace
 
+absl::StatusOr<int64_t> CheckpointedSteps(const std::string& dir) {
+  ASSIGN_OR_RETURN(const proto::Checkpoint c, LatestCheckpoint(dir));
+  ASSIGN_OR_RETURN(const std::vector<int64_t> words,
+                   internal::GetWords(c, "runner", 4));
+  return words[1];
+}
+
 std::string RunDirectory(const TrainConfig& config) {
   return (std::filesystem::path(config.out) /
           (config.name.empty() ? DefaultRunName(config) : config.name))
@@ -210,6 +217,7 @@ absl::Status RunTraining(const TrainConfig& config,
       std::fprintf(progress, "resuming %s after iteration %lld (%lld steps)\n",
                    dir.c_str(), static_cast<long long>(words[0]),
                    static_cast<long long>(run.env_steps));
+      std::fflush(progress);
     }
   }
   RETURN_IF_ERROR(

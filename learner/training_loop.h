@@ -85,6 +85,10 @@ absl::Status RunTraining(const TrainConfig& config,
 // The run directory a config writes: <out>/<name or default name>.
 std::string RunDirectory(const TrainConfig& config);
 
+// The environment steps of the run directory's newest readable checkpoint;
+// NOT_FOUND when it has none.
+absl::StatusOr<int64_t> CheckpointedSteps(const std::string& dir);
+
 }  // namespace shrinkrl
 
 #endif  // SHRINKRL_LEARNER_TRAINING_LOOP_H_

@@ -181,7 +181,10 @@ absl::Status ActorClient::RunSession(Session& session) {
       }
     }
     if (finished_ || !result.ok()) break;
-    if (core_ == nullptr) continue;
+    // Nothing is pushed before this session's first version: the push
+    // stream's header carries the run id, and the one of an earlier session
+    // (a learner since restarted) would make every chunk stale.
+    if (core_ == nullptr || version_ < 0) continue;
     if (!counted) {
       ++summary_.connections;
       counted = true;

@@ -1,10 +1,53 @@
 #include "deploy/cli/train_flags.h"
 
+#include <cstdio>
+#include <filesystem>
+
 #include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "common/envs/tasks.h"
 #include "deploy/cli/commands.h"
+#include "learner/training_loop.h"
 
 namespace shrinkrl::cli {
+namespace {
+
+// --resume-if-exists: resume a run that has a checkpoint, refuse a finished
+// one, and set aside one stopped before its first checkpoint.
+absl::Status ResolveResumeIfExists(TrainConfig* c) {
+  const std::string dir = RunDirectory(*c);
+  std::error_code ec;
+  if (!std::filesystem::exists(dir + "/config.json", ec))
+    return absl::OkStatus();
+  absl::StatusOr<int64_t> steps = CheckpointedSteps(dir);
+  if (steps.ok()) {
+    if (*steps >= c->steps) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "--resume-if-exists: the run in '", dir, "' is finished (", *steps,
+          " of --steps ", c->steps,
+          "); raise --steps to extend it, or choose another --name"));
+    }
+    c->resume = true;
+    return absl::OkStatus();
+  }
+  if (!absl::IsNotFound(steps.status())) return steps.status();
+  const std::string aside =
+      absl::StrCat(dir, ".no-checkpoint-", absl::ToUnixSeconds(absl::Now()));
+  std::filesystem::rename(dir, aside, ec);
+  if (ec) {
+    return absl::InternalError(absl::StrCat("--resume-if-exists: cannot move '",
+                                            dir, "' (no checkpoint) aside to '",
+                                            aside, "': ", ec.message()));
+  }
+  std::fprintf(stderr,
+               "--resume-if-exists: '%s' had no readable checkpoint; moved "
+               "to '%s', starting afresh\n",
+               dir.c_str(), aside.c_str());
+  return absl::OkStatus();
+}
+
+}  // namespace
 
 absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   TrainConfig& c = f.config;
@@ -57,6 +100,9 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   if (absl::Status s = ValidateConfig(c); !s.ok()) {
     return s;
   }
+  if (f.resume_if_exists) {
+    if (absl::Status s = ResolveResumeIfExists(&c); !s.ok()) return s;
+  }
   return c;
 }
 
@@ -78,7 +124,14 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   cmd->add_option("--name", c.name, "Run name (default <env>-<algo>-s<seed>)");
   cmd->add_option("--out", c.out, "Parent folder of run directories")
       ->capture_default_str();
-  cmd->add_flag("--resume", c.resume, "Continue the run directory");
+  CLI::Option* resume =
+      cmd->add_flag("--resume", c.resume, "Continue the run directory");
+  cmd->add_flag("--resume-if-exists", flags->resume_if_exists,
+                "Continue the run directory when it has a checkpoint, else "
+                "start afresh (one stopped before its first checkpoint is "
+                "moved aside); a finished run is refused (for restarts by a "
+                "service manager)")
+      ->excludes(resume);
   cmd->add_option("--actors", c.actors, "Actors")->capture_default_str();
   cmd->add_option("--envs-per-actor", c.envs_per_actor,
                   "Environments per actor")

@@ -22,6 +22,7 @@ struct TrainFlags {
   std::string mbs_start_states = "current";
   std::string ppo_form = "clip";
   double fixed_alpha = -1.0;
+  bool resume_if_exists = false;
   // Options the preset governs, so an explicit flag wins over the preset.
   std::map<std::string, CLI::Option*> preset_options;
 };

@@ -6,7 +6,8 @@
 # brings the stack up on loopback with 2 actors (mutual TLS and a token on
 # every channel, from `shrinkrl credentials`), checks the learner's
 # iterations advance with both actors in its batches, scales to 3 actors,
-# checks the third joins, and tears everything down.
+# checks the third joins, kills the learner (compose restarts it and it
+# resumes the run), and tears everything down.
 #
 #   tests/deploy/compose_test.sh BUILD_DIR
 #
@@ -151,6 +152,18 @@ wait_for 120 "batch with the third actor" bash -c \
 wait_for 60 "iterations after scaling" bash -c \
   "[ \$(( \$(wc -l < '$work/runs/ct/metrics.csv') - 1 )) -gt $before ]"
 say "3 actors: $(iterations) iterations"
+
+# The learner's process killed from the host (`podman kill` would count as
+# a stop by the user, which no restart policy undoes): compose starts it
+# again (restart: on-failure) and it continues the run from its newest
+# checkpoint (--resume-if-exists).
+kill -9 "$(podman inspect --format '{{.State.Pid}}' "${project}_learner_1")"
+before=$(iterations)
+wait_for 120 "learner resumed after kill -9" bash -c \
+  "podman logs '${project}_learner_1' 2>&1 | grep -q 'resuming /runs/ct after iteration'"
+wait_for 120 "iterations after the learner's restart" bash -c \
+  "[ \$(( \$(wc -l < '$work/runs/ct/metrics.csv') - 1 )) -gt $before ]"
+say "learner killed, restarted and resumed: $(iterations) iterations"
 
 compose down -t 10 > "$work/down.log" 2>&1
 left=$(podman ps -aq --filter "label=io.podman.compose.project=$project" | wc -l)

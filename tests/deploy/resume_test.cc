@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <string>
 #include <thread>
 #include <vector>
@@ -101,6 +102,40 @@ TEST(ResumeFlagsTest, ResumingAMissingRunIsAnError) {
       "train --in-process --env hopper --name nothing --resume");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_THAT(run.err, ::testing::HasSubstr("does not exist"));
+}
+
+// --resume-if-exists (for a service manager that restarts the learner,
+// deploy/compose.yaml): fresh when there is no run, resumed when there is
+// a checkpoint, refused when the run is finished, and a run without a
+// checkpoint is moved aside and started again.
+TEST(ResumeFlagsTest, ResumeIfExistsStartsResumesOrRefusesAFinishedRun) {
+  const std::string dir = testing::MakeTempDir("resume_if_exists");
+  const std::string args =
+      "train --in-process --env hopper --batch-steps 500 --inner-iters 2 "
+      "--eval-steps 0 --name r --resume-if-exists --steps ";
+  const testing::RunResult fresh = testing::RunShrinkrl(args + "1000", "", dir);
+  ASSERT_EQ(fresh.exit_code, 0) << fresh.err;
+  EXPECT_THAT(fresh.out, ::testing::Not(::testing::HasSubstr("resuming")));
+  const testing::RunResult more = testing::RunShrinkrl(args + "2000", "", dir);
+  ASSERT_EQ(more.exit_code, 0) << more.err;
+  EXPECT_THAT(more.out,
+              ::testing::HasSubstr("resuming runs/r after iteration 1"));
+  EXPECT_EQ(Rows(dir + "/runs/r/metrics.csv"), 4);
+  const testing::RunResult finished =
+      testing::RunShrinkrl(args + "2000", "", dir);
+  EXPECT_EQ(finished.exit_code, 2);
+  EXPECT_THAT(finished.err,
+              ::testing::HasSubstr("the run in 'runs/r' is finished (2000 of "
+                                   "--steps 2000); raise --steps"));
+  EXPECT_EQ(Rows(dir + "/runs/r/metrics.csv"), 4);
+
+  std::filesystem::remove_all(dir + "/runs/r/checkpoints");
+  const testing::RunResult again = testing::RunShrinkrl(args + "1000", "", dir);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_THAT(again.err,
+              ::testing::HasSubstr("had no readable checkpoint; "
+                                   "moved to 'runs/r.no-checkpoint-"));
+  EXPECT_EQ(Rows(dir + "/runs/r/metrics.csv"), 2);
 }
 
 }  // namespace
