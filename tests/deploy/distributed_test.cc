@@ -237,7 +237,13 @@ TEST(DistributedRunTest, StrictMbsWaitsForTheFirstModel) {
   }
 }
 
-TEST(DistributedRunTest, InterruptStopsEveryProcess) {
+// SIGINT (Ctrl-C) or SIGTERM (a service manager) to the launcher: every
+// child it started ends (checked by their pids, recorded before), the
+// newest checkpoint is whole and evaluates, and the launcher says how to
+// continue.
+class LauncherSignalTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(LauncherSignalTest, StopsEveryProcessAndKeepsTheCheckpoint) {
   const std::string dir = testing::MakeTempDir("distributed_interrupt");
   const std::string args = absl::StrCat(
       "train ", kSmall, " --algo ppo-mbs --steps 1000000 --name i");
@@ -246,13 +252,37 @@ TEST(DistributedRunTest, InterruptStopsEveryProcess) {
   ASSERT_TRUE(WaitUntil(
       [&] { return ReadCsv(dir + "/runs/i/metrics.csv").size() >= 2; }, 120))
       << ReadTextFile(dir + "/launcher.log");
-  EXPECT_GE(ProcessesIn(dir).size(), 4u);  // Launcher + 4 children.
-  ASSERT_EQ(kill(pid, SIGINT), 0);
+  const std::vector<int> children = ProcessesIn(dir);
+  EXPECT_GE(children.size(), 5u);  // Launcher + 4 children.
+  ASSERT_EQ(kill(pid, GetParam()), 0);
   EXPECT_EQ(testing::WaitFor(pid), 130);
-  EXPECT_TRUE(WaitUntil([&] { return ProcessesIn(dir).empty(); }, 10))
-      << "left running: " << ProcessesIn(dir).size();
+  const auto alive = [&] {
+    int n = 0;
+    for (int child : children) {
+      // A zombie has no cwd left; only a running process counts.
+      n += std::filesystem::exists(absl::StrCat("/proc/", child, "/cwd"));
+    }
+    return n;
+  };
+  EXPECT_TRUE(WaitUntil([&] { return alive() == 0; }, 10))
+      << "left running: " << alive();
   EXPECT_THAT(ReadTextFile(dir + "/launcher.log"), HasSubstr("--resume"));
+  for (const auto& e :
+       std::filesystem::directory_iterator(dir + "/runs/i/checkpoints")) {
+    EXPECT_FALSE(e.path().filename().string().starts_with("."))
+        << "unfinished write left: " << e.path();
+  }
+  const testing::RunResult eval =
+      RunShrinkrl("eval runs/i --episodes 1", "", dir);
+  EXPECT_EQ(eval.exit_code, 0) << eval.err;
 }
+
+INSTANTIATE_TEST_SUITE_P(Signals, LauncherSignalTest,
+                         ::testing::Values(SIGINT, SIGTERM),
+                         [](const auto& info) {
+                           return std::string(info.param == SIGINT ? "Sigint"
+                                                                   : "Sigterm");
+                         });
 
 // Issue 10, defect 2: under `shrinkrl train`, kill -9 of an actor and of
 // the model server no longer ends the run: the launcher starts both again
