@@ -98,7 +98,9 @@ class LearnerService::Pusher final
             grpc::StatusCode::FAILED_PRECONDITION,
             "PushTrajectories: the first message must be a StreamHeader"));
       }
-      if (absl::Status s = service_->CheckHeader(request_.header()); !s.ok()) {
+      if (absl::Status s =
+              CheckStreamHeader(*service_->task_, request_.header());
+          !s.ok()) {
         return Finish(rpc::ToGrpc(s));
       }
       header_ = request_.header();
@@ -235,13 +237,13 @@ void LearnerService::RemoveSubscriber(Subscriber* s) {
   cv_.SignalAll();
 }
 
-absl::Status LearnerService::CheckHeader(
-    const proto::StreamHeader& header) const {
-  const TaskSpec& spec = task_->spec();
-  if (header.env_id() != spec.id || header.spec_hash() != task_->spec_hash()) {
+absl::Status CheckStreamHeader(const LoadedTask& task,
+                               const proto::StreamHeader& header) {
+  const TaskSpec& spec = task.spec();
+  if (header.env_id() != spec.id || header.spec_hash() != task.spec_hash()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "StreamHeader: this learner trains '", spec.id, "' (spec hash ",
-        task_->spec_hash(), "), the stream is for '", header.env_id(), "' (",
+        task.spec_hash(), "), the stream is for '", header.env_id(), "' (",
         header.spec_hash(), ")"));
   }
   if (header.actor_id() < 0) {
@@ -252,22 +254,30 @@ absl::Status LearnerService::CheckHeader(
   return absl::OkStatus();
 }
 
-absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
+absl::StatusOr<TrajectoryChunk> CheckChunk(const LoadedTask& task,
+                                           const proto::StreamHeader& header,
                                            const proto::TrajectoryChunk& wire) {
-  const TaskSpec& spec = task_->spec();
+  const TaskSpec& spec = task.spec();
   TrajectoryChunk chunk = FromProto(wire);
-  absl::Status valid =
-      ValidateChunk(chunk, spec.model_state_dim(), spec.act_dim);
-  absl::MutexLock lock(&mu_);
-  if (valid.ok() && chunk.env_id != spec.id) {
-    valid = absl::InvalidArgumentError(absl::StrCat(
+  RETURN_IF_ERROR(ValidateChunk(chunk, spec.model_state_dim(), spec.act_dim));
+  if (chunk.env_id != spec.id) {
+    return absl::InvalidArgumentError(absl::StrCat(
         "chunk env_id '", chunk.env_id, "', expected '", spec.id, "'"));
   }
-  if (valid.ok() && chunk.actor_id != header.actor_id()) {
-    valid = absl::InvalidArgumentError(
+  if (chunk.actor_id != header.actor_id()) {
+    return absl::InvalidArgumentError(
         absl::StrCat("chunk actor_id ", chunk.actor_id,
                      " differs from the stream header's ", header.actor_id()));
   }
+  return chunk;
+}
+
+absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
+                                           const proto::TrajectoryChunk& wire) {
+  absl::StatusOr<TrajectoryChunk> checked = CheckChunk(*task_, header, wire);
+  absl::Status valid = checked.status();
+  TrajectoryChunk chunk = valid.ok() ? *std::move(checked) : TrajectoryChunk();
+  absl::MutexLock lock(&mu_);
   const int64_t version = published_ ? policy_.version() : -1;
   if (valid.ok() && chunk.policy_version > version) {
     valid = absl::InvalidArgumentError(

@@ -25,9 +25,12 @@
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "common/envs/env.h"
+#include "common/trajectory.h"
 #include "learner/training_loop.h"
 #include "proto/learner.grpc.pb.h"
 
@@ -45,6 +48,16 @@ struct LearnerServiceOptions {
   // Every RPC must carry this token (rpc::Authorize); empty: none needed.
   std::string auth_token = {};
 };
+
+// The checks PushTrajectories applies to a stream's header and, before it
+// looks at the batch, to each chunk (task, shapes, finiteness, actor id):
+// pure, so tests and tests/fuzz call them without a server. CheckChunk
+// returns the chunk converted from the wire.
+absl::Status CheckStreamHeader(const LoadedTask& task,
+                               const proto::StreamHeader& header);
+absl::StatusOr<TrajectoryChunk> CheckChunk(const LoadedTask& task,
+                                           const proto::StreamHeader& header,
+                                           const proto::TrajectoryChunk& wire);
 
 class LearnerService final : public proto::Learner::CallbackService,
                              public BatchSource {
@@ -86,7 +99,6 @@ class LearnerService final : public proto::Learner::CallbackService,
   absl::Status AddSubscriber(Subscriber* s, const proto::SubscribeRequest& r)
       ABSL_LOCKS_EXCLUDED(mu_);
   void RemoveSubscriber(Subscriber* s) ABSL_LOCKS_EXCLUDED(mu_);
-  absl::Status CheckHeader(const proto::StreamHeader& header) const;
   // Validates and files one chunk: true when admitted, false when stale;
   // the error is the stream's status.
   absl::StatusOr<bool> Offer(const proto::StreamHeader& header,
