@@ -48,20 +48,12 @@ class ImagineReactor final
     : public grpc::ServerWriteReactor<proto::ImaginedChunks> {
  public:
   ImagineReactor(ModelService* service, const proto::ImagineRequest& request) {
-    if (request.env_id() != service->spec().id) {
-      Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                          absl::StrCat("Imagine: env_id '", request.env_id(),
-                                       "' but this model server serves '",
-                                       service->spec().id, "'")));
+    absl::StatusOr<ImagineRequest> r = FromWire(service->spec(), request);
+    if (!r.ok()) {
+      Finish(rpc::ToGrpc(r.status()));
       return;
     }
-    ImagineRequest r;
-    r.policy = FromProto(request.policy());
-    r.num_steps = request.num_steps();
-    r.horizon = request.horizon();
-    r.seed = request.seed();
-    r.start_from_newest = request.start_from_newest();
-    service->Submit([this, service, r = std::move(r)] {
+    service->Submit([this, service, r = *std::move(r)] {
       OnComputed(service->core().Imagine(r));
     });
   }
@@ -135,6 +127,22 @@ class ImagineReactor final
 
 }  // namespace
 
+absl::StatusOr<ImagineRequest> FromWire(const TaskSpec& spec,
+                                        const proto::ImagineRequest& request) {
+  if (request.env_id() != spec.id) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Imagine: env_id '", request.env_id(),
+                     "' but this model server serves '", spec.id, "'"));
+  }
+  ImagineRequest r;
+  r.policy = FromProto(request.policy());
+  r.num_steps = request.num_steps();
+  r.horizon = request.horizon();
+  r.seed = request.seed();
+  r.start_from_newest = request.start_from_newest();
+  return r;
+}
+
 ModelService::ModelService(std::shared_ptr<const LoadedTask> task,
                            std::unique_ptr<ModelServer> core,
                            std::string state_dir, std::string auth_token)
@@ -202,16 +210,11 @@ grpc::ServerUnaryReactor* ModelService::AddTransitions(
   return reactor;
 }
 
-absl::Status ModelService::DoAddTransitions(
-    const proto::AddTransitionsRequest& request,
-    proto::AddTransitionsReply* reply) {
-  const TaskSpec& spec = task_->spec();
+absl::StatusOr<std::vector<TrajectoryChunk>> CheckTransitions(
+    const TaskSpec& spec, const proto::AddTransitionsRequest& request) {
   const int64_t iteration = request.iteration();
-  // Everything is checked before anything is added, so a rejected request
-  // (or a retried one that had arrived) leaves the buffer as it was.
   std::vector<TrajectoryChunk> chunks;
   chunks.reserve(request.chunks_size());
-  int64_t steps = 0;
   for (int i = 0; i < request.chunks_size(); ++i) {
     const proto::TrajectoryChunk& wire = request.chunks(i);
     if (wire.env_id() != spec.id) {
@@ -228,9 +231,21 @@ absl::Status ModelService::DoAddTransitions(
           absl::StrCat("AddTransitions(iteration ", iteration, ") chunk ", i,
                        ": ", s.message(), "; nothing was added"));
     }
-    steps += chunk.length();
     chunks.push_back(std::move(chunk));
   }
+  return chunks;
+}
+
+absl::Status ModelService::DoAddTransitions(
+    const proto::AddTransitionsRequest& request,
+    proto::AddTransitionsReply* reply) {
+  const int64_t iteration = request.iteration();
+  // Everything is checked before anything is added, so a rejected request
+  // (or a retried one that had arrived) leaves the buffer as it was.
+  ASSIGN_OR_RETURN(const std::vector<TrajectoryChunk> chunks,
+                   CheckTransitions(task_->spec(), request));
+  int64_t steps = 0;
+  for (const TrajectoryChunk& chunk : chunks) steps += chunk.length();
   absl::MutexLock sequence(&sequence_mu_);
   const int64_t last = core_->Status().last_iteration;
   if (iteration <= last || iteration < 0 ||

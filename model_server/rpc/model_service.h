@@ -20,9 +20,11 @@
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "common/envs/env.h"
+#include "common/trajectory.h"
 #include "model_server/model_server.h"
 #include "proto/model_server.grpc.pb.h"
 
@@ -30,6 +32,17 @@ namespace shrinkrl {
 
 // At most this many chunks travel in one ImaginedChunks message.
 inline constexpr int kImaginedChunksPerMessage = 64;
+
+// The checks AddTransitions applies to a request's chunks before it changes
+// anything (task, shapes, finiteness): the chunks converted from the wire,
+// or the error naming the first bad one. Pure, for tests and tests/fuzz.
+absl::StatusOr<std::vector<TrajectoryChunk>> CheckTransitions(
+    const TaskSpec& spec, const proto::AddTransitionsRequest& request);
+
+// The Imagine request for the core from the wire, after the service's own
+// check (the task); the core's Imagine checks the rest before any work.
+absl::StatusOr<ImagineRequest> FromWire(const TaskSpec& spec,
+                                        const proto::ImagineRequest& request);
 
 class ModelService final : public proto::ModelServer::CallbackService {
  public:
