@@ -25,6 +25,33 @@
 #include "learner/run_dir.h"
 
 namespace shrinkrl {
+
+absl::Status CheckSameConfig(const std::string& stored,
+                             const TrainConfig& config) {
+  TrainConfig same = config;
+  const std::vector<std::string> want = absl::StrSplit(stored, '\n');
+  for (const std::string& line : want) {
+    int64_t steps = 0;
+    if (absl::StartsWith(line, "  \"steps\": ") &&
+        absl::SimpleAtoi(absl::StripSuffix(line.substr(11), ","), &steps)) {
+      same.steps = steps;
+    }
+  }
+  const std::vector<std::string> have =
+      absl::StrSplit(ConfigToJson(same), '\n');
+  for (size_t i = 0; i < std::max(want.size(), have.size()); ++i) {
+    const std::string w = i < want.size() ? want[i] : "";
+    const std::string h = i < have.size() ? have[i] : "";
+    if (w != h) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "--resume: the flags differ from the run's config.json (stored ",
+          absl::StripAsciiWhitespace(w), " vs now ",
+          absl::StripAsciiWhitespace(h), "); give the run's own flags"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -69,35 +96,6 @@ absl::StatusOr<proto::Checkpoint> LatestCheckpoint(const std::string& dir) {
   }
   return absl::NotFoundError(absl::StrCat(
       "--resume: no readable checkpoint in '", dir, "/checkpoints'", errors));
-}
-
-// The resumed run must be the same experiment: every resolved setting but
-// the step budget equal to the stored config.json.
-absl::Status CheckSameConfig(const std::string& dir,
-                             const TrainConfig& config) {
-  ASSIGN_OR_RETURN(const std::string stored, ReadFile(dir + "/config.json"));
-  TrainConfig same = config;
-  const std::vector<std::string> want = absl::StrSplit(stored, '\n');
-  for (const std::string& line : want) {
-    int64_t steps = 0;
-    if (absl::StartsWith(line, "  \"steps\": ") &&
-        absl::SimpleAtoi(absl::StripSuffix(line.substr(11), ","), &steps)) {
-      same.steps = steps;
-    }
-  }
-  const std::vector<std::string> have =
-      absl::StrSplit(ConfigToJson(same), '\n');
-  for (size_t i = 0; i < std::max(want.size(), have.size()); ++i) {
-    const std::string w = i < want.size() ? want[i] : "";
-    const std::string h = i < have.size() ? have[i] : "";
-    if (w != h) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "--resume: the flags differ from the run's config.json (stored ",
-          absl::StripAsciiWhitespace(w), " vs now ",
-          absl::StripAsciiWhitespace(h), "); give the run's own flags"));
-    }
-  }
-  return absl::OkStatus();
 }
 
 // Drops CSV rows of iterations after `last` (written after the checkpoint
@@ -184,7 +182,10 @@ absl::Status RunTraining(const TrainConfig& config,
                    dir.c_str(), f.c_str());
     }
   }
-  if (config.resume) RETURN_IF_ERROR(CheckSameConfig(dir, resolved));
+  if (config.resume) {
+    ASSIGN_OR_RETURN(const std::string stored, ReadFile(dir + "/config.json"));
+    RETURN_IF_ERROR(CheckSameConfig(stored, resolved));
+  }
   ASSIGN_OR_RETURN(std::unique_ptr<Learner> learner,
                    Learner::Create(resolved, task));
 

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -82,6 +83,11 @@ absl::Status RunTraining(const TrainConfig& config,
 
 // The run directory a config writes: <out>/<name or default name>.
 std::string RunDirectory(const TrainConfig& config);
+
+// --resume: the run's stored config.json (`stored`) must be the same
+// experiment as `config`, every resolved setting but the step budget equal.
+absl::Status CheckSameConfig(const std::string& stored,
+                             const TrainConfig& config);
 
 }  // namespace shrinkrl
 

@@ -27,41 +27,11 @@
 #include "common/state_codec.h"
 #include "common/status_macros.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/inputs.h"
 #include "learner/run_dir.h"
 
 namespace shrinkrl::cli {
-namespace {
 
-struct EvalOptions {
-  std::string path;
-  int episodes = 10;
-  uint64_t seed = 0;
-  int steps_limit = 0;
-};
-
-// The checkpoint file `path` names: itself, or a run directory's newest.
-absl::StatusOr<std::string> ResolveCheckpoint(const std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::file_status status = fs::status(path, ec);
-  if (!fs::exists(status)) {
-    return absl::NotFoundError(
-        absl::StrCat("no such file or directory '", path,
-                     "' (expected a run directory or a checkpoint file)"));
-  }
-  if (!fs::is_directory(status)) return path;
-  const std::vector<std::string> checkpoints = MainCheckpoints(path);
-  if (checkpoints.empty()) {
-    return absl::NotFoundError(absl::StrCat(
-        "'", path,
-        "' is a directory without checkpoints (looked for "
-        "checkpoints/ckpt-*.ckpt; expected a run directory written by "
-        "`shrinkrl train`, or a checkpoint file)"));
-  }
-  return checkpoints.front();
-}
-
-// The policy snapshot stored in a learner checkpoint for `spec`'s sizes.
 absl::StatusOr<PolicySnapshot> SnapshotFromCheckpoint(
     const proto::Checkpoint& checkpoint, const TaskSpec& spec,
     const std::string& file) {
@@ -98,6 +68,37 @@ absl::StatusOr<PolicySnapshot> SnapshotFromCheckpoint(
         absl::StrCat("checkpoint '", file, "': ", s.message()));
   }
   return snapshot;
+}
+
+namespace {
+
+struct EvalOptions {
+  std::string path;
+  int episodes = 10;
+  uint64_t seed = 0;
+  int steps_limit = 0;
+};
+
+// The checkpoint file `path` names: itself, or a run directory's newest.
+absl::StatusOr<std::string> ResolveCheckpoint(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status)) {
+    return absl::NotFoundError(
+        absl::StrCat("no such file or directory '", path,
+                     "' (expected a run directory or a checkpoint file)"));
+  }
+  if (!fs::is_directory(status)) return path;
+  const std::vector<std::string> checkpoints = MainCheckpoints(path);
+  if (checkpoints.empty()) {
+    return absl::NotFoundError(absl::StrCat(
+        "'", path,
+        "' is a directory without checkpoints (looked for "
+        "checkpoints/ckpt-*.ckpt; expected a run directory written by "
+        "`shrinkrl train`, or a checkpoint file)"));
+  }
+  return checkpoints.front();
 }
 
 // Everything between the command line and the printed result.

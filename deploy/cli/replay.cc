@@ -18,17 +18,10 @@
 #include "common/envs/env.h"
 #include "common/envs/tasks.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/inputs.h"
 
 namespace shrinkrl::cli {
-namespace {
 
-struct ReplayOptions {
-  std::string env;
-  double reset_noise = 0.0;
-  uint64_t seed = 0;
-};
-
-// Parses one input line into `action`; on failure returns what is wrong.
 std::string ParseAction(absl::string_view line, int act_dim,
                         std::vector<double>& action) {
   const std::vector<absl::string_view> fields = absl::StrSplit(line, ',');
@@ -52,6 +45,14 @@ std::string ParseAction(absl::string_view line, int act_dim,
   }
   return "";
 }
+
+namespace {
+
+struct ReplayOptions {
+  std::string env;
+  double reset_noise = 0.0;
+  uint64_t seed = 0;
+};
 
 int RunReplay(const ReplayOptions& options) {
   auto loaded = LoadedTask::Load(options.env);
