@@ -49,12 +49,23 @@ if(SHRINKRL_BUILD_TESTS)
       "${CMAKE_CURRENT_SOURCE_DIR}/${_folder}/*_test.cc")
     foreach(_test IN LISTS _tests)
       shrinkrl_add_gtest("${_test}" LIBS ${_lib} LABELS ${_label})
+      get_filename_component(_stem "${_test}" NAME_WE)
+      get_filename_component(_leaf "${_folder}" NAME)  # common/envs -> envs
+      if(_label STREQUAL "unit" OR _folder STREQUAL "rpc")
+        list(APPEND _unit_rpc_targets ${_leaf}_${_stem})
+      endif()
       if(_folder STREQUAL "deploy" OR _folder STREQUAL "rpc")
-        get_filename_component(_stem "${_test}" NAME_WE)
         add_dependencies(${_folder}_${_stem} ${SHRINKRL_BINARIES})
       endif()
     endforeach()
   endforeach()
+  # What `ctest -L unit` and `ctest -R '^rpc/'` run, for trees (the sanitizer
+  # ones) that build only these: cmake --build B --target shrinkrl_unit_rpc_tests
+  add_custom_target(shrinkrl_unit_rpc_tests DEPENDS ${_unit_rpc_targets})
+endif()
+
+if(SHRINKRL_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # Deploy tests: shell scripts that need root (podman, network namespaces).

@@ -1,0 +1,95 @@
+// Checkpoint bytes through DecodeCheckpoint (common/checkpoint.h: the
+// envelope) and every loader of what it holds: Learner::LoadFrom, the model
+// server core's FromCheckpoint and `shrinkrl eval`'s policy snapshot
+// (deploy/cli/inputs.h). Bytes that are no envelope are taken as a bare
+// payload, so the loaders are reached without a matching CRC. Each payload
+// is loaded as it is and laid over a valid checkpoint of each kind
+// (entries it names replace the valid ones), which reaches the checks deep
+// inside the blobs and tensors. A load may fail; it must not crash.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "common/check.h"
+#include "common/checkpoint.h"
+#include "deploy/cli/inputs.h"
+#include "learner/config.h"
+#include "learner/learner.h"
+#include "tests/fuzz/fuzz_util.h"
+
+namespace {
+
+using shrinkrl::proto::Checkpoint;
+
+Checkpoint Overlay(const Checkpoint& base, const Checkpoint& patch) {
+  Checkpoint c = base;
+  if (!patch.kind().empty()) c.set_kind(patch.kind());
+  for (const auto& tensor : patch.tensors()) {
+    bool replaced = false;
+    for (auto& t : *c.mutable_tensors()) {
+      if (t.name() == tensor.name()) {
+        t = tensor;
+        replaced = true;
+        break;
+      }
+    }
+    if (!replaced) *c.add_tensors() = tensor;
+  }
+  for (int i = 0; i < patch.adam_size(); ++i) {
+    *(i < c.adam_size() ? c.mutable_adam(i) : c.add_adam()) = patch.adam(i);
+  }
+  for (const auto& [name, n] : patch.normalizers()) {
+    (*c.mutable_normalizers())[name] = n;
+  }
+  for (const auto& [name, b] : patch.blobs()) (*c.mutable_blobs())[name] = b;
+  return c;
+}
+
+struct Loaders {
+  std::unique_ptr<shrinkrl::Learner> learner;
+  std::unique_ptr<shrinkrl::ModelServer> model_server;
+  Checkpoint valid_learner, valid_model_server;
+};
+
+Loaders& Get() {
+  static Loaders* const loaders = [] {
+    auto* l = new Loaders;
+    auto learner = shrinkrl::Learner::Create(shrinkrl::TrainConfig(),
+                                             shrinkrl::fuzz::Task());
+    SHRINKRL_CHECK(learner.ok(), "fuzz set-up: cannot create a learner");
+    l->learner = *std::move(learner);
+    l->learner->SaveTo(&l->valid_learner);
+    l->model_server = shrinkrl::fuzz::SmallModelServer(/*trained=*/true);
+    l->model_server->ToCheckpoint(&l->valid_model_server);
+    return l;
+  }();
+  return *loaders;
+}
+
+void LoadAll(const Checkpoint& c) {
+  Loaders& l = Get();
+  (void)l.learner->LoadFrom(c);
+  (void)l.model_server->FromCheckpoint(c);
+  (void)shrinkrl::cli::SnapshotFromCheckpoint(c, shrinkrl::fuzz::Task()->spec(),
+                                              "fuzz");
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string bytes(reinterpret_cast<const char*>(data), size);
+  Checkpoint payload;
+  absl::StatusOr<Checkpoint> decoded =
+      shrinkrl::DecodeCheckpoint(bytes, "fuzz");
+  if (decoded.ok()) {
+    payload = *std::move(decoded);
+  } else if (!payload.ParseFromString(bytes)) {
+    return 0;
+  }
+  LoadAll(payload);
+  Loaders& l = Get();
+  LoadAll(Overlay(l.valid_learner, payload));
+  LoadAll(Overlay(l.valid_model_server, payload));
+  return 0;
+}

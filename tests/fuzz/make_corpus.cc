@@ -1,0 +1,104 @@
+// Writes the seed corpus of every fuzz target into DIR/<target>/ (the
+// checked-in tests/fuzz/corpus was made by `fuzz_make_corpus
+// tests/fuzz/corpus`): a few small valid inputs each. Large tensors are
+// left out of the checkpoint seeds; checkpoint_fuzz lays every input over a
+// complete valid checkpoint.
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "common/checkpoint.h"
+#include "common/file_util.h"
+#include "common/wire.h"
+#include "learner/config.h"
+#include "learner/learner.h"
+#include "proto/learner.pb.h"
+#include "proto/model_server.pb.h"
+#include "tests/fuzz/fuzz_util.h"
+
+namespace {
+
+using namespace shrinkrl;
+
+std::string root;
+
+void Write(const std::string& target, const std::string& name,
+           const std::string& bytes) {
+  const std::string dir = root + "/" + target;
+  std::filesystem::create_directories(dir);
+  SHRINKRL_CHECK(WriteFileAtomically(dir + "/" + name, bytes).ok(), "write");
+}
+
+proto::ImagineRequest Imagine(int num_steps, int horizon) {
+  const TaskSpec& spec = fuzz::Task()->spec();
+  GaussianPolicy<float> policy(spec.obs_dim, spec.act_dim, {4});
+  Rng rng(1);
+  policy.Init(rng);
+  proto::ImagineRequest r;
+  r.set_env_id(spec.id);
+  ToProto(MakeSnapshot(3, policy, RunningNormalizer(spec.obs_dim)),
+          r.mutable_policy());
+  r.set_num_steps(num_steps);
+  r.set_horizon(horizon);
+  r.set_seed(7);
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: %s DIR\n", argv[0]);
+    return 2;
+  }
+  root = argv[1];
+  const LoadedTask& task = *fuzz::Task();
+
+  proto::PushRequest header;
+  header.mutable_header()->set_env_id(task.spec().id);
+  header.mutable_header()->set_spec_hash(task.spec_hash());
+  header.mutable_header()->set_run_id("run");
+  Write("push_request", "header", header.SerializeAsString());
+  for (int steps : {1, 3}) {
+    proto::PushRequest chunk;
+    TrajectoryChunk c = fuzz::MakeChunk(steps, 0);
+    c.truncated = steps == 1;
+    ToProto(c, chunk.mutable_chunk());
+    Write("push_request", "chunk" + std::to_string(steps),
+          chunk.SerializeAsString());
+  }
+
+  proto::AddTransitionsRequest add;
+  add.set_iteration(4);
+  ToProto(fuzz::MakeChunk(2, 0), add.add_chunks());
+  ToProto(fuzz::MakeChunk(3, 1), add.add_chunks());
+  Write("add_transitions", "two_chunks", add.SerializeAsString());
+
+  Write("imagine_request", "steps8_h4", Imagine(8, 4).SerializeAsString());
+  proto::ImagineRequest newest = Imagine(5, 2);
+  newest.set_start_from_newest(10);
+  Write("imagine_request", "newest10", newest.SerializeAsString());
+
+  auto learner = Learner::Create(TrainConfig(), fuzz::Task());
+  SHRINKRL_CHECK(learner.ok(), "learner");
+  proto::Checkpoint l;
+  (*learner)->SaveTo(&l);
+  l.clear_tensors();
+  l.clear_adam();
+  l.mutable_blobs()->erase("sts_history");
+  Write("checkpoint", "learner_no_tensors.ckpt", EncodeCheckpoint(l));
+  Write("checkpoint", "learner_payload", l.SerializeAsString());
+  proto::Checkpoint m;
+  fuzz::SmallModelServer(/*trained=*/true)->ToCheckpoint(&m);
+  Write("checkpoint", "model_server.ckpt", EncodeCheckpoint(m));
+
+  const TrainConfig config;
+  Write("resume_config", "config.json", ConfigToJson(config));
+  TrainConfig longer = config;
+  longer.steps = 2'000'000;
+  Write("resume_config", "longer.json", ConfigToJson(longer));
+
+  Write("replay_action", "hopper", std::string("\x02") + "0.1,-0.2, 0.3");
+  Write("replay_action", "one", std::string("\x00", 1) + "1e-3");
+  return 0;
+}
