@@ -76,14 +76,20 @@ absl::Status CheckRequest(const TaskSpec& spec, const ImagineRequest& r) {
     return absl::InvalidArgumentError(
         "Imagine: policy hidden sizes must be non-empty and positive");
   }
+  // Counted only while it does not pass the parameters there are: hidden
+  // sizes come from the client, and their products could overflow.
+  const int64_t have = static_cast<int64_t>(p.params.size());
   int64_t expected = 0;
   int in = p.obs_dim;
   for (int h : p.hidden) {
     expected += static_cast<int64_t>(in) * h + h;
     in = h;
+    if (expected > have) break;
   }
-  expected += static_cast<int64_t>(in) * p.act_dim + 2 * p.act_dim;
-  if (static_cast<int64_t>(p.params.size()) != expected) {
+  if (expected <= have) {
+    expected += static_cast<int64_t>(in) * p.act_dim + 2 * p.act_dim;
+  }
+  if (have != expected) {
     return absl::InvalidArgumentError(
         absl::StrCat("Imagine: policy has ", p.params.size(),
                      " parameters, expected ", expected));

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <set>
 #include <utility>
@@ -433,6 +434,12 @@ TEST_F(ModelServerTest, ImagineRejectsAPolicyOfTheWrongShape) {
   EXPECT_EQ(server->Imagine(r).status().code(),
             absl::StatusCode::kInvalidArgument);
   r = Request(p, 300, 0, 1);
+  EXPECT_EQ(server->Imagine(r).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  // Hidden sizes whose parameter count overflowed int64 (UBSan stopped
+  // there; tests/fuzz/regressions/imagine_request holds the wire form).
+  r = Request(p, 300, 30, 1);
+  r.policy.hidden = {INT_MAX, INT_MAX, INT_MAX};
   EXPECT_EQ(server->Imagine(r).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
