@@ -4,6 +4,8 @@
 #ifndef SHRINKRL_TESTS_FUZZ_FUZZ_UTIL_H_
 #define SHRINKRL_TESTS_FUZZ_FUZZ_UTIL_H_
 
+#include <google/protobuf/stubs/logging.h>
+
 #include <memory>
 
 #include "common/check.h"
@@ -12,6 +14,11 @@
 #include "model_server/model_server.h"
 
 namespace shrinkrl::fuzz {
+
+// Protobuf logs every string field with invalid UTF-8 it parses: most
+// fuzz inputs. Discarded, so the logs show findings.
+inline const bool kQuietProtobuf =
+    (google::protobuf::SetLogHandler(nullptr), true);
 
 // Hopper: 11 observations, 3 actions.
 inline const std::shared_ptr<const LoadedTask>& Task() {
