@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -88,6 +89,11 @@ std::string RunDirectory(const TrainConfig& config);
 // The environment steps of the run directory's newest readable checkpoint;
 // NOT_FOUND when it has none.
 absl::StatusOr<int64_t> CheckpointedSteps(const std::string& dir);
+
+// --resume: the run's stored config.json (`stored`) must be the same
+// experiment as `config`, every resolved setting but the step budget equal.
+absl::Status CheckSameConfig(const std::string& stored,
+                             const TrainConfig& config);
 
 }  // namespace shrinkrl
 

@@ -24,9 +24,11 @@
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "common/envs/env.h"
+#include "common/trajectory.h"
 #include "model_server/model_server.h"
 #include "proto/model_server.grpc.pb.h"
 
@@ -53,6 +55,17 @@ class WorkerPool {
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::vector<std::thread> threads_;
 };
+
+// The checks AddTransitions applies to a request's chunks before it changes
+// anything (task, shapes, finiteness): the chunks converted from the wire,
+// or the error naming the first bad one. Pure, for tests and tests/fuzz.
+absl::StatusOr<std::vector<TrajectoryChunk>> CheckTransitions(
+    const TaskSpec& spec, const proto::AddTransitionsRequest& request);
+
+// The Imagine request for the core from the wire, after the service's own
+// check (the task); the core's Imagine checks the rest before any work.
+absl::StatusOr<ImagineRequest> FromWire(const TaskSpec& spec,
+                                        const proto::ImagineRequest& request);
 
 class ModelService final : public proto::ModelServer::CallbackService {
  public:

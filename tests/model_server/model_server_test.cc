@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <climits>
 #include <cmath>
 #include <set>
 #include <utility>
@@ -462,6 +463,12 @@ TEST_F(ModelServerTest, ImagineRejectsAPolicyOfTheWrongShape) {
   EXPECT_EQ(server->Imagine(r).status().code(),
             absl::StatusCode::kInvalidArgument);
   r = Request(p, 300, 0, 1);
+  EXPECT_EQ(server->Imagine(r).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  // Hidden sizes whose parameter count overflowed int64 (UBSan stopped
+  // there; tests/fuzz/regressions/imagine_request holds the wire form).
+  r = Request(p, 300, 30, 1);
+  r.policy.hidden = {INT_MAX, INT_MAX, INT_MAX};
   EXPECT_EQ(server->Imagine(r).status().code(),
             absl::StatusCode::kInvalidArgument);
 }

@@ -267,10 +267,11 @@ TEST_F(ModelServiceTest, ImagineCallsBeyondTheLimitAreResourceExhausted) {
   proto::ImagineRequest request;
   request.set_env_id("hopper");
   ToProto(large.policy, request.mutable_policy());
-  // Tens of megabytes: the replies wait on the stream's flow control for
-  // a client that does not read, so the calls stay in progress.
+  // 200 000 one-step rollouts (tens of megabytes, however early the
+  // policy falls): the replies wait on the stream's flow control for a
+  // client that does not read, so the calls stay in progress.
   request.set_num_steps(200'000);
-  request.set_horizon(1000);
+  request.set_horizon(1);
   auto stub = proto::ModelServer::NewStub(rpc::MakeChannel(served.address()));
   const auto in_progress = [&] {
     grpc::ClientContext context;
