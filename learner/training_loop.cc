@@ -86,12 +86,19 @@ struct RunnerState {
   double wall_offset_s = 0.0;  // Wall time of earlier processes of the run.
 };
 
-// The newest readable main checkpoint of the run, or NOT_FOUND.
-absl::StatusOr<proto::Checkpoint> LatestCheckpoint(const std::string& dir) {
+// The newest readable main checkpoint of the run, or NOT_FOUND. Each
+// newer one that cannot be read (truncated, corrupted) is named on
+// `progress` (may be null) with why.
+absl::StatusOr<proto::Checkpoint> LatestCheckpoint(const std::string& dir,
+                                                   std::FILE* progress) {
   std::string errors;
   for (const std::string& path : MainCheckpoints(dir)) {
     absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(path);
     if (c.ok()) return c;
+    if (progress != nullptr) {
+      std::fprintf(progress, "--resume: skipped %s: %s\n", path.c_str(),
+                   std::string(c.status().message()).c_str());
+    }
     absl::StrAppend(&errors, "; ", c.status().message());
   }
   return absl::NotFoundError(absl::StrCat(
@@ -159,7 +166,7 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ImagineOrWait(
 }  // namespace
 
 absl::StatusOr<int64_t> CheckpointedSteps(const std::string& dir) {
-  ASSIGN_OR_RETURN(const proto::Checkpoint c, LatestCheckpoint(dir));
+  ASSIGN_OR_RETURN(const proto::Checkpoint c, LatestCheckpoint(dir, nullptr));
   ASSIGN_OR_RETURN(const std::vector<int64_t> words,
                    internal::GetWords(c, "runner", 4));
   return words[1];
@@ -198,7 +205,8 @@ absl::Status RunTraining(const TrainConfig& config,
 
   RunnerState run{.next_eval = config.eval_every_steps};
   if (config.resume) {
-    ASSIGN_OR_RETURN(const proto::Checkpoint c, LatestCheckpoint(dir));
+    ASSIGN_OR_RETURN(const proto::Checkpoint c,
+                     LatestCheckpoint(dir, progress));
     RETURN_IF_ERROR(learner->LoadFrom(c));
     RETURN_IF_ERROR(source.LoadFrom(c));
     ASSIGN_OR_RETURN(const std::vector<int64_t> words,

@@ -138,5 +138,27 @@ TEST(ResumeFlagsTest, ResumeIfExistsStartsResumesOrRefusesAFinishedRun) {
   EXPECT_EQ(Rows(dir + "/runs/r/metrics.csv"), 2);
 }
 
+// A truncated newest checkpoint (a disk that lost its tail) is skipped
+// with a line naming it and why, and the run resumes from the one before.
+TEST(ResumeFlagsTest, TruncatedNewestCheckpointIsSkippedAndNamed) {
+  const std::string dir = testing::MakeTempDir("resume_truncated");
+  const std::string args =
+      "train --in-process --env hopper --batch-steps 500 --inner-iters 2 "
+      "--eval-steps 0 --name c --steps ";
+  ASSERT_EQ(testing::RunShrinkrl(args + "1500", "", dir).exit_code, 0);
+  const std::string newest = dir + "/runs/c/checkpoints/ckpt-000002.ckpt";
+  ASSERT_TRUE(std::filesystem::exists(newest));
+  std::filesystem::resize_file(newest, std::filesystem::file_size(newest) / 2);
+  const testing::RunResult resumed =
+      testing::RunShrinkrl(args + "2000 --resume", "", dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_THAT(resumed.out,
+              ::testing::HasSubstr("--resume: skipped "
+                                   "runs/c/checkpoints/ckpt-000002.ckpt: "));
+  EXPECT_THAT(resumed.out,
+              ::testing::HasSubstr("resuming runs/c after iteration 1"));
+  EXPECT_EQ(Rows(dir + "/runs/c/metrics.csv"), 4);
+}
+
 }  // namespace
 }  // namespace shrinkrl
