@@ -2,7 +2,6 @@
 
 #include <grpcpp/ext/health_check_service_server_builder_option.h>
 #include <grpcpp/health_check_service_interface.h>
-#include <grpcpp/support/client_interceptor.h>
 #include <signal.h>
 
 #include <cstdio>
@@ -32,39 +31,6 @@ std::string& LogName() {
   static std::string* name = new std::string("shrinkrl");
   return *name;
 }
-
-// Puts the bearer token into every call's initial metadata (works on
-// plaintext channels too, where gRPC's call credentials are refused).
-class TokenInterceptor : public grpc::experimental::Interceptor {
- public:
-  explicit TokenInterceptor(const std::string* header) : header_(header) {}
-  void Intercept(
-      grpc::experimental::InterceptorBatchMethods* methods) override {
-    if (methods->QueryInterceptionHookPoint(
-            grpc::experimental::InterceptionHookPoints::
-                PRE_SEND_INITIAL_METADATA)) {
-      methods->GetSendInitialMetadata()->insert({"authorization", *header_});
-    }
-    methods->Proceed();
-  }
-
- private:
-  const std::string* header_;  // Owned by the factory (the channel's).
-};
-
-class TokenInterceptorFactory
-    : public grpc::experimental::ClientInterceptorFactoryInterface {
- public:
-  explicit TokenInterceptorFactory(std::string header)
-      : header_(std::move(header)) {}
-  grpc::experimental::Interceptor* CreateClientInterceptor(
-      grpc::experimental::ClientRpcInfo*) override {
-    return new TokenInterceptor(&header_);
-  }
-
- private:
-  const std::string header_;
-};
 
 }  // namespace
 
@@ -152,8 +118,7 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
   std::vector<
       std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>>
       interceptors;
-  interceptors.push_back(std::make_unique<TokenInterceptorFactory>(
-      absl::StrCat("Bearer ", security.token)));
+  interceptors.push_back(TokenInterceptorFactory(security.token));
   return grpc::experimental::CreateCustomChannelWithInterceptors(
       address, credentials, args, std::move(interceptors));
 }

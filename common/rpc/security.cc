@@ -44,6 +44,38 @@ using Bio = std::unique_ptr<BIO, BioFree>;
 using Cert = std::unique_ptr<X509, X509Free>;
 using Key = std::unique_ptr<EVP_PKEY, KeyFree>;
 
+// Puts the bearer header into every call's initial metadata.
+class BearerInterceptor : public grpc::experimental::Interceptor {
+ public:
+  explicit BearerInterceptor(const std::string* header) : header_(header) {}
+  void Intercept(
+      grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::
+                PRE_SEND_INITIAL_METADATA)) {
+      methods->GetSendInitialMetadata()->insert({kAuthHeader, *header_});
+    }
+    methods->Proceed();
+  }
+
+ private:
+  const std::string* header_;  // Owned by the factory (the channel's).
+};
+
+class BearerInterceptorFactory
+    : public grpc::experimental::ClientInterceptorFactoryInterface {
+ public:
+  explicit BearerInterceptorFactory(std::string header)
+      : header_(std::move(header)) {}
+  grpc::experimental::Interceptor* CreateClientInterceptor(
+      grpc::experimental::ClientRpcInfo*) override {
+    return new BearerInterceptor(&header_);
+  }
+
+ private:
+  const std::string header_;
+};
+
 // OpenSSL's reason for the last failure, and clears its error queue.
 std::string OpenSslError() {
   std::vector<std::string> reasons;
@@ -315,6 +347,12 @@ std::shared_ptr<grpc::ChannelCredentials> ChannelCredentialsFor(
   options.pem_private_key = security.key_pem;
   options.pem_cert_chain = security.cert_pem;
   return grpc::SslCredentials(options);
+}
+
+std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>
+TokenInterceptorFactory(const std::string& token) {
+  return std::make_unique<BearerInterceptorFactory>(
+      absl::StrCat(kBearer, token));
 }
 
 grpc::Status Authorize(const grpc::CallbackServerContext& context,

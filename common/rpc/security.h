@@ -20,6 +20,7 @@
 #define SHRINKRL_COMMON_RPC_SECURITY_H_
 
 #include <grpcpp/grpcpp.h>
+#include <grpcpp/support/client_interceptor.h>
 
 #include <memory>
 #include <string>
@@ -65,6 +66,12 @@ std::shared_ptr<grpc::ServerCredentials> ServerCredentialsFor(
 // in `args` when one is set.
 std::shared_ptr<grpc::ChannelCredentials> ChannelCredentialsFor(
     const Security& security, grpc::ChannelArguments* args);
+
+// The client side of the token: the factory of a channel's interceptor
+// that adds "authorization: Bearer <token>" to every call (it works on
+// plaintext channels too, where gRPC refuses call credentials).
+std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>
+TokenInterceptorFactory(const std::string& token);
 
 // OK when `token` is empty or the call carries it; UNAUTHENTICATED (logged
 // with the peer, at the 1st, 10th, 100th... refusal) otherwise.
