@@ -1,7 +1,8 @@
 // `shrinkrl-model-server`: the model server process of docs/design.md §1.
 // Serves proto::ModelServer (and gRPC health) on --listen for one task, keeps
 // its snapshots in --state-dir, and exits 0 on SIGTERM/SIGINT after a graceful
-// shutdown. Usage errors exit 2, run-time failures 1.
+// shutdown. At start it restores the newest snapshot in --state-dir (a
+// restart in the middle of a run). Usage errors exit 2, run-time failures 1.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -91,6 +92,16 @@ int Run(const Flags& f) {
   rpc::InstallStopHandler();
   // Declared before the server: the service must outlive it.
   ModelService service(*task, *std::move(core), f.state_dir, security->token);
+  // A server restarted in the middle of a run serves its last model again.
+  absl::StatusOr<std::string> restored = service.RestoreNewest();
+  if (!restored.ok()) return fail(restored.status(), kExitUsage);
+  if (!restored->empty()) {
+    const ModelServerStatus s = service.core().Status();
+    rpc::Log(
+        "restored %s from %s: buffer %d, model version %d, last iteration %d",
+        *restored, f.state_dir, s.buffer_size, s.model_version,
+        s.last_iteration);
+  }
   absl::StatusOr<rpc::StartedServer> server =
       rpc::StartServer(f.listen, {&service}, *security);
   if (!server.ok()) {
@@ -142,7 +153,8 @@ int main(int argc, char** argv) {
   app.add_option("--port-file", flags.port_file,
                  "Write the bound port to this file (for --listen HOST:0)");
   app.add_option("--state-dir", flags.state_dir,
-                 "Folder of the server's snapshots (created)")
+                 "Folder of the server's snapshots (created); the newest "
+                 "is restored at start, so a new run needs an empty one")
       ->capture_default_str();
   app.add_option("--seed", flags.seed,
                  "Run seed (as `shrinkrl train --seed`; the server derives "

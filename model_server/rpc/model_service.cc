@@ -219,6 +219,28 @@ std::string ModelService::SnapshotPath(const std::string& id) const {
   return (std::filesystem::path(state_dir_) / (id + ".ckpt")).string();
 }
 
+absl::StatusOr<std::string> ModelService::RestoreNewest() {
+  for (const std::string& path : CheckpointFiles(state_dir_, "model")) {
+    const std::string id = std::filesystem::path(path).stem().string();
+    if (!IsSnapshotId(id)) continue;
+    absl::StatusOr<proto::Checkpoint> checkpoint = ReadCheckpoint(path);
+    if (!checkpoint.ok()) {
+      rpc::Log("skipped %s: %s", path, checkpoint.status().message());
+      continue;
+    }
+    if (absl::Status s = core_->Restore(*checkpoint); !s.ok()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("--state-dir '", state_dir_, "': its newest snapshot ",
+                       path, " is not this server's (", s.message(),
+                       "); give this task an empty --state-dir"));
+    }
+    absl::MutexLock sequence(&sequence_mu_);
+    restored_at_start_ = id;
+    return id;
+  }
+  return std::string();
+}
+
 grpc::ServerUnaryReactor* ModelService::AddTransitions(
     grpc::CallbackServerContext* context,
     const proto::AddTransitionsRequest* request,
@@ -273,21 +295,35 @@ absl::Status ModelService::DoAddTransitions(
   for (const TrajectoryChunk& chunk : chunks) steps += chunk.length();
   absl::MutexLock sequence(&sequence_mu_);
   const int64_t last = core_->Status().last_iteration;
-  if (iteration <= last || iteration < 0 ||
-      iteration > kLargestSnapshotIteration) {
+  if (iteration < 0 || iteration > kLargestSnapshotIteration) {
     return absl::InvalidArgumentError(absl::StrCat(
         "AddTransitions(iteration ", iteration, "): iterations must be in 0..",
-        kLargestSnapshotIteration, " and increase; the last was ", last,
-        "; nothing was added"));
+        kLargestSnapshotIteration, "; nothing was added"));
   }
-  if (sequence_started_ && iteration != last + 1) {
+  if (learner_iteration_.has_value() && iteration != *learner_iteration_ + 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("AddTransitions(iteration ", iteration,
-                     "): the next iteration is ", last + 1,
+                     "): the next iteration is ", *learner_iteration_ + 1,
                      " (iterations come from the learner, one after another); "
                      "nothing was added"));
   }
-  sequence_started_ = true;
+  if (!learner_iteration_.has_value() && iteration <= last) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "AddTransitions(iteration ", iteration, "): this model server ",
+        "restored ", restored_at_start_, " (iteration ", last,
+        ") from its --state-dir '", state_dir_,
+        "' at start, so this iteration is not of the run that wrote it; give "
+        "a new run an empty --state-dir; nothing was added"));
+  }
+  if (!restored_at_start_.empty()) {
+    rpc::Log("iteration %d continues from %s (iteration %d)%s", iteration,
+             restored_at_start_, last,
+             iteration > last + 1
+                 ? absl::StrFormat("; iterations %d..%d are not in the buffer",
+                                   last + 1, iteration - 1)
+                 : "");
+    restored_at_start_.clear();
+  }
   for (const TrajectoryChunk& chunk : chunks) {
     RETURN_IF_ERROR(core_->AddTransitions(chunk));
   }
@@ -296,6 +332,7 @@ absl::Status ModelService::DoAddTransitions(
   // re-runs).
   auto before = std::make_unique<proto::Checkpoint>();
   RETURN_IF_ERROR(core_->OnPolicyIteration(iteration, before.get()));
+  learner_iteration_ = iteration;
   {
     absl::MutexLock lock(&before_mu_);
     before_ = std::move(before);
@@ -379,24 +416,28 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
                                                    iteration, "): expected 0..",
                                                    kLargestSnapshotIteration));
   }
-  // Only the iteration just added: a snapshot of any other id would name a
-  // state it is not, and pruning by id could drop the snapshots the
-  // learner's checkpoints name. A fresh process that has been given no
-  // iteration yet (restarted between the learner's AddTransitions and its
-  // Snapshot) saves its empty state under the learner's id: that is the
+  // Only the learner's last iteration: a snapshot of any other id would
+  // name a state it is not, and pruning by id could drop the snapshots the
+  // learner's checkpoints name. A fresh process (restarted between the
+  // learner's AddTransitions and its Snapshot) saves the state it has under
+  // the learner's id if that comes after its state's iteration: that is the
   // state the learner's checkpoint then truly has.
-  bool fresh = false;
   {
     absl::MutexLock sequence(&sequence_mu_);
-    fresh = !sequence_started_;
-  }
-  if (const int64_t last = core_->Status().last_iteration;
-      iteration != last && !(fresh && last == -1)) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("Snapshot(iteration ", iteration,
-                     "): the model server's last "
-                     "iteration is ",
-                     last, "; only that one can be snapshotted"));
+    const int64_t last = core_->Status().last_iteration;
+    if (learner_iteration_.has_value() ? iteration != *learner_iteration_
+                                       : iteration <= last) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "Snapshot(iteration ", iteration, "): ",
+          learner_iteration_.has_value()
+              ? absl::StrCat("the learner's last iteration here is ",
+                             *learner_iteration_,
+                             "; only that one can be snapshotted")
+              : absl::StrCat("this model server's state is of iteration ", last,
+                             "; a snapshot must be of a later one")));
+    }
+    learner_iteration_ = iteration;
+    restored_at_start_.clear();
   }
   proto::Checkpoint checkpoint;
   {
@@ -457,7 +498,10 @@ absl::Status ModelService::DoRestore(const proto::RestoreRequest& request) {
   RETURN_IF_ERROR(core_->Restore(checkpoint));
   {
     absl::MutexLock sequence(&sequence_mu_);
-    sequence_started_ = true;  // The next iteration follows the snapshot's.
+    // The next iteration follows the snapshot's (its id's: a snapshot a
+    // fresh process wrote holds an earlier state).
+    learner_iteration_ = checkpoint.iteration();
+    restored_at_start_.clear();
   }
   {
     absl::MutexLock lock(&before_mu_);

@@ -19,6 +19,7 @@
 #include <deque>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -98,6 +99,18 @@ class ModelService final : public proto::ModelServer::CallbackService {
   // The snapshot file of `id` in the state directory.
   std::string SnapshotPath(const std::string& id) const;
 
+  // At start, before serving: restores the newest readable snapshot of the
+  // state directory, so that a model server restarted in the middle of a
+  // run (kill -9, a crash) serves its last model again at once, and
+  // returns its id ("" when there is none; each newer unreadable one is
+  // logged and skipped). FAILED_PRECONDITION naming the file when the
+  // snapshot is of another task or model shape. The learner's next call
+  // decides what the restored state is: a Restore replaces it, an
+  // iteration after it continues from it, and an iteration at or before it
+  // (a new run in a used --state-dir) is refused, so that neither run's
+  // snapshots are pruned by the other's.
+  absl::StatusOr<std::string> RestoreNewest();
+
   // For the Imagine reactor: a place among the kMaxImagineCalls in
   // progress (false: none left), its release, and the rollout workers.
   bool AdmitImagine();
@@ -121,13 +134,16 @@ class ModelService final : public proto::ModelServer::CallbackService {
   const std::string state_dir_;
   const std::string auth_token_;
 
-  // The learner's iteration sequence: once an iteration arrived (or a
-  // snapshot was restored), the next must be the one after it, so a client
-  // cannot jump the sequence past the learner's (and have every real
-  // iteration refused). A fresh process takes any first iteration, for a
-  // model server restarted in the middle of a run.
+  // The learner's iteration sequence: its last iteration as this process
+  // knows it, from AddTransitions, Snapshot or Restore; the next
+  // AddTransitions must be the one after it, so a client cannot jump the
+  // sequence past the learner's (and have every real iteration refused).
+  // Unset in a fresh process, which takes any first iteration after its
+  // state's, for a model server restarted in the middle of a run.
   absl::Mutex sequence_mu_;
-  bool sequence_started_ ABSL_GUARDED_BY(sequence_mu_) = false;
+  std::optional<int64_t> learner_iteration_ ABSL_GUARDED_BY(sequence_mu_);
+  // The snapshot RestoreNewest restored, until the learner's first call.
+  std::string restored_at_start_ ABSL_GUARDED_BY(sequence_mu_);
   // The core's state before the last AddTransitions' training (what a
   // Snapshot of that iteration writes without waiting for the training).
   absl::Mutex before_mu_;

@@ -79,6 +79,7 @@ class Served {
     service_.reset();
   }
   const std::string& address() const { return address_; }
+  ModelService& service() { return *service_; }
 
  private:
   std::unique_ptr<ModelService> service_;
@@ -169,6 +170,15 @@ int UnusedPort() {
   return ntohs(addr.sin_port);
 }
 
+// The names in the folder `dir`.
+std::set<std::string> FilesIn(const std::string& dir) {
+  std::set<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    names.insert(e.path().filename().string());
+  }
+  return names;
+}
+
 class ModelServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -179,6 +189,22 @@ class ModelServiceTest : public ::testing::Test {
     state_dir_ = testing::MakeTempDir("model_service_state");
     ASSERT_FALSE(state_dir_.empty());
   }
+  // A server on state_dir_ that adds and snapshots iterations 0..saved-1,
+  // then adds `unsaved` more, and stops; its status after the last
+  // snapshot.
+  ModelServerStatus SnapshottedRun(int saved, int unsaved = 0) {
+    Served served(hopper_, state_dir_);
+    auto model = Connect(served.address());
+    proto::Checkpoint main;
+    ModelServerStatus status;
+    for (int i = 0; i < saved + unsaved; ++i) {
+      EXPECT_TRUE(model->AddIteration(i, {data_[i]}).ok());
+      if (i < saved) EXPECT_TRUE(model->Save(i, &main).ok());
+      if (i == saved - 1) status = *model->Status();
+    }
+    return status;
+  }
+
   std::shared_ptr<const LoadedTask> hopper_;
   std::vector<TrajectoryChunk> data_;
   std::string state_dir_;
@@ -461,20 +487,13 @@ TEST_F(ModelServiceTest, SnapshotOfAnotherIterationIsRefusedAndPrunesNothing) {
     ASSERT_TRUE(model->AddIteration(i, {data_[i]}).ok());
     ASSERT_TRUE(model->Save(i, &main).ok());
   }
-  const auto files = [&] {
-    std::set<std::string> names;
-    for (const auto& e : std::filesystem::directory_iterator(state_dir_)) {
-      names.insert(e.path().filename().string());
-    }
-    return names;
-  };
-  const std::set<std::string> kept = files();
+  const std::set<std::string> kept = FilesIn(state_dir_);
   EXPECT_EQ(kept.count("model-000000.ckpt"), 1u);
   for (const int64_t id : {999'997, 999'998, 999'999, 1}) {
     const absl::Status s = model->Save(id, &main);
     EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition) << id << s;
   }
-  EXPECT_EQ(files(), kept);
+  EXPECT_EQ(FilesIn(state_dir_), kept);
   EXPECT_TRUE(model->Save(2, &main).ok());
 }
 
@@ -506,6 +525,95 @@ TEST_F(ModelServiceTest, SnapshotRestoredIntoAFreshServerServesTheSame) {
   ASSERT_TRUE(rollouts.ok()) << rollouts.status();
   ExpectSameStatus(*status, saved_status);
   ExpectSameChunks(*rollouts, saved_rollouts);
+}
+
+// Issue 10, item 6: a model server restarted in the middle of a run (same
+// --state-dir) serves its newest snapshot's state at once, and the
+// learner's next iteration continues from it even if iterations were lost.
+TEST_F(ModelServiceTest, RestartedServerRestoresItsNewestSnapshotAndGoesOn) {
+  const ModelServerStatus saved = SnapshottedRun(2, 1);
+  Served restarted(hopper_, state_dir_);
+  const absl::StatusOr<std::string> id = restarted.service().RestoreNewest();
+  ASSERT_TRUE(id.ok()) << id.status();
+  EXPECT_EQ(*id, "model-000001");
+  auto model = Connect(restarted.address());
+  const auto status = model->Status();
+  ASSERT_TRUE(status.ok()) << status.status();
+  ExpectSameStatus(*status, saved);
+  EXPECT_TRUE(status->has_model);
+  ASSERT_TRUE(model->AddIteration(3, {data_[3]}).ok());
+  EXPECT_EQ(model->AddIteration(5, {data_[4]}).code(),
+            absl::StatusCode::kInvalidArgument);
+  const auto after = model->Status();
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_EQ(after->last_iteration, 3);
+  EXPECT_EQ(after->transitions_added,
+            saved.transitions_added + data_[3].length());
+}
+
+// A new run whose model server was given a used --state-dir is refused at
+// its first iteration, before it can prune the old run's snapshots.
+TEST_F(ModelServiceTest, NewRunInAUsedStateDirIsRefusedAndPrunesNothing) {
+  SnapshottedRun(1);
+  const std::set<std::string> kept = FilesIn(state_dir_);
+  Served restarted(hopper_, state_dir_);
+  ASSERT_TRUE(restarted.service().RestoreNewest().ok());
+  auto model = Connect(restarted.address());
+  const absl::Status s = model->AddIteration(0, {data_[1]});
+  EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition) << s;
+  EXPECT_THAT(std::string(s.message()),
+              ::testing::HasSubstr("give a new run an empty --state-dir"));
+  proto::Checkpoint main;
+  EXPECT_EQ(model->Save(0, &main).code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(FilesIn(state_dir_), kept);
+}
+
+// Restarted between the learner's AddTransitions and its Snapshot: the
+// state it has is saved under the learner's id, and the sequence goes on
+// from that id (also after a Restore of it).
+TEST_F(ModelServiceTest, SnapshotAfterARestartTakesTheLearnersIteration) {
+  SnapshottedRun(1);
+  proto::Checkpoint main;
+  {
+    Served restarted(hopper_, state_dir_);
+    ASSERT_TRUE(restarted.service().RestoreNewest().ok());
+    auto model = Connect(restarted.address());
+    ASSERT_TRUE(model->Save(4, &main).ok());
+    EXPECT_EQ(main.blobs().at(kModelSnapshotBlob), "model-000004");
+    EXPECT_EQ(model->AddIteration(6, {data_[1]}).code(),
+              absl::StatusCode::kInvalidArgument);
+  }
+  Served again(hopper_, state_dir_);
+  auto model = Connect(again.address());
+  ASSERT_TRUE(model->Restore(main).ok());
+  EXPECT_TRUE(model->AddIteration(5, {data_[1]}).ok());
+}
+
+TEST_F(ModelServiceTest, RestoreNewestSkipsAnUnreadableNewerSnapshot) {
+  SnapshottedRun(2);
+  std::filesystem::resize_file(state_dir_ + "/model-000001.ckpt", 100);
+  Served restarted(hopper_, state_dir_);
+  const absl::StatusOr<std::string> id = restarted.service().RestoreNewest();
+  ASSERT_TRUE(id.ok()) << id.status();
+  EXPECT_EQ(*id, "model-000000");
+}
+
+TEST_F(ModelServiceTest, SnapshotOfAnotherTaskInTheStateDirFailsPrecondition) {
+  {
+    auto walker = LoadedTask::Load("walker2d");
+    ASSERT_TRUE(walker.ok()) << walker.status();
+    Served served(*walker, state_dir_);
+    auto model = Connect(served.address(), "walker2d");
+    proto::Checkpoint main;
+    ASSERT_TRUE(model->AddIteration(0, {}).ok());
+    ASSERT_TRUE(model->Save(0, &main).ok());
+  }
+  Served hopper(hopper_, state_dir_);
+  const absl::StatusOr<std::string> id = hopper.service().RestoreNewest();
+  EXPECT_EQ(id.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(std::string(id.status().message()),
+              ::testing::HasSubstr("model-000000.ckpt"));
 }
 
 TEST_F(ModelServiceTest, RestoreOfAPathIsInvalidArgument) {
