@@ -132,6 +132,37 @@ std::string EtaText(int64_t steps_left, double rate) {
   return absl::StrFormat("%ds", s);
 }
 
+// A model server that does not answer (down, restarting, hung): the loop
+// goes on with PPO rather than end the run.
+bool Unreachable(const absl::Status& status) {
+  return absl::IsUnavailable(status) || absl::IsDeadlineExceeded(status);
+}
+
+// The learner's view of a model server outage: said once when it begins
+// (with why) and once when the server answers again.
+struct ModelOutage {
+  bool down = false;
+
+  void Begin(int64_t iteration, const absl::Status& why, std::FILE* progress) {
+    if (down) return;
+    down = true;
+    if (progress == nullptr) return;
+    std::fprintf(progress,
+                 "iteration %lld: the model server does not answer (%s); "
+                 "PPO-MBS falls back to PPO, and checkpoints hold no model "
+                 "state, until it does\n",
+                 static_cast<long long>(iteration),
+                 std::string(why.message()).c_str());
+  }
+  void End(int64_t iteration, std::FILE* progress) {
+    if (!down) return;
+    down = false;
+    if (progress == nullptr) return;
+    std::fprintf(progress, "iteration %lld: the model server answers again\n",
+                 static_cast<long long>(iteration));
+  }
+};
+
 // Imagine; with --mbs-strict, a model still in its first training is waited
 // for (polling, a line every 30 s, at most 30 minutes) instead of falling
 // back. Without a training in flight there is nothing to wait for.
@@ -249,6 +280,7 @@ absl::Status RunTraining(const TrainConfig& config,
 
   bool had_model = false;    // A rollout was served in this process.
   bool outage_said = false;  // The current unexpected fallback was logged.
+  ModelOutage outage;
   int64_t unexpected_fallbacks = 0;
   int64_t model_transitions = 0;  // The model server's last report.
   double alpha0_sum = 0.0;
@@ -276,25 +308,39 @@ absl::Status RunTraining(const TrainConfig& config,
     double model_s = 0.0;
     const auto forward = [&](const std::vector<TrajectoryChunk>& real) {
       const Clock::time_point t_model = Clock::now();
-      RETURN_IF_ERROR(model->AddIteration(iteration, real));
-      ASSIGN_OR_RETURN(const ModelServerStatus status, model->Status());
+      absl::Status added = model->AddIteration(iteration, real);
+      absl::StatusOr<ModelServerStatus> answer =
+          added.ok() ? model->Status() : added;
+      model_s = Seconds(t_model);
+      if (!answer.ok()) {
+        if (!Unreachable(answer.status())) return answer.status();
+        outage.Begin(iteration, answer.status(), progress);
+        return absl::OkStatus();
+      }
+      outage.End(iteration, progress);
+      const ModelServerStatus& status = *answer;
       // Fewer transitions than it had already reported: a model server
-      // restarted without its state (e.g. after kill -9).
+      // restarted (e.g. after kill -9) from an older snapshot, or empty.
       if (status.transitions_added < model_transitions && progress != nullptr) {
-        std::fprintf(progress,
-                     "iteration %lld: the model server lost its state (it "
-                     "holds %lld transitions, it had %lld); PPO-MBS falls "
-                     "back to PPO until it has trained a model again\n",
-                     static_cast<long long>(iteration),
-                     static_cast<long long>(status.transitions_added),
-                     static_cast<long long>(model_transitions));
+        std::fprintf(
+            progress,
+            "iteration %lld: the model server restarted with less state (it "
+            "holds %lld transitions, it had %lld)%s\n",
+            static_cast<long long>(iteration),
+            static_cast<long long>(status.transitions_added),
+            static_cast<long long>(model_transitions),
+            status.has_model
+                ? absl::StrFormat("; it serves model version %lld",
+                                  static_cast<long long>(status.model_version))
+                      .c_str()
+                : "; PPO-MBS falls back to PPO until it has trained a model "
+                  "again");
       }
       model_transitions = status.transitions_added;
       if (status.has_model) {
         model_val_loss = CsvNumber(status.val_loss);
         model_val_number = status.val_loss;
       }
-      model_s = Seconds(t_model);
       return absl::OkStatus();
     };
     if (model != nullptr && forward_first) RETURN_IF_ERROR(forward(batch));
@@ -310,14 +356,20 @@ absl::Status RunTraining(const TrainConfig& config,
           .seed = Rng(config.seed).Fork(2'000'000 + iteration).Next(),
           .start_from_newest = forward_first ? batch_steps : 0};
       absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
-          ImagineOrWait(*model, request, config.mbs_strict, progress);
+          outage.down
+              ? absl::UnavailableError("the model server does not answer")
+              : ImagineOrWait(*model, request, config.mbs_strict, progress);
+      if (Unreachable(rollouts.status())) {
+        outage.Begin(iteration, rollouts.status(), progress);
+      }
       if (rollouts.ok() && !rollouts->empty()) {
         imagined = std::move(*rollouts);
         had_model = true;
         outage_said = false;
       } else if (rollouts.ok() ||
                  absl::IsFailedPrecondition(rollouts.status()) ||
-                 absl::IsResourceExhausted(rollouts.status())) {
+                 absl::IsResourceExhausted(rollouts.status()) ||
+                 Unreachable(rollouts.status())) {
         ++run.fallbacks;
         // Until the first model is served, falling back is by design.
         if (had_model) {
@@ -430,7 +482,19 @@ absl::Status RunTraining(const TrainConfig& config,
     if (last || (iteration + 1) % config.checkpoint_every == 0) {
       constexpr size_t kKeep = 3;
       proto::Checkpoint c;
-      if (model != nullptr) RETURN_IF_ERROR(model->Save(iteration, &c));
+      if (model != nullptr) {
+        // While the model server does not answer the run still checkpoints,
+        // marked as holding no model state (a resume then keeps the
+        // server's own).
+        const absl::Status saved = outage.down
+                                       ? absl::UnavailableError("no answer")
+                                       : model->Save(iteration, &c);
+        if (!saved.ok() && !Unreachable(saved)) return saved;
+        if (!saved.ok()) {
+          outage.Begin(iteration, saved, progress);
+          (*c.mutable_blobs())[kNoModelStateBlob] = "1";
+        }
+      }
       learner->SaveTo(&c);
       source.SaveTo(&c);
       const int64_t words[4] = {iteration, run.env_steps, run.next_eval,

@@ -29,6 +29,7 @@ struct LearnerFlags {
   std::string listen = "127.0.0.1:50051";
   std::string port_file;
   std::string model_server = "127.0.0.1:50052";
+  double model_server_wait_s = 30.0;
   rpc::SecurityFiles security;
 };
 
@@ -82,8 +83,9 @@ int Run(LearnerFlags& f) {
   }
   std::unique_ptr<RemoteModel> model;
   if (mbs) {
-    absl::StatusOr<std::unique_ptr<RemoteModel>> remote = RemoteModel::Create(
-        f.model_server, config->env, absl::Minutes(5), *security);
+    absl::StatusOr<std::unique_ptr<RemoteModel>> remote =
+        RemoteModel::Create(f.model_server, config->env, absl::Minutes(5),
+                            *security, absl::Seconds(f.model_server_wait_s));
     if (!remote.ok()) return fail(remote.status());
     model = std::move(*remote);
   }
@@ -120,6 +122,12 @@ int main(int argc, char** argv) {
                  "Write the bound port to this file");
   app.add_option("--model-server", flags.model_server,
                  "HOST:PORT of the model server (PPO-MBS)")
+      ->capture_default_str();
+  app.add_option("--model-server-wait", flags.model_server_wait_s,
+                 "Seconds a call retries a model server that does not "
+                 "answer; after that the learner trains with PPO (and "
+                 "tries once per call) until it answers again")
+      ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
   AddSecurityFlags(&app, &flags.security, true, true);
   if (const std::optional<int> code = ParseCommandLine(app, argc, argv)) {

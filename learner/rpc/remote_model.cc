@@ -28,19 +28,21 @@ bool ServerNotReady(const grpc::Status& status) {
 }  // namespace
 
 RemoteModel::RemoteModel(std::string address, std::string env_id,
-                         absl::Duration max_wait, const rpc::Security& security)
+                         absl::Duration call_retry,
+                         const rpc::Security& security)
     : address_(std::move(address)),
       env_id_(std::move(env_id)),
-      max_wait_(max_wait),
+      call_retry_(call_retry),
       stub_(proto::ModelServer::NewStub(rpc::MakeChannel(address_, security))) {
 }
 
 absl::StatusOr<std::unique_ptr<RemoteModel>> RemoteModel::Create(
     const std::string& address, const std::string& env_id,
-    absl::Duration max_wait, const rpc::Security& security) {
+    absl::Duration max_wait, const rpc::Security& security,
+    absl::Duration call_retry) {
   RETURN_IF_ERROR(rpc::CheckAddress("--model-server", address, false));
   std::unique_ptr<RemoteModel> model(
-      new RemoteModel(address, env_id, max_wait, security));
+      new RemoteModel(address, env_id, call_retry, security));
   rpc::Backoff backoff;
   const absl::Time give_up = absl::Now() + max_wait;
   for (;;) {
@@ -87,11 +89,18 @@ absl::Status RemoteModel::Call(
     const char* name, absl::Duration deadline,
     const std::function<grpc::Status(grpc::ClientContext*)>& attempt) {
   rpc::Backoff backoff;
-  const absl::Time give_up = absl::Now() + max_wait_;
+  // Once the retries of a call ran out, later calls try once each until
+  // one is answered, so that an iteration does not wait again per call.
+  const absl::Duration retry =
+      unreachable_.load() ? absl::ZeroDuration() : call_retry_;
+  const absl::Time give_up = absl::Now() + retry;
   for (;;) {
     grpc::ClientContext context;
     context.set_deadline(rpc::Deadline(deadline));
     const grpc::Status s = attempt(&context);
+    if (s.error_code() != grpc::StatusCode::UNAVAILABLE) {
+      unreachable_.store(false);
+    }
     if (s.ok()) return absl::OkStatus();
     if (s.error_code() != grpc::StatusCode::UNAVAILABLE) {
       return absl::Status(rpc::FromGrpc(s).code(),
@@ -100,9 +109,10 @@ absl::Status RemoteModel::Call(
     }
     const absl::Duration wait = backoff.Next();
     if (absl::Now() + wait > give_up) {
+      unreachable_.store(true);
       return absl::UnavailableError(absl::StrCat(
-          "model server at ", address_, ": ", name, " still unavailable after ",
-          absl::FormatDuration(max_wait_), " of retries (", s.error_message(),
+          "model server at ", address_, ": ", name, " unavailable after ",
+          absl::FormatDuration(retry), " of retries (", s.error_message(),
           "); is shrinkrl-model-server running there (--model-server)?"));
     }
     rpc::Log("model server at %s: %s unavailable (%s); retrying in %s",
@@ -187,6 +197,14 @@ absl::Status RemoteModel::Save(int64_t iteration, proto::Checkpoint* main) {
 }
 
 absl::Status RemoteModel::Restore(const proto::Checkpoint& main) {
+  if (main.blobs().contains(kNoModelStateBlob)) {
+    rpc::Log(
+        "the checkpoint of iteration %d was written while the model server "
+        "did not answer: it holds no model state, and the model server at "
+        "%s keeps its own",
+        main.iteration(), address_);
+    return absl::OkStatus();
+  }
   const auto it = main.blobs().find(kModelSnapshotBlob);
   if (it == main.blobs().end()) {
     return absl::FailedPreconditionError(absl::StrCat(

@@ -2,12 +2,14 @@
 // `shrinkrl-model-server` at --model-server. Every call has a deadline;
 // calls that find the server UNAVAILABLE (starting, restarting) are retried
 // with backoff for a bounded time, other errors return at once with the
-// address in the message. Thread-safe (the stub is; nothing else changes).
+// address in the message. Thread-safe (the stub is; the one flag that
+// changes is atomic).
 #ifndef SHRINKRL_LEARNER_RPC_REMOTE_MODEL_H_
 #define SHRINKRL_LEARNER_RPC_REMOTE_MODEL_H_
 
 #include <grpcpp/grpcpp.h>
 
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <string>
@@ -31,12 +33,14 @@ class RemoteModel final : public ModelClient {
   // Connects to the model server at `address` (HOST:PORT) serving `env_id`,
   // waiting up to `max_wait` for it to answer; UNAVAILABLE after that,
   // naming the address and --model-server. FAILED_PRECONDITION when it
-  // serves another task. `max_wait` also bounds the retries of each call.
-  // The channel uses `security` (TLS, the token).
+  // serves another task. The channel uses `security` (TLS, the token).
+  // Later calls retry an unavailable server for `call_retry`; once one ran
+  // out of retries, the next calls try once each until one is answered.
   static absl::StatusOr<std::unique_ptr<RemoteModel>> Create(
       const std::string& address, const std::string& env_id,
       absl::Duration max_wait = absl::Minutes(5),
-      const rpc::Security& security = {});
+      const rpc::Security& security = {},
+      absl::Duration call_retry = absl::Seconds(30));
 
   absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
       const ImagineRequest& request) override;
@@ -50,13 +54,13 @@ class RemoteModel final : public ModelClient {
   const std::string& address() const { return address_; }
 
  private:
-  RemoteModel(std::string address, std::string env_id, absl::Duration max_wait,
-              const rpc::Security& security);
+  RemoteModel(std::string address, std::string env_id,
+              absl::Duration call_retry, const rpc::Security& security);
 
   // Runs `attempt` (one RPC with a fresh context whose deadline is
   // `deadline`) until it succeeds, fails with something other than
-  // UNAVAILABLE, or max_wait_ passed; the error names the call and the
-  // address.
+  // UNAVAILABLE, or call_retry_ passed (at once while unreachable_); the
+  // error names the call and the address.
   absl::Status Call(
       const char* name, absl::Duration deadline,
       const std::function<grpc::Status(grpc::ClientContext*)>& attempt);
@@ -64,7 +68,8 @@ class RemoteModel final : public ModelClient {
 
   const std::string address_;
   const std::string env_id_;
-  const absl::Duration max_wait_;
+  const absl::Duration call_retry_;
+  std::atomic<bool> unreachable_{false};  // The last call ran out of retries.
   std::unique_ptr<proto::ModelServer::Stub> stub_;
 };
 

@@ -1,8 +1,8 @@
 // The distributed runtime end to end with real processes on loopback:
 // `shrinkrl train` starting a model server, a learner and two actors; the
 // same batches as the in-process run for a seed; resume; Ctrl-C leaving no
-// process behind; an actor that rejoins a restarted learner; the health
-// check.
+// process behind; an actor that rejoins a restarted learner; a learner
+// that outlives its model server; the health check.
 #include <signal.h>
 #include <unistd.h>
 
@@ -286,8 +286,8 @@ INSTANTIATE_TEST_SUITE_P(Signals, LauncherSignalTest,
 
 // Issue 10, defect 2: under `shrinkrl train`, kill -9 of an actor and of
 // the model server no longer ends the run: the launcher starts both again
-// (the model server on its port), says so, and training goes on with the
-// restarted actor in the batches.
+// (the model server on its port, from its newest snapshot), says so, and
+// training goes on with the restarted actor in the batches.
 TEST(DistributedRunTest, LauncherRestartsAKilledActorAndModelServer) {
   const std::string dir = testing::MakeTempDir("distributed_restart");
   const int pid = testing::StartShrinkrl(
@@ -314,7 +314,9 @@ TEST(DistributedRunTest, LauncherRestartsAKilledActorAndModelServer) {
                              "restarting it"));
   EXPECT_THAT(log, HasSubstr("model-server exited with code 137 (signal 9); "
                              "restarting it"));
-  EXPECT_THAT(log, HasSubstr("the model server lost its state"));
+  // The restarted model server serves the run's newest snapshot.
+  EXPECT_THAT(ReadTextFile(dir + "/runs/k/logs/model-server.log"),
+              HasSubstr("restored model-"));
   const int restarted = ProcessIn(dir, "shrinkrl-actor", "--actor-id 1");
   EXPECT_GT(restarted, 0);
   EXPECT_NE(restarted, actor);
@@ -374,6 +376,71 @@ TEST(DistributedRunTest, ActorRejoinsARestartedLearner) {
   const std::vector<std::string> parts =
       absl::StrSplit(actor_log, "connected to the learner");
   EXPECT_GE(parts.size(), 3u) << actor_log;  // Connected twice.
+}
+
+// Issue 10, "faults survived": kill -9 of a model server started by hand.
+// The learner trains on with PPO (fallbacks in metrics.csv), no call
+// waiting longer than --model-server-wait; a model server started again on
+// the same port and --state-dir restores its newest snapshot, and PPO-MBS
+// resumes.
+TEST(DistributedRunTest, LearnerOutlivesAKilledModelServerAndResumesMbs) {
+  const std::string dir = testing::MakeTempDir("model_outage");
+  const std::string server_args = "--env hopper --state-dir state --listen ";
+  int server = testing::StartProgram(
+      "shrinkrl-model-server",
+      server_args + "127.0.0.1:0 --port-file model_port", dir, "model1.log");
+  const int model_port = WaitForPortFile(dir + "/model_port");
+  ASSERT_GT(model_port, 0);
+  const int learner = testing::StartProgram(
+      "shrinkrl-learner",
+      absl::StrCat("--env hopper --algo ppo-mbs --steps 1000000 "
+                   "--batch-steps 500 --inner-iters 2 --eval-steps 0 "
+                   "--actors 1 --mbs-imagined-steps 2000 --mbs-horizon 10 "
+                   "--model-server-wait 2 --name m --listen 127.0.0.1:0 "
+                   "--port-file port --model-server 127.0.0.1:",
+                   model_port),
+      dir, "learner.log");
+  const int port = WaitForPortFile(dir + "/port");
+  ASSERT_GT(port, 0);
+  const int actor = testing::StartProgram(
+      "shrinkrl-actor",
+      absl::StrCat("--env hopper --actor-id 0 --learner 127.0.0.1:", port), dir,
+      "actor.log");
+  const std::string metrics = dir + "/runs/m/metrics.csv";
+  const auto mbs_rows_after = [&](size_t first) {
+    const Rows rows = ReadCsv(metrics);
+    size_t n = 0;
+    for (size_t i = first; i < rows.size(); ++i)
+      n += rows[i].at("fallback") == "0";
+    return n;
+  };
+  ASSERT_TRUE(WaitUntil([&] { return mbs_rows_after(0) >= 2; }, 180))
+      << ReadTextFile(dir + "/learner.log");
+  ASSERT_EQ(kill(server, SIGKILL), 0);
+  testing::WaitFor(server);
+  const size_t at_kill = ReadCsv(metrics).size();
+  // Training goes on without the model server.
+  ASSERT_TRUE(
+      WaitUntil([&] { return ReadCsv(metrics).size() >= at_kill + 3; }, 120))
+      << ReadTextFile(dir + "/learner.log");
+  server = testing::StartProgram(
+      "shrinkrl-model-server",
+      server_args + absl::StrCat("127.0.0.1:", model_port), dir, "model2.log");
+  const size_t at_restart = ReadCsv(metrics).size();
+  EXPECT_TRUE(WaitUntil([&] { return mbs_rows_after(at_restart) >= 2; }, 120))
+      << ReadTextFile(dir + "/learner.log");
+  const Rows rows = ReadCsv(metrics);
+  for (size_t i = at_kill + 1; i < at_restart && i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].at("fallback"), "1") << "iteration " << i;
+  }
+  const std::string log = ReadTextFile(dir + "/learner.log");
+  EXPECT_THAT(log, HasSubstr("the model server does not answer"));
+  EXPECT_THAT(log, HasSubstr("the model server answers again"));
+  EXPECT_THAT(ReadTextFile(dir + "/model2.log"), HasSubstr("restored model-"));
+  for (const int pid : {learner, actor, server}) kill(pid, SIGTERM);
+  EXPECT_EQ(testing::WaitFor(learner), 0);
+  testing::WaitFor(actor);
+  EXPECT_EQ(testing::WaitFor(server), 0);
 }
 
 TEST(DistributedRunTest, HealthCheckAnswersServingThenFailsWhenGone) {
