@@ -182,6 +182,9 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
       ->capture_default_str();
   cmd->add_option("--mbs-horizon", c.mbs_horizon, "Imaginary horizon T_p")
       ->capture_default_str();
+  cmd->add_option("--mbs-imagined-steps", c.mbs_imagined_steps,
+                  "Imaginary steps per iteration (the paper's 25 000)")
+      ->capture_default_str();
   cmd->add_option("--mbs-start-states", flags->mbs_start_states,
                   "current (forward the batch, then imagine from its states: "
                   "the paper's order) | buffer (imagine from the replay "
