@@ -1,12 +1,18 @@
 // The Learner service through real gRPC on loopback: stream order, chunk
 // validation (a bad chunk is rejected and leaves the batch untouched),
 // stale chunks, the policy-lag window, flow-control grants, and more
-// subscribers at once than any thread pool would hold.
+// subscribers at once than any thread pool would hold, 32 actors' streams
+// under load.
 #include "learner/rpc/learner_service.h"
 
+#include <algorithm>
+#include <fstream>
+#include <functional>
 #include <future>
 #include <memory>
 #include <string>
+#include <string_view>
+#include <thread>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -157,9 +163,10 @@ class LearnerServiceTest : public ::testing::Test {
   };
   std::unique_ptr<Subscription> Subscribe(
       int actor_id, const std::string& env = "hopper",
-      proto::Learner::Stub* stub = nullptr) {
+      proto::Learner::Stub* stub = nullptr,
+      absl::Duration deadline = absl::Seconds(30)) {
     auto s = std::make_unique<Subscription>();
-    s->context.set_deadline(rpc::Deadline(absl::Seconds(30)));
+    s->context.set_deadline(rpc::Deadline(deadline));
     proto::SubscribeRequest request;
     request.set_actor_id(actor_id);
     request.set_env_id(env);
@@ -509,6 +516,106 @@ TEST_F(LearnerServiceTest, ManySubscribersAllReceiveTheVersion) {
   }
   ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
   EXPECT_TRUE(batch.get().ok());
+}
+
+// The key of a chunk's content, to find a chunk collected twice.
+std::string ChunkKey(const TrajectoryChunk& c) {
+  return absl::StrCat(c.actor_id, ":", c.policy_version, ":",
+                      std::hash<std::string_view>()(std::string_view(
+                          reinterpret_cast<const char*>(c.states.data()),
+                          c.states.size() * sizeof(double))));
+}
+
+// The resident set size of this process, in MiB (from /proc/self/status).
+double RssMiB() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024;
+  }
+  return 0.0;
+}
+
+// Issue 10, "load held": 32 actors' Subscribe and PushTrajectories streams
+// at once (threads of this process, each with its own channel and real
+// Hopper chunks of the actor's default length), 6 batches of 32 x 512
+// steps: every chunk sent is in exactly one batch, none is rejected or
+// stale, nothing deadlocks (each wait bounded, the whole within 60 s), and
+// the process's memory stays bounded.
+TEST_F(LearnerServiceTest, ThirtyTwoActorsUnderLoadLoseAndRepeatNothing) {
+  constexpr int kActors = 32;
+  constexpr int kGrant = 512;
+  constexpr int kBatches = 6;
+  Start(kActors * kGrant, 0, kActors);
+  const double rss_start = RssMiB();
+  const auto give_up = absl::Now() + absl::Seconds(60);
+  std::vector<std::vector<std::string>> sent(kActors);
+  std::vector<std::thread> actors;
+  for (int id = 0; id < kActors; ++id) {
+    actors.emplace_back([this, id, give_up, &sent] {
+      auto stub = StubWithToken("");
+      auto subscription =
+          Subscribe(id, "hopper", stub.get(), absl::Seconds(70));
+      grpc::ClientContext push_context;
+      push_context.set_deadline(absl::ToChronoTime(give_up + absl::Seconds(5)));
+      proto::PushSummary summary;
+      auto writer = stub->PushTrajectories(&push_context, &summary);
+      ASSERT_TRUE(writer->Write(Header(id)));
+      ActorCore core(task_, ActorOptions{.actor_id = id, .seed = 100u + id});
+      proto::PolicyUpdate update;
+      while (subscription->reader->Read(&update)) {
+        if (update.grant_steps() == 0) continue;
+        EXPECT_TRUE(core.SetPolicy(Snapshot(update.policy().version())).ok());
+        for (const TrajectoryChunk& c : core.Collect(update.grant_steps())) {
+          sent[id].push_back(ChunkKey(c));
+          ASSERT_TRUE(writer->Write(ChunkMessage(c))) << "actor " << id;
+        }
+      }
+      writer->WritesDone();
+      EXPECT_TRUE(writer->Finish().ok()) << "actor " << id;
+    });
+  }
+  std::vector<std::string> collected;
+  for (int64_t version = 0; version < kBatches; ++version) {
+    auto batch = std::async(std::launch::async, [this, version] {
+      return service_->Collect(Snapshot(version));
+    });
+    if (batch.wait_until(absl::ToChronoTime(give_up)) !=
+        std::future_status::ready) {
+      ADD_FAILURE() << "batch " << version << " not complete within 60 s";
+      service_->Stop();
+      break;
+    }
+    absl::StatusOr<CollectedBatch> got = batch.get();
+    ASSERT_TRUE(got.ok()) << got.status();
+    EXPECT_EQ(Steps(got->chunks), kActors * kGrant) << "batch " << version;
+    for (const TrajectoryChunk& c : got->chunks) {
+      EXPECT_EQ(c.policy_version, version);
+      collected.push_back(ChunkKey(c));
+    }
+  }
+  service_->Finish();
+  for (std::thread& t : actors) t.join();
+  std::vector<std::string> all_sent;
+  for (const auto& keys : sent) {
+    all_sent.insert(all_sent.end(), keys.begin(), keys.end());
+  }
+  std::sort(all_sent.begin(), all_sent.end());
+  std::sort(collected.begin(), collected.end());
+  EXPECT_EQ(std::adjacent_find(collected.begin(), collected.end()),
+            collected.end())
+      << "a chunk is in two batches";
+  EXPECT_EQ(collected, all_sent);
+  const proto::LearnerStatus status = Status();
+  EXPECT_EQ(status.accepted_chunks(), static_cast<int64_t>(all_sent.size()));
+  EXPECT_EQ(status.rejected_chunks(), 0);
+  EXPECT_EQ(status.stale_chunks(), 0);
+  const double rss_end = RssMiB();
+  std::printf(
+      "load: %zu chunks from %d actors in %d batches; RSS %.0f MiB at "
+      "start, %.0f MiB at end\n",
+      all_sent.size(), kActors, kBatches, rss_start, rss_end);
+  EXPECT_LT(rss_end, rss_start + 1024) << "memory grew by more than 1 GiB";
 }
 
 }  // namespace
