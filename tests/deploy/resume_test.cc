@@ -1,16 +1,21 @@
 // Resume after a real SIGKILL: an in-process run killed mid-way and resumed
 // in a new process writes metrics.csv and eval.csv rows equal, byte for
 // byte apart from wall-clock columns, to those of an uninterrupted run —
-// for each algorithm.
+// for each algorithm; a kill inside a checkpoint write; bad resume flags.
+#include <poll.h>
 #include <signal.h>
+#include <sys/inotify.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "absl/strings/str_split.h"
@@ -158,6 +163,89 @@ TEST(ResumeFlagsTest, TruncatedNewestCheckpointIsSkippedAndNamed) {
   EXPECT_THAT(resumed.out,
               ::testing::HasSubstr("resuming runs/c after iteration 1"));
   EXPECT_EQ(Rows(dir + "/runs/c/metrics.csv"), 4);
+}
+
+// The newest complete main checkpoint's iteration in `checkpoints`, or -1.
+int NewestCheckpoint(const std::string& checkpoints) {
+  int newest = -1;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(checkpoints, ec)) {
+    const std::string name = e.path().filename().string();
+    int iteration = 0;
+    if (name.starts_with("ckpt-") && name.ends_with(".ckpt") &&
+        absl::SimpleAtoi(name.substr(5, 6), &iteration)) {
+      newest = std::max(newest, iteration);
+    }
+  }
+  return newest;
+}
+
+// Issue 10, "faults survived": kill -9 of the learner inside a checkpoint's
+// write window — when inotify reports the write's temporary file, which is
+// still there after the kill. The checkpoint before stays loadable:
+// --resume removes the orphan, names it, and continues from that one.
+TEST(ResumeFlagsTest, KillInsideACheckpointWriteKeepsThePreviousOne) {
+  const std::string dir = testing::MakeTempDir("resume_write_kill");
+  // PPO-MBS's in-process checkpoints hold the replay buffer and the
+  // models: megabytes, synced to disk, so the window is wide.
+  const std::string args =
+      "train --in-process --env hopper --algo ppo-mbs --batch-steps 500 "
+      "--inner-iters 2 --eval-steps 0 --mbs-horizon 10 "
+      "--mbs-imagined-steps 1000 --name w";
+  const std::string checkpoints = dir + "/runs/w/checkpoints";
+  std::string orphan;
+  int before = -1;
+  for (int attempt = 0; attempt < 3 && orphan.empty(); ++attempt) {
+    const int pid = testing::StartShrinkrl(
+        absl::StrCat(args, " --steps 1000000", attempt > 0 ? " --resume" : ""),
+        dir, absl::StrCat("attempt", attempt, ".log"));
+    ASSERT_GT(pid, 0);
+    const auto until =
+        std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (NewestCheckpoint(checkpoints) < 1 &&
+           std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    const int fd = inotify_init1(IN_CLOEXEC);
+    ASSERT_GE(fd, 0);
+    ASSERT_GE(inotify_add_watch(fd, checkpoints.c_str(), IN_CREATE), 0);
+    std::string writing;
+    while (writing.empty() && std::chrono::steady_clock::now() < until) {
+      pollfd p = {.fd = fd, .events = POLLIN, .revents = 0};
+      if (poll(&p, 1, 1000) <= 0) continue;
+      alignas(inotify_event) char buffer[4096];
+      const ssize_t n = read(fd, buffer, sizeof(buffer));
+      for (ssize_t at = 0; at < n;) {
+        const auto* event = reinterpret_cast<const inotify_event*>(buffer + at);
+        const std::string name = event->len > 0 ? event->name : "";
+        if (name.starts_with(".ckpt-") && absl::StrContains(name, ".tmp.")) {
+          before = NewestCheckpoint(checkpoints);
+          kill(pid, SIGKILL);
+          writing = name;
+          break;
+        }
+        at += sizeof(inotify_event) + event->len;
+      }
+    }
+    close(fd);
+    kill(pid, SIGKILL);
+    testing::WaitFor(pid);
+    ASSERT_FALSE(writing.empty()) << "no checkpoint write within 120 s";
+    if (std::filesystem::exists(checkpoints + "/" + writing)) orphan = writing;
+  }
+  ASSERT_FALSE(orphan.empty()) << "three kills all missed the write window";
+  ASSERT_GE(before, 1);
+  const testing::RunResult resumed = testing::RunShrinkrl(
+      absl::StrCat(args, " --resume --steps ", (before + 1) * 500 + 1000), "",
+      dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err << resumed.out;
+  EXPECT_THAT(resumed.out, ::testing::HasSubstr(
+                               absl::StrCat("removed runs/w/checkpoints/",
+                                            orphan, " (an unfinished write)")));
+  EXPECT_THAT(resumed.out, ::testing::HasSubstr(absl::StrCat(
+                               "resuming runs/w after iteration ", before)));
+  EXPECT_FALSE(std::filesystem::exists(checkpoints + "/" + orphan));
+  EXPECT_EQ(NewestCheckpoint(checkpoints), before + 2);
 }
 
 }  // namespace
