@@ -47,17 +47,17 @@ class ImagineReactor final
   ImagineReactor(ModelService* service, const proto::ImagineRequest& request)
       : service_(service) {
     if (!service->AdmitImagine()) {
-      Finish(grpc::Status(
+      Finish(service->Refused(grpc::Status(
           grpc::StatusCode::RESOURCE_EXHAUSTED,
           absl::StrCat("Imagine: ", kMaxImagineCalls,
                        " calls are in progress, the most this server "
-                       "takes at once; try again later")));
+                       "takes at once; try again later"))));
       return;
     }
     admitted_ = true;
     absl::StatusOr<ImagineRequest> r = FromWire(service->spec(), request);
     if (!r.ok()) {
-      Finish(rpc::ToGrpc(r.status()));
+      Finish(service->Refused(rpc::ToGrpc(r.status())));
       return;
     }
     r->cancelled = &cancelled_flag_;
@@ -88,7 +88,7 @@ class ImagineReactor final
  private:
   void OnComputed(absl::StatusOr<std::vector<TrajectoryChunk>> result) {
     if (!result.ok()) {
-      Finish(rpc::ToGrpc(result.status()));
+      Finish(service_->Refused(rpc::ToGrpc(result.status())));
       return;
     }
     std::vector<proto::ImaginedChunks> messages;
@@ -246,13 +246,13 @@ grpc::ServerUnaryReactor* ModelService::AddTransitions(
     const proto::AddTransitionsRequest* request,
     proto::AddTransitionsReply* reply) {
   if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
-    return rpc::RefusedUnary(context, s);
+    return rpc::RefusedUnary(context, Refused(s));
   }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   control_workers_.Submit([this, reactor, request, reply] {
     const absl::Status status = DoAddTransitions(*request, reply);
     if (!status.ok()) rpc::Log("AddTransitions failed: %s", status.ToString());
-    reactor->Finish(rpc::ToGrpc(status));
+    reactor->Finish(Refused(rpc::ToGrpc(status)));
   });
   return reactor;
 }
@@ -363,7 +363,7 @@ grpc::ServerWriteReactor<proto::ImaginedChunks>* ModelService::Imagine(
     grpc::CallbackServerContext* context,
     const proto::ImagineRequest* request) {
   if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
-    return rpc::RefusedWriter<proto::ImaginedChunks>(s);
+    return rpc::RefusedWriter<proto::ImaginedChunks>(Refused(s));
   }
   return new ImagineReactor(this, *request);
 }
@@ -372,7 +372,7 @@ grpc::ServerUnaryReactor* ModelService::Status(
     grpc::CallbackServerContext* context,
     const proto::ModelStatusRequest* /*request*/, proto::ModelStatus* reply) {
   if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
-    return rpc::RefusedUnary(context, s);
+    return rpc::RefusedUnary(context, Refused(s));
   }
   // The core's Status only takes a short lock: answered inline.
   const ModelServerStatus s = core_->Status();
@@ -388,6 +388,7 @@ grpc::ServerUnaryReactor* ModelService::Status(
   reply->set_last_iteration(s.last_iteration);
   reply->set_trainings_skipped(s.trainings_skipped);
   reply->set_imagine_in_progress(imagine_in_progress_.load());
+  reply->set_refused_calls(refused_calls_.load());
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   reactor->Finish(grpc::Status::OK);
   return reactor;
@@ -397,13 +398,13 @@ grpc::ServerUnaryReactor* ModelService::Snapshot(
     grpc::CallbackServerContext* context, const proto::SnapshotRequest* request,
     proto::SnapshotReply* reply) {
   if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
-    return rpc::RefusedUnary(context, s);
+    return rpc::RefusedUnary(context, Refused(s));
   }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   control_workers_.Submit([this, reactor, request, reply] {
     const absl::Status status = DoSnapshot(*request, reply);
     if (!status.ok()) rpc::Log("Snapshot failed: %s", status.ToString());
-    reactor->Finish(rpc::ToGrpc(status));
+    reactor->Finish(Refused(rpc::ToGrpc(status)));
   });
   return reactor;
 }
@@ -463,13 +464,13 @@ grpc::ServerUnaryReactor* ModelService::Restore(
     grpc::CallbackServerContext* context, const proto::RestoreRequest* request,
     proto::RestoreReply* /*reply*/) {
   if (grpc::Status s = rpc::Authorize(*context, auth_token_); !s.ok()) {
-    return rpc::RefusedUnary(context, s);
+    return rpc::RefusedUnary(context, Refused(s));
   }
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   control_workers_.Submit([this, reactor, request] {
     const absl::Status status = DoRestore(*request);
     if (!status.ok()) rpc::Log("Restore failed: %s", status.ToString());
-    reactor->Finish(rpc::ToGrpc(status));
+    reactor->Finish(Refused(rpc::ToGrpc(status)));
   });
   return reactor;
 }

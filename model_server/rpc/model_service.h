@@ -115,6 +115,14 @@ class ModelService final : public proto::ModelServer::CallbackService {
   // progress (false: none left), its release, and the rollout workers.
   bool AdmitImagine();
   void ReleaseImagine() { imagine_in_progress_.fetch_sub(1); }
+  // Counts a call answered with an error other than CANCELLED
+  // (ModelStatus.refused_calls); returns `status`.
+  grpc::Status Refused(grpc::Status status) {
+    if (status.error_code() != grpc::StatusCode::CANCELLED && !status.ok()) {
+      refused_calls_.fetch_add(1);
+    }
+    return status;
+  }
   void SubmitImagine(std::function<void()> work) {
     imagine_workers_.Submit(std::move(work));
   }
@@ -155,6 +163,7 @@ class ModelService final : public proto::ModelServer::CallbackService {
   int64_t added_since_log_ ABSL_GUARDED_BY(log_mu_) = 0;
 
   std::atomic<int> imagine_in_progress_{0};
+  std::atomic<int64_t> refused_calls_{0};
   // Last, so that they finish their queued work while the rest is alive.
   WorkerPool control_workers_{2};
   WorkerPool imagine_workers_{2};

@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <gmock/gmock.h>
+#include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -419,27 +420,114 @@ TEST_F(ModelServiceTest, ImagineCancelledMidStreamLeavesTheServerServing) {
   EXPECT_TRUE(rollouts.ok()) << rollouts.status();
 }
 
-TEST_F(ModelServiceTest, MalformedChunkIsInvalidArgumentAndAddsNothing) {
+// The whole core state, to compare before and after a refused call.
+proto::Checkpoint CoreState(ModelService& service) {
+  proto::Checkpoint c;
+  service.core().ToCheckpoint(&c);
+  return c;
+}
+
+int64_t RefusedCalls(RemoteModel& model) {
+  proto::ModelStatus status;
+  auto stub = proto::ModelServer::NewStub(rpc::MakeChannel(model.address()));
+  grpc::ClientContext context;
+  context.set_deadline(rpc::Deadline(absl::Seconds(5)));
+  EXPECT_TRUE(stub->Status(&context, {}, &status).ok());
+  return status.refused_calls();
+}
+
+// A bad AddTransitions: chunks made wrong and the iteration it claims.
+struct BadAdd {
+  const char* name;
+  void (*apply)(std::vector<TrajectoryChunk>&);
+  int64_t iteration;
+  absl::StatusCode code;
+};
+
+void PrintTo(const BadAdd& b, std::ostream* os) { *os << b.name; }
+
+class BadAddTransitionsTest : public ModelServiceTest,
+                              public ::testing::WithParamInterface<BadAdd> {};
+
+// Issue 10, "bad input refused, nothing changed": each is answered with its
+// documented status, counted in ModelStatus.refused_calls, and leaves the
+// whole core state (buffer, models, RNG, counters) as it was.
+TEST_P(BadAddTransitionsTest, IsRefusedCountedAndChangesNothing) {
   Served served(hopper_, state_dir_);
   auto model = Connect(served.address());
   ASSERT_TRUE(model->AddIteration(0, {data_[0]}).ok());
-  const auto before = model->Status();
-  ASSERT_TRUE(before.ok()) << before.status();
+  const proto::Checkpoint before = CoreState(served.service());
+  const int64_t refused = RefusedCalls(*model);
+  std::vector<TrajectoryChunk> chunks = {data_[1], data_[2]};
+  GetParam().apply(chunks);
+  const absl::Status s = model->AddIteration(GetParam().iteration, chunks);
+  EXPECT_EQ(s.code(), GetParam().code) << s;
+  EXPECT_THAT(std::string(s.message()), ::testing::HasSubstr("nothing"));
+  EXPECT_EQ(RefusedCalls(*model), refused + 1);
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(
+      CoreState(served.service()), before));
+  EXPECT_TRUE(model->AddIteration(1, {data_[1]}).ok());  // Still serving.
+}
 
-  std::vector<std::vector<TrajectoryChunk>> bad(3, {data_[1], data_[2]});
-  bad[0][1].states.pop_back();  // State size.
-  bad[1][1].rewards[0] = std::numeric_limits<double>::quiet_NaN();  // NaN.
-  bad[2][1].env_id = "walker2d";  // Other task.
+INSTANTIATE_TEST_SUITE_P(
+    Kinds, BadAddTransitionsTest,
+    ::testing::Values(
+        BadAdd{"StateSize", [](auto& c) { c[1].states.pop_back(); }, 1,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"ActionSize", [](auto& c) { c[1].actions.push_back(0.0); }, 1,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"RewardSize", [](auto& c) { c[0].rewards.pop_back(); }, 1,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"NanReward",
+               [](auto& c) {
+                 c[1].rewards[0] = std::numeric_limits<double>::quiet_NaN();
+               },
+               1, absl::StatusCode::kInvalidArgument},
+        BadAdd{"InfiniteAction",
+               [](auto& c) {
+                 c[1].actions[2] = std::numeric_limits<double>::infinity();
+               },
+               1, absl::StatusCode::kInvalidArgument},
+        BadAdd{"StateBeyondFloat", [](auto& c) { c[1].states[3] = 1e39; }, 1,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"OtherTask", [](auto& c) { c[1].env_id = "walker2d"; }, 1,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"RepeatedIteration", [](auto&) {}, 0,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"IterationThatJumps", [](auto&) {}, 2,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"NegativeIteration", [](auto&) {}, -1,
+               absl::StatusCode::kInvalidArgument},
+        BadAdd{"HugeIteration", [](auto&) {},
+               std::numeric_limits<int64_t>::max(),
+               absl::StatusCode::kInvalidArgument}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+// Imagine requests that do not fit the task or exceed the per-request
+// bounds are INVALID_ARGUMENT before any work, counted, and change nothing.
+TEST_F(ModelServiceTest, BadImagineRequestsAreRefusedCountedAndChangeNothing) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, data_).ok());
+  const ImagineRequest good = MakeRequest(hopper_->spec(), data_);
+  ASSERT_TRUE(model->Imagine(good).ok());
+  const proto::Checkpoint before = CoreState(served.service());
+  std::vector<ImagineRequest> bad(6, good);
+  bad[0].num_steps = kMaxImagineSteps + 1;
+  bad[1].num_steps = 0;
+  bad[2].horizon = 0;
+  bad[3].horizon = -5;
+  bad[4].policy.params.pop_back();  // A parameter short.
+  bad[5].policy.params[7] = std::numeric_limits<float>::quiet_NaN();
   for (size_t i = 0; i < bad.size(); ++i) {
-    const absl::Status s = model->AddIteration(1, bad[i]);
-    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << i << ": " << s;
-    EXPECT_NE(s.message().find("chunk 1"), absl::string_view::npos) << s;
-    const auto after = model->Status();
-    ASSERT_TRUE(after.ok()) << after.status();
-    EXPECT_EQ(after->buffer_size, before->buffer_size) << i;
-    EXPECT_EQ(after->transitions_added, before->transitions_added) << i;
-    EXPECT_EQ(after->last_iteration, before->last_iteration) << i;
+    const int64_t refused = RefusedCalls(*model);
+    const auto s = model->Imagine(bad[i]);
+    EXPECT_EQ(s.status().code(), absl::StatusCode::kInvalidArgument)
+        << i << ": " << s.status();
+    EXPECT_EQ(RefusedCalls(*model), refused + 1) << i;
   }
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(
+      CoreState(served.service()), before));
 }
 
 TEST_F(ModelServiceTest, RepeatedIterationIsInvalidArgumentAndAddsNothing) {
