@@ -49,12 +49,6 @@ const char* TypeName(Type type) {
   return "untyped";
 }
 
-Registry::Fill Single(Registry::Value value) {
-  return [value = std::move(value)](SampleSink& sink) {
-    if (const std::optional<double> v = value()) sink.Add(*v);
-  };
-}
-
 }  // namespace
 
 std::string FormatValue(double value) {
@@ -134,13 +128,12 @@ void Registry::Add(std::string name, Type type, std::string help, Fill fill) {
       {std::move(name), type, std::move(help), std::move(fill)});
 }
 
-void Registry::AddGauge(std::string name, std::string help, Value value) {
-  Add(std::move(name), Type::kGauge, std::move(help), Single(std::move(value)));
-}
-
-void Registry::AddCounter(std::string name, std::string help, Value value) {
-  Add(std::move(name), Type::kCounter, std::move(help),
-      Single(std::move(value)));
+void Registry::AddSingle(std::string name, Type type, std::string help,
+                         Value value) {
+  Add(std::move(name), type, std::move(help),
+      [value = std::move(value)](SampleSink& sink) {
+        if (const std::optional<double> v = value()) sink.Add(*v);
+      });
 }
 
 std::string Registry::Render() const {

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <utility>
@@ -74,8 +75,14 @@ class Registry {
   // A family of one unlabelled sample, or none while `value` is nullopt
   // (e.g. no iteration finished yet).
   using Value = std::function<std::optional<double>()>;
-  void AddGauge(std::string name, std::string help, Value value);
-  void AddCounter(std::string name, std::string help, Value value);
+  void AddSingle(std::string name, Type type, std::string help, Value value);
+  void AddGauge(std::string name, std::string help, Value value) {
+    AddSingle(std::move(name), Type::kGauge, std::move(help), std::move(value));
+  }
+  void AddCounter(std::string name, std::string help, Value value) {
+    AddSingle(std::move(name), Type::kCounter, std::move(help),
+              std::move(value));
+  }
   // The exposition text of every family, in the order added.
   std::string Render() const;
 
@@ -88,6 +95,29 @@ class Registry {
   };
   std::vector<Family> families_;
 };
+
+// One single-sample family of a status struct: AddFields below.
+template <typename State>
+struct Field {
+  Type type;  // kCounter or kGauge.
+  const char* name;
+  const char* help;
+  std::optional<double> (*get)(const State&);  // nullopt: no sample.
+};
+
+// One family per field, each sampling field.get(*read()) at every scrape;
+// no sample while read() is nullopt (e.g. before the first iteration).
+template <typename State, typename Read>
+void AddFields(Registry* registry, Read read,
+               std::initializer_list<Field<State>> fields) {
+  for (const Field<State>& f : fields) {
+    registry->AddSingle(f.name, f.type, f.help,
+                        [read, get = f.get]() -> std::optional<double> {
+                          const std::optional<State> state = read();
+                          return state ? get(*state) : std::nullopt;
+                        });
+  }
+}
 
 // A sample value as the text format writes it: shortest round-trip decimal,
 // NaN, +Inf or -Inf.

@@ -21,6 +21,7 @@
 #include "common/state_codec.h"
 #include "common/status_macros.h"
 #include "learner/learner.h"
+#include "learner/live_stats.h"
 #include "learner/provenance.h"
 #include "learner/run_dir.h"
 
@@ -181,7 +182,7 @@ std::string RunDirectory(const TrainConfig& config) {
 absl::Status RunTraining(const TrainConfig& config,
                          std::shared_ptr<const LoadedTask> task,
                          BatchSource& source, ModelClient* model,
-                         std::FILE* progress) {
+                         std::FILE* progress, LiveTrainingStats* live) {
   RETURN_IF_ERROR(ValidateConfig(config));
   TrainConfig resolved = config;
   resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
@@ -408,6 +409,7 @@ absl::Status RunTraining(const TrainConfig& config,
     }
     const bool last = run.env_steps >= config.steps;
     std::string eval_text;
+    std::optional<double> eval_return;  // For `live`.
     if (config.eval_steps > 0 && (run.env_steps >= run.next_eval || last)) {
       while (run.next_eval <= run.env_steps) {
         run.next_eval += config.eval_every_steps;
@@ -423,6 +425,26 @@ absl::Status RunTraining(const TrainConfig& config,
            CsvNumber(eval.return_mean), CsvNumber(eval.return_std),
            absl::StrCat(eval.episodes)}));
       eval_text = absl::StrFormat(" eval %.1f", eval.return_mean);
+      eval_return = eval.return_mean;
+    }
+    if (live != nullptr) {
+      live->Publish(
+          {.iteration = iteration,
+           .env_steps = run.env_steps,
+           .steps_per_second =
+               (run.env_steps - first_steps) / std::max(Seconds(start), 1e-9),
+           .train_return = stats.train_episodes > 0
+                               ? std::optional<double>(stats.train_return)
+                               : std::nullopt,
+           .eval_return = eval_return,
+           .alpha = stats.alpha,
+           .ell_over_p = stats.ell_over_p,
+           .model_val_loss = model_val_loss.empty()
+                                 ? std::nullopt
+                                 : std::optional<double>(model_val_number),
+           .fallback = stats.fallback,
+           .imagined_steps = stats.imagined_steps,
+           .imagine_seconds = imagine_s});
     }
 
     // Checkpoint: the model server's state first, then the main file,

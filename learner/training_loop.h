@@ -75,13 +75,17 @@ class ModelClient {
   virtual absl::Status Restore(const proto::Checkpoint& main) = 0;
 };
 
+class LiveTrainingStats;  // learner/live_stats.h
+
 // Runs training to config.steps environment steps from a fresh or resumed
 // (config.resume) run directory. `model` is null unless PPO-MBS. Progress
-// lines go to `progress` (may be null).
+// lines go to `progress` (may be null); each finished iteration is also
+// published to `live` (may be null; for --metrics-listen).
 absl::Status RunTraining(const TrainConfig& config,
                          std::shared_ptr<const LoadedTask> task,
                          BatchSource& source, ModelClient* model,
-                         std::FILE* progress);
+                         std::FILE* progress,
+                         LiveTrainingStats* live = nullptr);
 
 // The run directory a config writes: <out>/<name or default name>.
 std::string RunDirectory(const TrainConfig& config);

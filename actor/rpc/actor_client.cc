@@ -43,6 +43,11 @@ ActorClient::ActorClient(std::shared_ptr<const LoadedTask> task,
   summary_.actor_id = options_.actor_id;
 }
 
+ActorRunSummary ActorClient::live_summary() const {
+  absl::MutexLock lock(&live_mu_);
+  return live_;
+}
+
 absl::Status ActorClient::Run() {
   std::shared_ptr<grpc::Channel> channel =
       rpc::MakeChannel(options_.learner, options_.security);
@@ -173,6 +178,9 @@ absl::Status ActorClient::RunSession(Session& session) {
         }
       }
       ended = session.ended && session.updates.empty();
+      summary_.policy_version = version_;
+      absl::MutexLock live(&live_mu_);
+      live_ = summary_;
       if (ended && result.ok()) {
         result = rpc::FromGrpc(session.end_status);
         if (result.ok() && !finished_) {

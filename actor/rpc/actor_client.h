@@ -6,14 +6,16 @@
 // reconnects.
 //
 // Not thread-safe: one thread calls Run (it starts one reader thread per
-// connection).
+// connection); live_summary alone may be called from any thread.
 #ifndef SHRINKRL_ACTOR_RPC_ACTOR_CLIENT_H_
 #define SHRINKRL_ACTOR_RPC_ACTOR_CLIENT_H_
 
 #include <memory>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "actor/actor_core.h"
 #include "common/envs/env.h"
@@ -39,7 +41,8 @@ struct ActorRunSummary {
   int actor_id = -1;
   int64_t steps = 0;  // Environment steps collected.
   int64_t chunks_sent = 0;
-  int connections = 0;  // Sessions that received at least one version.
+  int connections = 0;          // Sessions that received at least one version.
+  int64_t policy_version = -1;  // Collected under now (-1: none yet).
 };
 
 class ActorClient {
@@ -52,6 +55,9 @@ class ActorClient {
   // or refuses the actor (its error).
   absl::Status Run();
   const ActorRunSummary& summary() const { return summary_; }
+  // A copy of summary() as of the last loop turn: safe from any thread
+  // (for --metrics-listen).
+  ActorRunSummary live_summary() const ABSL_LOCKS_EXCLUDED(live_mu_);
 
  private:
   struct Session;
@@ -66,6 +72,8 @@ class ActorClient {
   int64_t quota_ = 0;  // Steps still owed for version_; -1: unbounded.
   bool finished_ = false;
   ActorRunSummary summary_;
+  mutable absl::Mutex live_mu_;
+  ActorRunSummary live_ ABSL_GUARDED_BY(live_mu_);
 };
 
 }  // namespace shrinkrl

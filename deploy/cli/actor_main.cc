@@ -9,6 +9,7 @@
 #include "CLI/CLI.hpp"
 #include "absl/strings/str_cat.h"
 #include "actor/rpc/actor_client.h"
+#include "actor/rpc/actor_metrics.h"
 #include "common/envs/env.h"
 #include "common/envs/tasks.h"
 #include "common/rpc/rpc.h"
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   ActorClientOptions options;
   double give_up_s = 0.0;
   rpc::SecurityFiles security;
+  std::string metrics_listen;
   app.add_option("--env", env, "Task id (see `shrinkrl envs`)")->required();
   app.add_option("--learner", options.learner, "HOST:PORT of the learner")
       ->capture_default_str();
@@ -48,6 +50,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cli::AddSecurityFlags(&app, &security, false, true);
+  cli::AddMetricsFlag(&app, &metrics_listen);
   if (const std::optional<int> code = cli::ParseCommandLine(app, argc, argv)) {
     return *code;
   }
@@ -72,6 +75,13 @@ int main(int argc, char** argv) {
                       : std::string("actor"));
   rpc::InstallStopHandler();
   ActorClient client(*task, options);
+  metrics::Registry registry;
+  AddActorMetrics(&registry, &client);
+  absl::StatusOr<std::unique_ptr<metrics::HttpServer>> metrics_server =
+      cli::StartMetrics(metrics_listen, "actor", &registry);
+  if (!metrics_server.ok()) {
+    return fail(metrics_server.status(), cli::kExitFailure);
+  }
   const absl::Status status = client.Run();
   if (!status.ok()) {
     const bool refused =

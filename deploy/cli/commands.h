@@ -4,11 +4,15 @@
 #ifndef SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 #define SHRINKRL_DEPLOY_CLI_COMMANDS_H_
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "CLI/CLI.hpp"
+#include "absl/status/statusor.h"
+#include "common/metrics.h"
+#include "common/metrics_http.h"
 #include "common/rpc/security.h"
 
 namespace shrinkrl::cli {
@@ -44,6 +48,15 @@ std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv);
 // connects to servers (`client`) or both; `files` must outlive the parse.
 void AddSecurityFlags(CLI::App* app, rpc::SecurityFiles* files, bool server,
                       bool client);
+
+// --metrics-listen HOST:PORT (empty: off); `listen` must outlive the parse.
+void AddMetricsFlag(CLI::App* app, std::string* listen);
+// Serves `registry` (with shrinkrl_build_info{role=...} added) on `listen`
+// and logs the URL; null when `listen` is empty. Errors name the flag. The
+// registry must outlive the server.
+absl::StatusOr<std::unique_ptr<metrics::HttpServer>> StartMetrics(
+    const std::string& listen, const std::string& role,
+    metrics::Registry* registry);
 
 // The process's command line, kept by main for subcommands that pass flags
 // on to child processes.

@@ -17,6 +17,8 @@
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/train_flags.h"
+#include "learner/live_stats.h"
+#include "learner/rpc/learner_metrics.h"
 #include "learner/rpc/learner_service.h"
 #include "learner/rpc/remote_model.h"
 #include "learner/training_loop.h"
@@ -30,6 +32,7 @@ struct LearnerFlags {
   std::string port_file;
   std::string model_server = "127.0.0.1:50052";
   rpc::SecurityFiles security;
+  std::string metrics_listen;
 };
 
 int Run(LearnerFlags& f) {
@@ -87,8 +90,21 @@ int Run(LearnerFlags& f) {
     if (!remote.ok()) return fail(remote.status());
     model = std::move(*remote);
   }
+  // --metrics-listen: declared after what it reads, so it stops first.
+  metrics::Registry registry;
+  LiveTrainingStats live;
+  AddTrainingMetrics(&registry, &live);
+  AddLearnerServiceMetrics(&registry, &service);
+  std::unique_ptr<TimedModelClient> timed;
+  if (model != nullptr) {
+    timed = std::make_unique<TimedModelClient>(model.get());
+    timed->AddMetrics(&registry);
+  }
+  absl::StatusOr<std::unique_ptr<metrics::HttpServer>> metrics_server =
+      StartMetrics(f.metrics_listen, "learner", &registry);
+  if (!metrics_server.ok()) return fail(metrics_server.status());
   absl::Status status =
-      RunTraining(*config, *task, service, model.get(), stdout);
+      RunTraining(*config, *task, service, timed.get(), stdout, &live);
   std::fflush(stdout);
   rpc::Log("%s", service.Summary());
   service.Stop();
@@ -122,6 +138,7 @@ int main(int argc, char** argv) {
                  "HOST:PORT of the model server (PPO-MBS)")
       ->capture_default_str();
   AddSecurityFlags(&app, &flags.security, true, true);
+  AddMetricsFlag(&app, &flags.metrics_listen);
   if (const std::optional<int> code = ParseCommandLine(app, argc, argv)) {
     return *code;
   }

@@ -21,6 +21,7 @@
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
 #include "model_server/model_server.h"
+#include "model_server/model_server_metrics.h"
 #include "model_server/rpc/model_service.h"
 
 namespace shrinkrl::cli {
@@ -34,6 +35,7 @@ struct Flags {
   uint64_t seed = 0;
   bool sync_model = false;
   rpc::SecurityFiles security;
+  std::string metrics_listen;
 };
 
 // Creates the state directory and proves it writable now rather than at
@@ -89,8 +91,13 @@ int Run(const Flags& f) {
   if (!core.ok()) return fail(core.status(), kExitFailure);
 
   rpc::InstallStopHandler();
+  metrics::Registry registry;  // --metrics-listen
+  AddModelServerMetrics(&registry, core->get());
   // Declared before the server: the service must outlive it.
   ModelService service(*task, *std::move(core), f.state_dir, security->token);
+  absl::StatusOr<std::unique_ptr<metrics::HttpServer>> metrics_server =
+      StartMetrics(f.metrics_listen, "model-server", &registry);
+  if (!metrics_server.ok()) return fail(metrics_server.status(), kExitFailure);
   absl::StatusOr<rpc::StartedServer> server =
       rpc::StartServer(f.listen, {&service}, *security);
   if (!server.ok()) {
@@ -151,6 +158,7 @@ int main(int argc, char** argv) {
   app.add_flag("--sync-model", flags.sync_model,
                "Train inside AddTransitions (deterministic runs)");
   shrinkrl::cli::AddSecurityFlags(&app, &flags.security, true, false);
+  shrinkrl::cli::AddMetricsFlag(&app, &flags.metrics_listen);
   if (const std::optional<int> code =
           shrinkrl::cli::ParseCommandLine(app, argc, argv)) {
     return *code;

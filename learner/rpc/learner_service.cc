@@ -165,8 +165,19 @@ grpc::ServerUnaryReactor* LearnerService::Status(
   if (grpc::Status s = rpc::Authorize(*context, options_.auth_token); !s.ok()) {
     return rpc::RefusedUnary(context, s);
   }
+  *r = counters().status;
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+LearnerService::Counters LearnerService::counters() const {
+  Counters c;
+  proto::LearnerStatus* r = &c.status;
   {
     absl::MutexLock lock(&mu_);
+    c.rejected_by_reason = rejected_by_reason_;
+    c.stale_by_reason = stale_by_reason_;
     r->set_run_id(options_.run_id);
     r->set_env_id(task_->spec().id);
     r->set_version(published_ ? policy_.version() : -1);
@@ -183,9 +194,7 @@ grpc::ServerUnaryReactor* LearnerService::Status(
     }
     r->set_finished(finished_);
   }
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  reactor->Finish(grpc::Status::OK);
-  return reactor;
+  return c;
 }
 
 absl::Status LearnerService::AddSubscriber(Subscriber* s,
@@ -295,6 +304,7 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
   }
   if (!valid.ok()) {
     ++rejected_;
+    ++rejected_by_reason_["invalid"];
     if (said_rejected_.insert(header.actor_id()).second) {
       rpc::Log("rejected a chunk of actor %d: %s", header.actor_id(),
                valid.message());
@@ -309,6 +319,11 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
   if (header.run_id() != options_.run_id ||
       chunk.policy_version < version - options_.max_policy_lag ||
       (options_.max_policy_lag == 0 && !collecting_)) {
+    ++stale_by_reason_[header.run_id() != options_.run_id ? "restarted"
+                       : chunk.policy_version <
+                               version - options_.max_policy_lag
+                           ? "too_old"
+                           : "batch_closed"];
     ++stale_chunks_;
     stale_steps_ += chunk.length();
     stale_since_batch_ += chunk.length();
@@ -316,6 +331,7 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
   }
   if (open_steps_ + chunk.length() > max_open_steps_) {
     ++rejected_;
+    ++rejected_by_reason_["batch_full"];
     if (said_rejected_.insert(header.actor_id()).second) {
       rpc::Log("refused a chunk of actor %d: the open batch is full (%d steps)",
                header.actor_id(), open_steps_);
@@ -406,6 +422,7 @@ absl::StatusOr<CollectedBatch> LearnerService::Collect(
       open_steps_ += c.length();
       kept.push_back(std::move(c));
     } else {
+      ++stale_by_reason_["superseded"];
       ++stale_chunks_;
       stale_steps_ += c.length();
       stale_since_batch_ += c.length();

@@ -84,6 +84,14 @@ class LearnerService final : public proto::Learner::CallbackService,
   void Stop();
   // "chunks accepted A rejected R stale S (T steps); steps by actor 0=N ...".
   std::string Summary() const;
+  // What Status answers, and the rejected and stale chunks by reason
+  // (rejected: invalid, batch_full; stale: restarted, too_old,
+  // batch_closed, superseded), for --metrics-listen.
+  struct Counters {
+    proto::LearnerStatus status;
+    std::map<std::string, int64_t> rejected_by_reason, stale_by_reason;
+  };
+  Counters counters() const ABSL_LOCKS_EXCLUDED(mu_);
 
   grpc::ServerWriteReactor<proto::PolicyUpdate>* Subscribe(
       grpc::CallbackServerContext* context,
@@ -149,6 +157,8 @@ class LearnerService final : public proto::Learner::CallbackService,
   int64_t stale_chunks_ ABSL_GUARDED_BY(mu_) = 0;
   int64_t stale_steps_ ABSL_GUARDED_BY(mu_) = 0;
   std::map<int, int64_t> steps_by_actor_ ABSL_GUARDED_BY(mu_);
+  std::map<std::string, int64_t> rejected_by_reason_ ABSL_GUARDED_BY(mu_);
+  std::map<std::string, int64_t> stale_by_reason_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace shrinkrl
