@@ -84,6 +84,13 @@ if(SHRINKRL_BUILD_TESTS)
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/deploy/k8s_test.sh"
             "${PROJECT_BINARY_DIR}")
   set_tests_properties(deploy/k8s PROPERTIES LABELS integration TIMEOUT 60)
+  # --metrics-listen of the three processes scraped by a real Prometheus on
+  # loopback (no root); exits 77 without prometheus, except with CI=true.
+  add_test(NAME deploy/prometheus
+    COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/deploy/prometheus_test.sh"
+            "${PROJECT_BINARY_DIR}")
+  set_tests_properties(deploy/prometheus PROPERTIES LABELS integration
+    SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 
 if(SHRINKRL_BUILD_BENCH)
