@@ -5,6 +5,7 @@
 #include "learner/rpc/learner_service.h"
 
 #include <future>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -509,6 +510,43 @@ TEST_F(LearnerServiceTest, ManySubscribersAllReceiveTheVersion) {
   }
   ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
   EXPECT_TRUE(batch.get().ok());
+}
+
+// Issue 13 (--metrics-listen): counters() tells the stale chunks apart by
+// why they were dropped.
+TEST_F(LearnerServiceTest, StaleChunksAreCountedByReason) {
+  Start(200);
+  auto first = CollectAsync(0);
+  const std::vector<TrajectoryChunk> old = Chunks(0, 0, 200);
+  ASSERT_TRUE(PushChunks(0, old).ok());
+  ASSERT_TRUE(first.get().ok());
+  ASSERT_TRUE(PushChunks(0, {old[0]}).ok());  // Its batch has closed.
+  ASSERT_TRUE(Push({Header(0, "an-earlier-run"), ChunkMessage(old[0])}).ok());
+  auto second = CollectAsync(1);
+  ASSERT_TRUE(PushChunks(0, {old[0]}).ok());  // Version 0 under 1.
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 1, 200)).ok());
+  ASSERT_TRUE(second.get().ok());
+  using Counts = std::map<std::string, int64_t>;
+  EXPECT_EQ(service_->counters().stale_by_reason,
+            (Counts{{"batch_closed", 1}, {"restarted", 1}, {"too_old", 1}}));
+  EXPECT_EQ(service_->counters().status.stale_chunks(), 3);
+}
+
+// Issue 13: and the refused ones.
+TEST_F(LearnerServiceTest, RejectedChunksAreCountedByReason) {
+  Start(100, 1, 0, "", 250);
+  // Before any version is published, every chunk's version is unknown.
+  EXPECT_EQ(PushChunks(0, Chunks(0, 0, 50)).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  auto first = CollectAsync(0);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
+  ASSERT_TRUE(first.get().ok());
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 200)).ok());
+  EXPECT_EQ(PushChunks(0, Chunks(0, 0, 100)).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+  using Counts = std::map<std::string, int64_t>;
+  EXPECT_EQ(service_->counters().rejected_by_reason,
+            (Counts{{"batch_full", 1}, {"invalid", 1}}));
 }
 
 }  // namespace
