@@ -321,8 +321,22 @@ class Launcher {
 
 absl::Status LaunchLocal(const TrainConfig& config,
                          const std::vector<std::string>& train_args,
-                         bool secure) {
+                         bool secure, int metrics_port_base) {
   const std::string dir = RunDirectory(config);
+  if (metrics_port_base > 0 && metrics_port_base + 1 + config.actors > 65535) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--metrics-port-base ", metrics_port_base, ": the ",
+                     config.actors, " actors' ports would pass 65535"));
+  }
+  // The --metrics-listen flags of the process `offset` ports past the base.
+  const auto metrics_flags = [&](int offset) {
+    return metrics_port_base > 0
+               ? std::vector<std::string>{"--metrics-listen",
+                                          absl::StrCat(
+                                              "127.0.0.1:",
+                                              metrics_port_base + offset)}
+               : std::vector<std::string>{};
+  };
   // The learner prepares the directory; the logs need it first.
   RETURN_IF_ERROR(CheckRunDirectory(dir, config.resume));
   std::error_code ec;
@@ -354,6 +368,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
       {"--listen", "127.0.0.1:0", "--port-file", dir + "/logs/learner.port"});
   learner_args.insert(learner_args.end(), server_flags.begin(),
                       server_flags.end());
+  for (std::string& flag : metrics_flags(0)) learner_args.push_back(flag);
   if (secure) {
     // The learner's certificate and token serve both sides; it adds the CA
     // that the model server's certificate is checked against.
@@ -368,6 +383,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
         "--state-dir", dir + "/checkpoints",
         "--seed",      absl::StrCat(config.seed)};
     if (config.sync_model) args.push_back("--sync-model");
+    for (std::string& flag : metrics_flags(1)) args.push_back(flag);
     args.insert(args.end(), server_flags.begin(), server_flags.end());
     RETURN_IF_ERROR(
         launcher.Start("model-server", "model-server", args, false));
@@ -397,11 +413,18 @@ absl::Status LaunchLocal(const TrainConfig& config,
                                      "--chunk-length",
                                      absl::StrCat(config.chunk_length)};
     args.insert(args.end(), client_flags.begin(), client_flags.end());
+    for (std::string& flag : metrics_flags(2 + a)) args.push_back(flag);
     RETURN_IF_ERROR(launcher.Start(absl::StrCat("actor-", a), "actor",
                                    std::move(args), false));
   }
   std::printf("run %s: learner on 127.0.0.1:%d, %d actor(s); logs in %s/logs\n",
               dir.c_str(), learner_port, config.actors, dir.c_str());
+  if (metrics_port_base > 0) {
+    std::printf(
+        "metrics: http://127.0.0.1:%d/metrics (learner); model server on "
+        "port %d; actor i on port %d + i\n",
+        metrics_port_base, metrics_port_base + 1, metrics_port_base + 2);
+  }
   std::fflush(stdout);
 
   // Until the learner exits (done), a child fails, or a stop is requested.

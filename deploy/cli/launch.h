@@ -21,9 +21,11 @@ namespace shrinkrl::cli {
 // `train_args`: the user's training flags, passed on to shrinkrl-learner.
 // `secure`: every channel with mutual TLS and a token, from a throwaway CA,
 // certificate and token written to <run>/tls/ (0600) at each start.
+// `metrics_port_base` > 0: --metrics-listen on 127.0.0.1, the learner on
+// that port, the model server on the next, actor a on base + 2 + a.
 absl::Status LaunchLocal(const TrainConfig& config,
                          const std::vector<std::string>& train_args,
-                         bool secure);
+                         bool secure, int metrics_port_base = 0);
 
 }  // namespace shrinkrl::cli
 

@@ -52,6 +52,7 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
     TrainFlags train;
     bool in_process = false;
     bool secure = false;
+    int metrics_port_base = 0;
   };
   auto flags = std::make_shared<Flags>();
   CLI::App* cmd = app.add_subcommand(
@@ -67,6 +68,13 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
                 "Mutual TLS and a token on every channel between the "
                 "processes, from a throwaway CA, certificate and token in "
                 "<run>/tls/ (0600)")
+      ->excludes("--in-process");
+  cmd->add_option("--metrics-port-base", flags->metrics_port_base,
+                  "Give the processes --metrics-listen on 127.0.0.1: the "
+                  "learner this port, the model server the next, actor i "
+                  "the one 2 + i past it (0: no metrics; docs/deploy.md, "
+                  "Metrics)")
+      ->check(CLI::Range(0, 65535))
       ->excludes("--in-process");
   cmd->callback([flags, exit_code] {
     auto fail = [&](const absl::Status& s) {
@@ -85,14 +93,20 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
       *exit_code = kExitOk;
       return;
     }
-    // The learner gets the user's own flags (everything after "train").
+    // The learner gets the user's own flags (everything after "train"),
+    // less the launcher's own.
     std::vector<std::string> args;
     bool after = false;
+    bool skip_value = false;
     for (const std::string& a : CommandLine()) {
-      if (after && a != "--secure") args.push_back(a);
+      const bool own = a == "--secure" || a == "--metrics-port-base" ||
+                       a.starts_with("--metrics-port-base=");
+      if (after && !own && !skip_value) args.push_back(a);
+      skip_value = a == "--metrics-port-base";
       after = after || a == "train";
     }
-    absl::Status s = LaunchLocal(*config, args, flags->secure);
+    absl::Status s =
+        LaunchLocal(*config, args, flags->secure, flags->metrics_port_base);
     if (absl::IsCancelled(s)) {
       std::fprintf(stderr, "shrinkrl train: %s\n",
                    std::string(s.message()).c_str());

@@ -12,14 +12,17 @@
 #include <map>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/support/http_client.h"
 #include "tests/support/run_binary.h"
 #include "tests/support/test_paths.h"
 
@@ -395,6 +398,48 @@ TEST(DistributedRunTest, HealthCheckAnswersServingThenFailsWhenGone) {
   EXPECT_EQ(down.exit_code, 1);
   EXPECT_THAT(down.err, HasSubstr(address));
   EXPECT_EQ(RunShrinkrl("health localhost").exit_code, 2);
+}
+
+// Issue 13: `shrinkrl train --metrics-port-base P` gives the learner
+// --metrics-listen 127.0.0.1:P, the model server P + 1 and actor i P + 2 + i
+// (and passes the flag itself to no child).
+TEST(LauncherMetricsTest, MetricsPortBaseGivesEveryProcessAnEndpoint) {
+  const int base = testing::FreeLoopbackPorts(4);  // kSmall: 2 actors.
+  ASSERT_GT(base, 0);
+  const std::string dir = testing::MakeTempDir("distributed_metrics");
+  const int pid = testing::StartShrinkrl(
+      absl::StrCat("train ", kSmall,
+                   " --algo ppo-mbs --steps 1000000 --name m "
+                   "--metrics-port-base ",
+                   base),
+      dir, "launcher.log");
+  ASSERT_GT(pid, 0);
+  const std::pair<int, std::string> endpoints[] = {{base, "learner"},
+                                                   {base + 1, "model-server"},
+                                                   {base + 2, "actor"},
+                                                   {base + 3, "actor"}};
+  for (const auto& [port, role] : endpoints) {
+    const std::string info =
+        absl::StrCat("shrinkrl_build_info{role=\"", role, "\"");
+    EXPECT_TRUE(WaitUntil(
+        [&, port = port] {
+          return absl::StrContains(
+              testing::HttpBody(testing::HttpGet(port, "/metrics")), info);
+        },
+        120))
+        << role << " on port " << port << "\n"
+        << ReadTextFile(dir + "/launcher.log");
+  }
+  // The learner's endpoint shows the run once an iteration is done.
+  EXPECT_TRUE(WaitUntil(
+      [&] {
+        return absl::StrContains(
+            testing::HttpBody(testing::HttpGet(base, "/metrics")),
+            "\nshrinkrl_learner_iteration ");
+      },
+      120));
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  EXPECT_EQ(testing::WaitFor(pid), 130);
 }
 
 }  // namespace
