@@ -1,5 +1,6 @@
 // --metrics-listen, which every process shares (common/metrics_http.h).
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
 #include "common/metrics_http.h"
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
@@ -15,8 +16,11 @@ void AddMetricsFlag(CLI::App* app, std::string* listen) {
       ->group("Monitoring")
       ->check([](const std::string& value) {
         const auto parsed = metrics::ParseListenAddress(value);
-        return parsed.ok() ? std::string()
-                           : std::string(parsed.status().message());
+        // CLI11 names the flag itself.
+        return parsed.ok()
+                   ? std::string()
+                   : std::string(absl::StripPrefix(parsed.status().message(),
+                                                   "--metrics-listen "));
       });
 }
 
