@@ -106,6 +106,14 @@ int Run(const Flags& f) {
         *restored, f.state_dir, s.buffer_size, s.model_version,
         s.last_iteration);
   }
+  registry.AddCounter(
+      "shrinkrl_model_server_refused_calls_total",
+      "Calls answered with an error other than CANCELLED.",
+      [&service] { return static_cast<double>(service.refused_calls()); });
+  registry.AddGauge("shrinkrl_model_server_imagine_in_progress",
+                    "Imagine calls queued or running.", [&service] {
+                      return static_cast<double>(service.imagine_in_progress());
+                    });
   absl::StatusOr<std::unique_ptr<metrics::HttpServer>> metrics_server =
       StartMetrics(f.metrics_listen, "model-server", &registry);
   if (!metrics_server.ok()) return fail(metrics_server.status(), kExitFailure);

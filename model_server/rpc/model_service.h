@@ -127,6 +127,8 @@ class ModelService final : public proto::ModelServer::CallbackService {
     imagine_workers_.Submit(std::move(work));
   }
   ModelServer& core() { return *core_; }
+  int64_t refused_calls() const { return refused_calls_.load(); }
+  int imagine_in_progress() const { return imagine_in_progress_.load(); }
   const TaskSpec& spec() const { return task_->spec(); }
 
  private:
