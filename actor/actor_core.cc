@@ -55,13 +55,14 @@ void ActorCore::CloseChunk(Slot& slot, std::vector<TrajectoryChunk>& out) {
 }
 
 absl::Status ActorCore::SetPolicy(const PolicySnapshot& snapshot) {
-  GaussianPolicy<float> policy(snapshot.obs_dim, snapshot.act_dim);
-  RunningNormalizer normalizer(snapshot.obs_dim);
+  // The dimensions first: they size what is built below.
   if (snapshot.obs_dim != task_->spec().obs_dim ||
       snapshot.act_dim != task_->spec().act_dim) {
     return absl::InvalidArgumentError(
         "policy snapshot dimensions do not match the actor's task");
   }
+  GaussianPolicy<float> policy(snapshot.obs_dim, snapshot.act_dim);
+  RunningNormalizer normalizer(snapshot.obs_dim);
   absl::Status status = LoadSnapshot(snapshot, &policy, &normalizer);
   if (!status.ok()) return status;
   policy_ = std::move(policy);

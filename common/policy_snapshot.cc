@@ -1,6 +1,8 @@
 #include "common/policy_snapshot.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
@@ -20,17 +22,41 @@ PolicySnapshot MakeSnapshot(int64_t version,
   return s;
 }
 
+absl::Status CheckSnapshotShape(const PolicySnapshot& snapshot) {
+  const PolicySnapshot& p = snapshot;
+  if (p.obs_dim <= 0 || p.act_dim <= 0 || p.hidden.empty() ||
+      *std::min_element(p.hidden.begin(), p.hidden.end()) <= 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "policy snapshot v", p.version, " has obs_dim ", p.obs_dim,
+        ", act_dim ", p.act_dim, " and ", p.hidden.size(),
+        " hidden sizes; all must be positive, and hidden non-empty"));
+  }
+  // Counted only while it does not pass the parameters there are.
+  const int64_t have = static_cast<int64_t>(p.params.size());
+  int64_t expected = 0;
+  int64_t in = p.obs_dim;
+  for (int h : p.hidden) {
+    expected += in * h + h;
+    in = h;
+    if (expected > have) break;
+  }
+  if (expected <= have) expected += in * p.act_dim + 2 * int64_t{p.act_dim};
+  if (have != expected) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "policy snapshot v", p.version, " has ", have, " parameters, expected ",
+        expected > have ? absl::StrCat("more (", expected, "+)")
+                        : absl::StrCat(expected),
+        " for obs ", p.obs_dim, " act ", p.act_dim));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status LoadSnapshot(const PolicySnapshot& snapshot,
                           GaussianPolicy<float>* policy,
                           RunningNormalizer* normalizer) {
+  RETURN_IF_ERROR(CheckSnapshotShape(snapshot));
   *policy = GaussianPolicy<float>(snapshot.obs_dim, snapshot.act_dim,
                                   snapshot.hidden);
-  if (static_cast<int>(snapshot.params.size()) != policy->num_params()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "policy snapshot v", snapshot.version, " has ", snapshot.params.size(),
-        " parameters, expected ", policy->num_params(), " for obs ",
-        snapshot.obs_dim, " act ", snapshot.act_dim));
-  }
   for (size_t i = 0; i < snapshot.params.size(); ++i) {
     if (!std::isfinite(snapshot.params[i])) {
       return absl::InvalidArgumentError(absl::StrCat(

@@ -31,8 +31,15 @@ PolicySnapshot MakeSnapshot(int64_t version,
                             const GaussianPolicy<float>& policy,
                             const RunningNormalizer& normalizer);
 
-// Builds the policy and normalizer a snapshot describes; errors name the
-// mismatching size or the non-finite value (such a policy is never used).
+// The snapshot's sizes against its parameters: dimensions and hidden sizes
+// positive, and params.size() the count they imply, counted without
+// overflow (the sizes may come from the wire, and only a count that fits
+// is ever allocated). INVALID_ARGUMENT naming what is wrong.
+absl::Status CheckSnapshotShape(const PolicySnapshot& snapshot);
+
+// Builds the policy and normalizer a snapshot describes (after
+// CheckSnapshotShape); errors name the mismatching size or the non-finite
+// value (such a policy is never used).
 absl::Status LoadSnapshot(const PolicySnapshot& snapshot,
                           GaussianPolicy<float>* policy,
                           RunningNormalizer* normalizer);

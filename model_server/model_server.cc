@@ -70,28 +70,8 @@ absl::Status CheckRequest(const TaskSpec& spec, const ImagineRequest& r) {
         "Imagine: policy has obs_dim ", p.obs_dim, " and act_dim ", p.act_dim,
         "; task '", spec.id, "' has ", spec.obs_dim, " and ", spec.act_dim));
   }
-  if (p.hidden.empty() ||
-      *std::min_element(p.hidden.begin(), p.hidden.end()) <= 0) {
-    return absl::InvalidArgumentError(
-        "Imagine: policy hidden sizes must be non-empty and positive");
-  }
-  // Counted only while it does not pass the parameters there are: hidden
-  // sizes come from the client, and their products could overflow.
-  const int64_t have = static_cast<int64_t>(p.params.size());
-  int64_t expected = 0;
-  int in = p.obs_dim;
-  for (int h : p.hidden) {
-    expected += static_cast<int64_t>(in) * h + h;
-    in = h;
-    if (expected > have) break;
-  }
-  if (expected <= have) {
-    expected += static_cast<int64_t>(in) * p.act_dim + 2 * p.act_dim;
-  }
-  if (have != expected) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("Imagine: policy has ", p.params.size(),
-                     " parameters, expected ", expected));
+  if (absl::Status s = CheckSnapshotShape(p); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("Imagine: ", s.message()));
   }
   for (float v : p.params) {
     if (!std::isfinite(v)) {

@@ -75,6 +75,12 @@ int main(int argc, char** argv) {
   Write("add_transitions", "two_chunks", add.SerializeAsString());
 
   Write("imagine_request", "steps8_h4", Imagine(8, 4).SerializeAsString());
+
+  proto::PolicyUpdate update;
+  update.set_run_id("run");
+  update.set_grant_steps(8);
+  *update.mutable_policy() = Imagine(1, 1).policy();
+  Write("policy_update", "hidden4", update.SerializeAsString());
   proto::ImagineRequest newest = Imagine(5, 2);
   newest.set_start_from_newest(10);
   Write("imagine_request", "newest10", newest.SerializeAsString());

@@ -1,6 +1,8 @@
 #include "learner/learner.h"
 
+#include <climits>
 #include <cmath>
+#include <vector>
 
 #include "actor/actor_core.h"
 #include "gtest/gtest.h"
@@ -32,6 +34,31 @@ std::vector<TrajectoryChunk> Collect(ActorCore& actor, const Learner& learner,
 // At inner iteration 0 the learner evaluates log pi with exactly the
 // parameters and normalizer the actor used, so every ratio is 1 and
 // nothing is clipped — also after the normalizer has moved.
+// Found by tests/fuzz/policy_update (regression input there): hidden sizes
+// from the wire used to size the actor's policy before they were checked
+// against the parameters, so a hidden layer of 119 500 541 overflowed an
+// int (and could ask for gigabytes). Such snapshots are refused, and the
+// actor keeps the policy it had.
+TEST(LearnerTest, ActorRefusesASnapshotWhoseSizesDoNotFitItsParameters) {
+  auto task = Load("hopper");
+  auto learner = *Learner::Create(SmallConfig("hopper"), task);
+  ActorCore actor(task, {.seed = 3});
+  PolicySnapshot good = learner->Snapshot();
+  good.version = 4;
+  ASSERT_TRUE(actor.SetPolicy(good).ok());
+  for (const std::vector<int>& hidden :
+       {std::vector<int>{119'500'541}, std::vector<int>{INT_MAX, INT_MAX},
+        std::vector<int>{64, 0}, std::vector<int>{}}) {
+    PolicySnapshot bad = good;
+    bad.version = 5;
+    bad.hidden = hidden;
+    EXPECT_EQ(actor.SetPolicy(bad).code(), absl::StatusCode::kInvalidArgument)
+        << hidden.size();
+  }
+  EXPECT_EQ(actor.policy_version(), 4);
+  EXPECT_FALSE(actor.Collect(2).empty());
+}
+
 TEST(LearnerTest, RatiosAreOneAtInnerIterationZero) {
   auto task = Load("hopper");
   TrainConfig config = SmallConfig("hopper");
