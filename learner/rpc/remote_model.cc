@@ -99,10 +99,8 @@ absl::Status RemoteModel::Call(
     context.set_deadline(rpc::Deadline(deadline));
     const grpc::Status s = attempt(&context);
     if (s.error_code() != grpc::StatusCode::UNAVAILABLE) {
-      unreachable_.store(false);
-    }
-    if (s.ok()) return absl::OkStatus();
-    if (s.error_code() != grpc::StatusCode::UNAVAILABLE) {
+      unreachable_.store(false);  // Answered, if only with an error.
+      if (s.ok()) return absl::OkStatus();
       return absl::Status(rpc::FromGrpc(s).code(),
                           absl::StrCat("model server at ", address_, ": ", name,
                                        ": ", s.error_message()));
