@@ -4,9 +4,11 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <mutex>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
@@ -121,6 +123,15 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
   interceptors.push_back(TokenInterceptorFactory(security.token));
   return grpc::experimental::CreateCustomChannelWithInterceptors(
       address, credentials, args, std::move(interceptors));
+}
+
+std::string PeerText(std::string_view text) {
+  constexpr size_t kQuoted = 40;
+  std::string shown = absl::CHexEscape(
+      absl::string_view(text.data(), std::min(text.size(), kQuoted)));
+  if (text.size() > kQuoted)
+    absl::StrAppend(&shown, "... (", text.size(), " bytes)");
+  return shown;
 }
 
 absl::Status FromGrpc(const grpc::Status& status) {

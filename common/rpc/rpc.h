@@ -16,6 +16,7 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -59,6 +60,11 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
 inline std::chrono::system_clock::time_point Deadline(absl::Duration d) {
   return std::chrono::system_clock::now() + absl::ToChronoMilliseconds(d);
 }
+
+// A string a peer sent, as an error or a log line may quote it: its first
+// 40 bytes C-escaped, then "... (N bytes)" when it is longer. A peer's
+// bytes are never echoed whole (a 64 MiB env_id would be a 64 MiB status).
+std::string PeerText(std::string_view text);
 
 absl::Status FromGrpc(const grpc::Status& status);
 grpc::Status ToGrpc(const absl::Status& status);

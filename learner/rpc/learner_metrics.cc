@@ -41,11 +41,13 @@ void AddLearnerServiceMetrics(metrics::Registry* registry,
       "shrinkrl_learner_chunks_stale_total", Type::kCounter,
       "Trajectory chunks dropped as stale, by reason: restarted (a stream "
       "from before a learner restart), too_old (a version the lag no longer "
-      "admits), batch_closed (its version's batch had closed) or superseded "
-      "(buffered, then too old for the next batch).",
+      "admits), batch_closed (its version's batch had closed), superseded "
+      "(buffered, then too old for the next batch) or unsubscribed (sent "
+      "after its actor's subscription ended).",
       [service](SampleSink& sink) {
         AddByReason(sink, service->counters().stale_by_reason,
-                    {"restarted", "too_old", "batch_closed", "superseded"});
+                    {"restarted", "too_old", "batch_closed", "superseded",
+                     "unsubscribed"});
       });
   registry->AddCounter("shrinkrl_learner_stale_steps_total",
                        "Environment steps of the stale chunks.", [status] {

@@ -81,7 +81,8 @@ class LearnerService::Subscriber final
   std::optional<grpc::Status> pending_close_ ABSL_GUARDED_BY(mu_);
 };
 
-// One actor's PushTrajectories stream: a header, then chunks.
+// One actor's PushTrajectories stream: a header, then chunks. Bound to its
+// actor's subscription from the header on (BindPush), until it ends.
 class LearnerService::Pusher final
     : public grpc::ServerReadReactor<proto::PushRequest> {
  public:
@@ -91,28 +92,31 @@ class LearnerService::Pusher final
   }
 
   void OnReadDone(bool ok) override {
-    if (!ok) return Finish(grpc::Status::OK);  // The actor half-closed.
+    if (!ok) return End(grpc::Status::OK);  // The actor half-closed.
     if (!header_) {
       if (!request_.has_header()) {
-        return Finish(grpc::Status(
+        return End(grpc::Status(
             grpc::StatusCode::FAILED_PRECONDITION,
             "PushTrajectories: the first message must be a StreamHeader"));
       }
       if (absl::Status s =
               CheckStreamHeader(*service_->task_, request_.header());
           !s.ok()) {
-        return Finish(rpc::ToGrpc(s));
+        return End(rpc::ToGrpc(s));
       }
+      absl::StatusOr<int64_t> bound = service_->BindPush(request_.header());
+      if (!bound.ok()) return End(rpc::ToGrpc(bound.status()));
+      subscription_ = *bound;
       header_ = request_.header();
     } else if (!request_.has_chunk()) {
-      return Finish(grpc::Status(
+      return End(grpc::Status(
           grpc::StatusCode::INVALID_ARGUMENT,
           "PushTrajectories: a second StreamHeader; send only chunks after "
           "the first"));
     } else {
       const absl::StatusOr<bool> admitted =
-          service_->Offer(*header_, request_.chunk());
-      if (!admitted.ok()) return Finish(rpc::ToGrpc(admitted.status()));
+          service_->Offer(*header_, subscription_, request_.chunk());
+      if (!admitted.ok()) return End(rpc::ToGrpc(admitted.status()));
       if (*admitted) {
         summary_->set_accepted_chunks(summary_->accepted_chunks() + 1);
       } else {
@@ -125,10 +129,18 @@ class LearnerService::Pusher final
   void OnDone() override { delete this; }
 
  private:
+  // Before Finish, so that the actor's next stream, opened once this one's
+  // status reached it, finds its subscription free.
+  void End(const grpc::Status& status) {
+    if (header_) service_->ReleasePush(subscription_);
+    Finish(status);
+  }
+
   LearnerService* const service_;
   proto::PushSummary* const summary_;
   proto::PushRequest request_;
   std::optional<proto::StreamHeader> header_;
+  int64_t subscription_ = 0;  // Set with header_.
 };
 
 LearnerService::LearnerService(std::shared_ptr<const LoadedTask> task,
@@ -203,8 +215,8 @@ absl::Status LearnerService::AddSubscriber(Subscriber* s,
   if (r.env_id() != spec.id || r.spec_hash() != task_->spec_hash()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "Subscribe: this learner trains '", spec.id, "' (spec hash ",
-        task_->spec_hash(), "); the actor runs '", r.env_id(), "' (",
-        r.spec_hash(), "): give both the same --env and build"));
+        task_->spec_hash(), "); the actor runs '", rpc::PeerText(r.env_id()),
+        "' (", r.spec_hash(), "): give both the same --env and build"));
   }
   absl::MutexLock lock(&mu_);
   int id = r.actor_id();
@@ -221,9 +233,11 @@ absl::Status LearnerService::AddSubscriber(Subscriber* s,
   }
   known_ids_.insert(id);
   subscribers_[s] = id;
+  subscription_of_[id] = ++last_subscription_;
   last_chunk_[id] = absl::Now();
   cv_.SignalAll();
-  rpc::Log("actor %d subscribed (%s); %d connected", id, r.description(),
+  rpc::Log("actor %d subscribed (%s); %d connected", id,
+           rpc::PeerText(r.description()),
            static_cast<int>(subscribers_.size()));
   if (finished_) {
     s->Send(MakeUpdate(id, 0), /*last=*/true);
@@ -242,6 +256,7 @@ void LearnerService::RemoveSubscriber(Subscriber* s) {
   rpc::Log("actor %d left; %d connected", id,
            static_cast<int>(subscribers_.size()) - 1);
   subscribers_.erase(it);
+  subscription_of_.erase(id);  // Its push stream's chunks are stale now.
   // Its grant dies with its stream: nothing is owed by a stream that no
   // longer exists, so the steps it lacked are granted afresh (to the others,
   // or to the actor itself when it subscribes again, even with the same id).
@@ -251,14 +266,37 @@ void LearnerService::RemoveSubscriber(Subscriber* s) {
   cv_.SignalAll();
 }
 
+absl::StatusOr<int64_t> LearnerService::BindPush(
+    const proto::StreamHeader& header) {
+  absl::MutexLock lock(&mu_);
+  const int id = header.actor_id();
+  auto it = subscription_of_.find(id);
+  if (it == subscription_of_.end()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "StreamHeader: actor id ", id,
+        " is not subscribed; Subscribe first, then push its chunks"));
+  }
+  if (!pushing_.insert(it->second).second) {
+    return absl::AlreadyExistsError(
+        absl::StrCat("StreamHeader: actor id ", id,
+                     " already has a push stream open; one per subscription"));
+  }
+  return it->second;
+}
+
+void LearnerService::ReleasePush(int64_t subscription) {
+  absl::MutexLock lock(&mu_);
+  pushing_.erase(subscription);
+}
+
 absl::Status CheckStreamHeader(const LoadedTask& task,
                                const proto::StreamHeader& header) {
   const TaskSpec& spec = task.spec();
   if (header.env_id() != spec.id || header.spec_hash() != task.spec_hash()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "StreamHeader: this learner trains '", spec.id, "' (spec hash ",
-        task.spec_hash(), "), the stream is for '", header.env_id(), "' (",
-        header.spec_hash(), ")"));
+        task.spec_hash(), "), the stream is for '",
+        rpc::PeerText(header.env_id()), "' (", header.spec_hash(), ")"));
   }
   if (header.actor_id() < 0) {
     return absl::InvalidArgumentError(
@@ -275,8 +313,9 @@ absl::StatusOr<TrajectoryChunk> CheckChunk(const LoadedTask& task,
   TrajectoryChunk chunk = FromProto(wire);
   RETURN_IF_ERROR(ValidateChunk(chunk, spec.model_state_dim(), spec.act_dim));
   if (chunk.env_id != spec.id) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "chunk env_id '", chunk.env_id, "', expected '", spec.id, "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("chunk env_id '", rpc::PeerText(chunk.env_id),
+                     "', expected '", spec.id, "'"));
   }
   if (chunk.length() > kMaxChunkSteps) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -291,6 +330,7 @@ absl::StatusOr<TrajectoryChunk> CheckChunk(const LoadedTask& task,
 }
 
 absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
+                                           int64_t subscription,
                                            const proto::TrajectoryChunk& wire) {
   absl::StatusOr<TrajectoryChunk> checked = CheckChunk(*task_, header, wire);
   absl::Status valid = checked.status();
@@ -312,6 +352,15 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
     return absl::InvalidArgumentError(
         absl::StrCat("rejected chunk: ", valid.message()));
   }
+  // The subscription this stream belongs to has ended: its grant was
+  // handed on, so the chunk is dropped (counted once) and the stream ends.
+  if (auto it = subscription_of_.find(chunk.actor_id);
+      it == subscription_of_.end() || it->second != subscription) {
+    CountStale("unsubscribed", chunk.length());
+    return absl::FailedPreconditionError(absl::StrCat(
+        "the subscription of actor ", chunk.actor_id,
+        " this push stream belongs to has ended; subscribe again"));
+  }
   last_chunk_[chunk.actor_id] = absl::Now();
   // A stream from before a learner restart, a version the batch does not
   // admit, or (no lag) a chunk of a version whose batch has closed:
@@ -319,14 +368,11 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
   if (header.run_id() != options_.run_id ||
       chunk.policy_version < version - options_.max_policy_lag ||
       (options_.max_policy_lag == 0 && !collecting_)) {
-    ++stale_by_reason_[header.run_id() != options_.run_id ? "restarted"
-                       : chunk.policy_version <
-                               version - options_.max_policy_lag
-                           ? "too_old"
-                           : "batch_closed"];
-    ++stale_chunks_;
-    stale_steps_ += chunk.length();
-    stale_since_batch_ += chunk.length();
+    CountStale(header.run_id() != options_.run_id ? "restarted"
+               : chunk.policy_version < version - options_.max_policy_lag
+                   ? "too_old"
+                   : "batch_closed",
+               chunk.length());
     return false;
   }
   if (open_steps_ + chunk.length() > max_open_steps_) {
@@ -349,6 +395,13 @@ absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
   open_.push_back(std::move(chunk));
   cv_.SignalAll();
   return true;
+}
+
+void LearnerService::CountStale(const char* reason, int64_t steps) {
+  ++stale_by_reason_[reason];
+  ++stale_chunks_;
+  stale_steps_ += steps;
+  stale_since_batch_ += steps;
 }
 
 proto::PolicyUpdate LearnerService::MakeUpdate(int actor_id,
@@ -422,10 +475,7 @@ absl::StatusOr<CollectedBatch> LearnerService::Collect(
       open_steps_ += c.length();
       kept.push_back(std::move(c));
     } else {
-      ++stale_by_reason_["superseded"];
-      ++stale_chunks_;
-      stale_steps_ += c.length();
-      stale_since_batch_ += c.length();
+      CountStale("superseded", c.length());
     }
   }
   open_ = std::move(kept);

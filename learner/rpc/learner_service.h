@@ -8,7 +8,11 @@
 // With --max-policy-lag k > 0 actors collect without quotas and chunks up to
 // k versions old are admitted. A grant belongs to one Subscribe stream: when
 // the stream ends, what it still owed is granted again, so an actor that
-// reconnects (with its old id or a new one) is granted its share afresh. The
+// reconnects (with its old id or a new one) is granted its share afresh. A
+// PushTrajectories stream belongs to one Subscribe stream too: its header
+// must name a subscribed actor id, only one push stream per subscription is
+// open at a time, and once that subscription ends its chunks are stale
+// ("unsubscribed") and the push stream ends FAILED_PRECONDITION. The
 // closed batch is ordered by actor id, each actor's chunks in the order it sent
 // them — what the in-process run builds. What the open batch buffers is
 // bounded (max_open_steps): a chunk past the bound is RESOURCE_EXHAUSTED.
@@ -86,7 +90,7 @@ class LearnerService final : public proto::Learner::CallbackService,
   std::string Summary() const;
   // What Status answers, and the rejected and stale chunks by reason
   // (rejected: invalid, batch_full; stale: restarted, too_old,
-  // batch_closed, superseded), for --metrics-listen.
+  // batch_closed, superseded, unsubscribed), for --metrics-listen.
   struct Counters {
     proto::LearnerStatus status;
     std::map<std::string, int64_t> rejected_by_reason, stale_by_reason;
@@ -115,11 +119,23 @@ class LearnerService final : public proto::Learner::CallbackService,
   absl::Status AddSubscriber(Subscriber* s, const proto::SubscribeRequest& r)
       ABSL_LOCKS_EXCLUDED(mu_);
   void RemoveSubscriber(Subscriber* s) ABSL_LOCKS_EXCLUDED(mu_);
-  // Validates and files one chunk: true when admitted, false when stale;
-  // the error is the stream's status.
+  // Ties a push stream with this (checked) header to its actor's live
+  // subscription: that subscription's serial, FAILED_PRECONDITION when the
+  // id is not subscribed, ALREADY_EXISTS when the subscription already has
+  // a push stream. ReleasePush undoes it when the push stream ends.
+  absl::StatusOr<int64_t> BindPush(const proto::StreamHeader& header)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  void ReleasePush(int64_t subscription) ABSL_LOCKS_EXCLUDED(mu_);
+  // Validates and files one chunk of the push stream bound to
+  // `subscription`: true when admitted, false when stale; the error is the
+  // stream's status.
   absl::StatusOr<bool> Offer(const proto::StreamHeader& header,
+                             int64_t subscription,
                              const proto::TrajectoryChunk& chunk)
       ABSL_LOCKS_EXCLUDED(mu_);
+  // Counts a dropped chunk of `steps` steps as stale for `reason`.
+  void CountStale(const char* reason, int64_t steps)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Grants the steps the batch still lacks to the live actors.
   void Rebalance() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   proto::PolicyUpdate MakeUpdate(int actor_id, int64_t grant) const
@@ -140,6 +156,11 @@ class LearnerService final : public proto::Learner::CallbackService,
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
   proto::Policy policy_ ABSL_GUARDED_BY(mu_);
   std::map<Subscriber*, int> subscribers_ ABSL_GUARDED_BY(mu_);  // -> id
+  // Each live subscription's serial, by actor id, and the serials whose
+  // subscription has a push stream open.
+  std::map<int, int64_t> subscription_of_ ABSL_GUARDED_BY(mu_);
+  std::set<int64_t> pushing_ ABSL_GUARDED_BY(mu_);
+  int64_t last_subscription_ ABSL_GUARDED_BY(mu_) = 0;
   std::set<int> known_ids_ ABSL_GUARDED_BY(mu_);
   std::map<int, Grant> grants_ ABSL_GUARDED_BY(mu_);  // This version's.
   std::map<int, absl::Time> last_chunk_ ABSL_GUARDED_BY(mu_);

@@ -147,7 +147,7 @@ absl::StatusOr<ImagineRequest> FromWire(const TaskSpec& spec,
                                         const proto::ImagineRequest& request) {
   if (request.env_id() != spec.id) {
     return absl::InvalidArgumentError(
-        absl::StrCat("Imagine: env_id '", request.env_id(),
+        absl::StrCat("Imagine: env_id '", rpc::PeerText(request.env_id()),
                      "' but this model server serves '", spec.id, "'"));
   }
   ImagineRequest r;
@@ -267,8 +267,8 @@ absl::StatusOr<std::vector<TrajectoryChunk>> CheckTransitions(
     if (wire.env_id() != spec.id) {
       return absl::InvalidArgumentError(absl::StrCat(
           "AddTransitions(iteration ", iteration, ") chunk ", i, ": env_id '",
-          wire.env_id(), "' but this model server serves '", spec.id,
-          "'; nothing was added"));
+          rpc::PeerText(wire.env_id()), "' but this model server serves '",
+          spec.id, "'; nothing was added"));
     }
     TrajectoryChunk chunk = FromProto(wire);
     if (absl::Status s =
@@ -478,13 +478,8 @@ grpc::ServerUnaryReactor* ModelService::Restore(
 absl::Status ModelService::DoRestore(const proto::RestoreRequest& request) {
   const std::string& id = request.id();
   if (!IsSnapshotId(id)) {
-    // Quoted at most in part, escaped: the id is the client's, any bytes.
-    constexpr size_t kQuoted = 40;
-    std::string shown = absl::CHexEscape(id.substr(0, kQuoted));
-    if (id.size() > kQuoted)
-      absl::StrAppend(&shown, "... (", id.size(), " bytes)");
     return absl::InvalidArgumentError(
-        absl::StrCat("Restore: '", shown,
+        absl::StrCat("Restore: '", rpc::PeerText(id),
                      "' is not a snapshot id; expected model-NNNNNN as "
                      "Snapshot returned it"));
   }

@@ -11,12 +11,14 @@
 #include <future>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <string_view>
 #include <thread>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "actor/actor_core.h"
 #include "common/rpc/rpc.h"
 #include "common/wire.h"
@@ -24,6 +26,7 @@
 #include "gtest/gtest.h"
 #include "learner/learner.h"
 #include "proto/learner.grpc.pb.h"
+#include "tests/support/oversized.h"
 
 namespace shrinkrl {
 namespace {
@@ -42,6 +45,7 @@ class LearnerServiceTest : public ::testing::Test {
       service_->Stop();
       server_.server->Shutdown(rpc::Deadline(absl::Seconds(5)));
     }
+    joined_.clear();
   }
 
   // `token`: the one every call must carry (stub_ sends it).
@@ -81,9 +85,7 @@ class LearnerServiceTest : public ::testing::Test {
       return service_->Collect(Snapshot(version));
     });
     // Until the version is published.
-    for (int i = 0; i < 200 && Status().version() < version; ++i) {
-      absl::SleepFor(absl::Milliseconds(10));
-    }
+    Eventually([&](const auto& s) { return s.version() >= version; });
     return future;
   }
 
@@ -129,12 +131,41 @@ class LearnerServiceTest : public ::testing::Test {
     return writer->Finish();
   }
 
+  // Pushes `chunks` as `actor_id`, which first Join()s unless the test
+  // subscribed it itself.
   grpc::Status PushChunks(int actor_id,
                           const std::vector<TrajectoryChunk>& chunks,
                           proto::Learner::Stub* stub = nullptr) {
+    if (!Subscribed(actor_id)) Join(actor_id);
     std::vector<proto::PushRequest> messages = {Header(actor_id)};
     for (const TrajectoryChunk& c : chunks) messages.push_back(ChunkMessage(c));
     return Push(messages, stub);
+  }
+
+  // A push stream left open: its header and `first` are written.
+  struct OpenPush {
+    grpc::ClientContext context;
+    proto::PushSummary summary;
+    std::unique_ptr<grpc::ClientWriter<proto::PushRequest>> writer;
+  };
+  std::unique_ptr<OpenPush> PushAndHold(int actor_id,
+                                        const TrajectoryChunk& first) {
+    auto open = std::make_unique<OpenPush>();
+    open->context.set_deadline(rpc::Deadline(absl::Seconds(10)));
+    open->writer = stub_->PushTrajectories(&open->context, &open->summary);
+    EXPECT_TRUE(open->writer->Write(Header(actor_id)));
+    EXPECT_TRUE(open->writer->Write(ChunkMessage(first)));
+    return open;
+  }
+
+  // Polls Status() until `done` holds of it (at most 3 s); true if it did.
+  bool Eventually(
+      const std::function<bool(const proto::LearnerStatus&)>& done) {
+    for (int i = 0; i < 300; ++i) {
+      if (done(Status())) return true;
+      absl::SleepFor(absl::Milliseconds(10));
+    }
+    return done(Status());
   }
 
   proto::LearnerStatus Status() {
@@ -174,8 +205,42 @@ class LearnerServiceTest : public ::testing::Test {
     request.set_spec_hash(task_->spec_hash());
     s->reader =
         (stub != nullptr ? stub : stub_.get())->Subscribe(&s->context, request);
+    absl::MutexLock lock(&subscribed_mu_);
+    subscribed_.insert(actor_id);
     return s;
   }
+
+  bool Subscribed(int actor_id) {
+    absl::MutexLock lock(&subscribed_mu_);
+    return subscribed_.contains(actor_id);
+  }
+
+  // Subscribes `actor_id` for the rest of the test (a push stream belongs
+  // to a subscription), reading its updates on a thread of its own, and
+  // waits until the learner counts it.
+  void Join(int actor_id) {
+    const int before = Status().actors();
+    auto joined = std::make_unique<Joined>();
+    joined->subscription = Subscribe(actor_id);
+    joined->reader = std::thread([s = joined->subscription.get()] {
+      proto::PolicyUpdate ignored;
+      while (s->reader->Read(&ignored)) {
+      }
+    });
+    joined_.push_back(std::move(joined));
+    ASSERT_TRUE(Eventually([&](const auto& s) { return s.actors() > before; }))
+        << "actor " << actor_id;
+  }
+
+  // A subscription of Join(), cancelled and drained when the test ends.
+  struct Joined {
+    ~Joined() {
+      subscription->context.TryCancel();
+      reader.join();
+    }
+    std::unique_ptr<Subscription> subscription;
+    std::thread reader;
+  };
 
   int64_t Steps(const std::vector<TrajectoryChunk>& chunks) {
     int64_t n = 0;
@@ -189,6 +254,9 @@ class LearnerServiceTest : public ::testing::Test {
   rpc::StartedServer server_;
   std::unique_ptr<proto::Learner::Stub> stub_;
   proto::PushSummary last_summary_;
+  absl::Mutex subscribed_mu_;  // Subscribe runs on the load test's threads.
+  std::set<int> subscribed_ ABSL_GUARDED_BY(subscribed_mu_);  // In any way.
+  std::vector<std::unique_ptr<Joined>> joined_;
 };
 
 // common/rpc/security.h: with a token, every RPC of the service refuses a
@@ -208,8 +276,9 @@ TEST_F(LearnerServiceTest, CallsWithoutTheTokenAreRefusedAndChangeNothing) {
   for (const std::string& other : {std::string(), token + "x"}) {
     SCOPED_TRACE(other.empty() ? "no token" : "wrong token");
     std::unique_ptr<proto::Learner::Stub> stranger = StubWithToken(other);
-    EXPECT_EQ(PushChunks(0, chunks, stranger.get()).error_code(),
-              grpc::StatusCode::UNAUTHENTICATED);
+    EXPECT_EQ(
+        Push({Header(0), ChunkMessage(chunks[0])}, stranger.get()).error_code(),
+        grpc::StatusCode::UNAUTHENTICATED);
     std::unique_ptr<Subscription> s = Subscribe(0, "hopper", stranger.get());
     proto::PolicyUpdate update;
     EXPECT_FALSE(s->reader->Read(&update));
@@ -226,6 +295,7 @@ TEST_F(LearnerServiceTest, CallsWithoutTheTokenAreRefusedAndChangeNothing) {
   EXPECT_EQ(before.rejected_chunks(), 0);
   EXPECT_EQ(before.actors(), 0);
 
+  Join(0);  // The stranger's Subscribe(0) was refused.
   ASSERT_TRUE(PushChunks(0, chunks).ok());
   absl::StatusOr<CollectedBatch> batch = future.get();
   ASSERT_TRUE(batch.ok()) << batch.status();
@@ -278,7 +348,8 @@ class MalformedChunkTest : public LearnerServiceTest,
 TEST_P(MalformedChunkTest, IsRejectedAndLeavesTheBatchUntouched) {
   Start(400);
   auto batch = CollectAsync(0);
-  std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 300);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 400);
+  ASSERT_GT(chunks.size(), 1u);
   ASSERT_TRUE(PushChunks(0, {chunks[0]}).ok());
   const proto::LearnerStatus before = Status();
   TrajectoryChunk bad = chunks[1];
@@ -291,11 +362,19 @@ TEST_P(MalformedChunkTest, IsRejectedAndLeavesTheBatchUntouched) {
   EXPECT_EQ(after.batch_steps(), before.batch_steps());
   EXPECT_EQ(after.accepted_chunks(), before.accepted_chunks());
   // The batch closes with exactly the good chunks.
-  std::vector<TrajectoryChunk> rest = Chunks(1, 0, 400);
-  ASSERT_TRUE(PushChunks(1, rest).ok());
+  const std::vector<TrajectoryChunk> rest(chunks.begin() + 1, chunks.end());
+  ASSERT_TRUE(PushChunks(0, rest).ok());
   absl::StatusOr<CollectedBatch> got = batch.get();
   ASSERT_TRUE(got.ok());
-  EXPECT_EQ(Steps(got->chunks), chunks[0].length() + Steps(rest));
+  // Byte for byte the good chunks, in the order sent.
+  ASSERT_EQ(got->chunks.size(), chunks.size());
+  for (size_t i = 0; i < chunks.size(); ++i) {
+    EXPECT_EQ(got->chunks[i].states, chunks[i].states) << i;
+    EXPECT_EQ(got->chunks[i].actions, chunks[i].actions) << i;
+    EXPECT_EQ(got->chunks[i].log_probs, chunks[i].log_probs) << i;
+    EXPECT_EQ(got->chunks[i].rewards, chunks[i].rewards) << i;
+    EXPECT_EQ(got->chunks[i].episode_steps, chunks[i].episode_steps) << i;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -409,6 +488,126 @@ TEST_F(LearnerServiceTest, SecondServerOnABusyPortFailsToStart) {
   EXPECT_THAT(second.status().message(), HasSubstr("cannot listen there"));
 }
 
+// Issue 10, item 6: a push stream belongs to a subscription. An id that
+// never subscribed is refused at the header, before any chunk counts.
+TEST_F(LearnerServiceTest, PushOfAnIdThatIsNotSubscribedIsFailedPrecondition) {
+  Start(100);
+  auto batch = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(3, 0, 100);
+  const grpc::Status status = Push({Header(3), ChunkMessage(chunks[0])});
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(status.error_message(),
+              HasSubstr("actor id 3 is not subscribed"));
+  const proto::LearnerStatus after = Status();
+  EXPECT_EQ(after.batch_steps(), 0);
+  EXPECT_EQ(
+      after.accepted_chunks() + after.rejected_chunks() + after.stale_chunks(),
+      0);
+  ASSERT_TRUE(PushChunks(3, chunks).ok());  // Subscribed first, it counts.
+  ASSERT_TRUE(batch.get().ok());
+}
+
+// A push stream open for a subscription: one at a time (it used to take a
+// second stream with the same id, so two pushers shared one grant).
+TEST_F(LearnerServiceTest, SecondPushStreamOfOneSubscriptionIsAlreadyExists) {
+  Start(200);
+  auto batch = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 200);
+  ASSERT_GT(chunks.size(), 1u);
+  Join(0);
+  std::unique_ptr<OpenPush> first = PushAndHold(0, chunks[0]);
+  ASSERT_TRUE(
+      Eventually([](const auto& s) { return s.accepted_chunks() == 1; }));
+  const grpc::Status second = Push({Header(0), ChunkMessage(chunks[1])});
+  EXPECT_EQ(second.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  EXPECT_THAT(second.error_message(), HasSubstr("already has a push stream"));
+  EXPECT_EQ(Status().accepted_chunks(), 1);
+  EXPECT_EQ(Status().batch_steps(), chunks[0].length());
+  first->writer->WritesDone();
+  ASSERT_TRUE(first->writer->Finish().ok());
+  // Once the first has ended, the subscription takes a new push stream.
+  ASSERT_TRUE(
+      PushChunks(0, std::vector(chunks.begin() + 1, chunks.end())).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(Steps(got->chunks), Steps(chunks));
+}
+
+// When the subscription ends, its grant is handed on: a chunk still pushed
+// on the stream bound to it is counted stale ("unsubscribed"), not added,
+// and the stream ends; a new subscription pushes again.
+TEST_F(LearnerServiceTest,
+       ChunkAfterItsSubscriptionEndedIsStaleAndEndsTheStream) {
+  Start(1000, 0, 1);
+  auto subscription = Subscribe(0);
+  auto batch = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 1000);
+  ASSERT_GT(chunks.size(), 1u);
+  std::unique_ptr<OpenPush> open = PushAndHold(0, chunks[0]);
+  ASSERT_TRUE(
+      Eventually([](const auto& s) { return s.accepted_chunks() == 1; }));
+  subscription.reset();  // Cancels the subscription.
+  ASSERT_TRUE(Eventually([](const auto& s) { return s.actors() == 0; }));
+  open->writer->Write(ChunkMessage(chunks[1]));
+  open->writer->WritesDone();
+  const grpc::Status ended = open->writer->Finish();
+  EXPECT_EQ(ended.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(ended.error_message(), HasSubstr("has ended"));
+  const LearnerService::Counters counters = service_->counters();
+  EXPECT_EQ(counters.stale_by_reason,
+            (std::map<std::string, int64_t>{{"unsubscribed", 1}}));
+  EXPECT_EQ(counters.status.stale_steps(), chunks[1].length());
+  EXPECT_EQ(counters.status.batch_steps(), chunks[0].length());
+  EXPECT_EQ(counters.status.accepted_chunks(), 1);
+  auto again = Subscribe(0);
+  Eventually([](const auto& s) { return s.actors() >= 1; });
+  ASSERT_TRUE(
+      PushChunks(0, std::vector(chunks.begin() + 1, chunks.end())).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(Steps(got->chunks), Steps(chunks));
+}
+
+// Issue 10, "oversized messages": a chunk message 16 bytes under the
+// transport's limit reaches the checks and is rejected, counted, quoted
+// only in part; one a byte over it (from a client without a send limit) is
+// refused by gRPC before the service sees it. Neither changes the batch.
+TEST_F(LearnerServiceTest, MessagesJustUnderAndOverTheSizeLimitChangeNothing) {
+  Start(100);
+  auto batch = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 100);
+  Join(0);
+  auto unlimited = proto::Learner::NewStub(testing::ChannelWithoutSendLimit(
+      absl::StrCat("127.0.0.1:", server_.port)));
+  for (const int64_t bytes : {int64_t{rpc::kMaxMessageBytes} - 16,
+                              int64_t{rpc::kMaxMessageBytes} + 1}) {
+    SCOPED_TRACE(bytes);
+    proto::PushRequest big = ChunkMessage(chunks[0]);
+    testing::PadToSize(&big, big.mutable_chunk()->mutable_env_id(), bytes);
+    const proto::LearnerStatus before = Status();
+    const grpc::Status status = Push({Header(0), big}, unlimited.get());
+    const proto::LearnerStatus after = Status();
+    if (bytes < rpc::kMaxMessageBytes) {
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+      EXPECT_THAT(status.error_message(),
+                  HasSubstr(absl::StrCat("... (", big.chunk().env_id().size(),
+                                         " bytes)")))
+          << status.error_message().substr(0, 200);
+      EXPECT_LT(status.error_message().size(), 400u);
+      EXPECT_EQ(after.rejected_chunks(), before.rejected_chunks() + 1);
+    } else {
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+      EXPECT_EQ(after.rejected_chunks(), before.rejected_chunks());
+    }
+    EXPECT_EQ(after.batch_steps(), 0);
+    EXPECT_EQ(after.accepted_chunks(), 0);
+  }
+  ASSERT_TRUE(PushChunks(0, chunks).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(Steps(got->chunks), Steps(chunks));
+}
+
 TEST_F(LearnerServiceTest, PolicyLagAdmitsOlderVersions) {
   Start(200, 1);
   auto first = CollectAsync(0);
@@ -425,7 +624,9 @@ TEST_F(LearnerServiceTest, PolicyLagAdmitsOlderVersions) {
 }
 
 TEST_F(LearnerServiceTest, BatchIsOrderedByActor) {
-  Start(200);
+  Start(200, 0, 2);  // Each actor is granted 100 steps.
+  Join(1);
+  Join(0);
   auto batch = CollectAsync(0);
   ASSERT_TRUE(PushChunks(1, Chunks(1, 0, 100)).ok());
   ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
@@ -443,9 +644,7 @@ TEST_F(LearnerServiceTest, GrantsSplitTheBatchAndMoveWhenAnActorLeaves) {
   Start(1000, 0, 2);
   auto a = Subscribe(0);
   auto b = Subscribe(1);
-  for (int i = 0; i < 200 && Status().actors() < 2; ++i) {
-    absl::SleepFor(absl::Milliseconds(10));
-  }
+  Eventually([](const auto& s) { return s.actors() >= 2; });
   auto batch = CollectAsync(0);
   // Each: the version (grant 0), then its half of the batch.
   for (Subscription* s : {a.get(), b.get()}) {
@@ -474,9 +673,7 @@ TEST_F(LearnerServiceTest, GrantsSplitTheBatchAndMoveWhenAnActorLeaves) {
 TEST_F(LearnerServiceTest, ActorThatReconnectsWithItsIdIsGrantedWhatIsMissing) {
   Start(1000, 0, 1);
   auto first = Subscribe(0);
-  for (int i = 0; i < 200 && Status().actors() < 1; ++i) {
-    absl::SleepFor(absl::Milliseconds(10));
-  }
+  Eventually([](const auto& s) { return s.actors() >= 1; });
   auto batch = CollectAsync(0);
   proto::PolicyUpdate update;
   ASSERT_TRUE(first->reader->Read(&update));  // The version, grant 0.
@@ -484,9 +681,7 @@ TEST_F(LearnerServiceTest, ActorThatReconnectsWithItsIdIsGrantedWhatIsMissing) {
   ASSERT_EQ(update.grant_steps(), 1000);
   ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 300)).ok());
   first.reset();  // Cancels the stream.
-  for (int i = 0; i < 200 && Status().actors() > 0; ++i) {
-    absl::SleepFor(absl::Milliseconds(10));
-  }
+  Eventually([](const auto& s) { return s.actors() == 0; });
   auto second = Subscribe(0);
   ASSERT_TRUE(second->reader->Read(&update));
   EXPECT_EQ(update.policy().version(), 0);
@@ -505,9 +700,7 @@ TEST_F(LearnerServiceTest, ManySubscribersAllReceiveTheVersion) {
   Start(100, 1);
   std::vector<std::unique_ptr<Subscription>> subs;
   for (int i = 0; i < kActors; ++i) subs.push_back(Subscribe(i));
-  for (int i = 0; i < 300 && Status().actors() < kActors; ++i) {
-    absl::SleepFor(absl::Milliseconds(10));
-  }
+  Eventually([&](const auto& s) { return s.actors() >= kActors; });
   ASSERT_EQ(Status().actors(), kActors);
   auto batch = CollectAsync(0);
   for (auto& s : subs) {
@@ -560,18 +753,21 @@ TEST_F(LearnerServiceTest, ThirtyTwoActorsUnderLoadLoseAndRepeatNothing) {
       grpc::ClientContext push_context;
       push_context.set_deadline(absl::ToChronoTime(give_up + absl::Seconds(5)));
       proto::PushSummary summary;
-      auto writer = stub->PushTrajectories(&push_context, &summary);
-      ASSERT_TRUE(writer->Write(Header(id)));
       ActorCore core(task_, ActorOptions{.actor_id = id, .seed = 100u + id});
       proto::PolicyUpdate update;
-      while (subscription->reader->Read(&update)) {
+      // As the actor does: the push stream opens once the subscription's
+      // first update has come (its header must name a subscribed id).
+      ASSERT_TRUE(subscription->reader->Read(&update)) << "actor " << id;
+      auto writer = stub->PushTrajectories(&push_context, &summary);
+      ASSERT_TRUE(writer->Write(Header(id)));
+      do {
         if (update.grant_steps() == 0) continue;
         EXPECT_TRUE(core.SetPolicy(Snapshot(update.policy().version())).ok());
         for (const TrajectoryChunk& c : core.Collect(update.grant_steps())) {
           sent[id].push_back(ChunkKey(c));
           ASSERT_TRUE(writer->Write(ChunkMessage(c))) << "actor " << id;
         }
-      }
+      } while (subscription->reader->Read(&update));
       writer->WritesDone();
       EXPECT_TRUE(writer->Finish().ok()) << "actor " << id;
     });

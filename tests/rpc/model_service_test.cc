@@ -34,6 +34,7 @@
 #include "model_server/model_server.h"
 #include "tests/model_server/test_data.h"
 #include "tests/support/mujoco_guard.h"
+#include "tests/support/oversized.h"
 #include "tests/support/run_binary.h"
 #include "tests/support/test_paths.h"
 
@@ -502,6 +503,51 @@ INSTANTIATE_TEST_SUITE_P(
                std::numeric_limits<int64_t>::max(),
                absl::StatusCode::kInvalidArgument}),
     [](const auto& info) { return std::string(info.param.name); });
+
+// Issue 10, "oversized messages": an AddTransitions 16 bytes under the
+// transport's limit reaches the checks (INVALID_ARGUMENT, counted, the
+// client's env_id quoted only in part); one a byte over it, from a client
+// without a send limit, is RESOURCE_EXHAUSTED from gRPC before the service
+// sees it. Neither changes the core state.
+TEST_F(ModelServiceTest,
+       AddTransitionsJustUnderAndOverTheSizeLimitChangesNothing) {
+  Served served(hopper_, state_dir_);
+  auto model = Connect(served.address());
+  ASSERT_TRUE(model->AddIteration(0, {data_[0]}).ok());
+  const proto::Checkpoint before = CoreState(served.service());
+  auto unlimited = proto::ModelServer::NewStub(
+      testing::ChannelWithoutSendLimit(served.address()));
+  for (const int64_t bytes : {int64_t{rpc::kMaxMessageBytes} - 16,
+                              int64_t{rpc::kMaxMessageBytes} + 1}) {
+    SCOPED_TRACE(bytes);
+    proto::AddTransitionsRequest request;
+    request.set_iteration(1);
+    ToProto(data_[1], request.add_chunks());
+    testing::PadToSize(&request, request.mutable_chunks(0)->mutable_env_id(),
+                       bytes);
+    const int64_t refused = RefusedCalls(*model);
+    grpc::ClientContext context;
+    context.set_deadline(rpc::Deadline(absl::Seconds(30)));
+    proto::AddTransitionsReply reply;
+    const grpc::Status status =
+        unlimited->AddTransitions(&context, request, &reply);
+    if (bytes < rpc::kMaxMessageBytes) {
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+      EXPECT_THAT(status.error_message(),
+                  ::testing::HasSubstr(absl::StrCat(
+                      "... (", request.chunks(0).env_id().size(), " bytes)")))
+          << status.error_message().substr(0, 200);
+      EXPECT_LT(status.error_message().size(), 400u);
+      EXPECT_EQ(RefusedCalls(*model), refused + 1);
+    } else {
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+      EXPECT_EQ(RefusedCalls(*model), refused);
+    }
+    EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(
+        CoreState(served.service()), before));
+  }
+  EXPECT_TRUE(model->AddIteration(1, {data_[1]}).ok());  // Still serving.
+}
 
 // Imagine requests that do not fit the task or exceed the per-request
 // bounds are INVALID_ARGUMENT before any work, counted, and change nothing.
