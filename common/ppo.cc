@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "common/check.h"
+#include "common/shrinkage.h"
 
 namespace shrinkrl {
 namespace {
@@ -98,9 +99,12 @@ PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
   stats.clip_fraction /= n;
 
   // Each sub-batch's gradient of its share of the mean loss (weights 1/N),
-  // scaled by K: the K scaled gradients average to the full gradient.
-  Eigen::VectorXd sum = Eigen::VectorXd::Zero(p);
-  Eigen::VectorXd sum_sq = Eigen::VectorXd::Zero(p);
+  // scaled by K: the K scaled gradients average to the full gradient. The
+  // first and second halves of the sub-batches also make the cross-fitted
+  // null (K even, >= 4).
+  SubBatchMoments all(p);
+  const bool halves = k >= 4 && k % 2 == 0;
+  SubBatchMoments first(halves ? p : 0), second(halves ? p : 0);
   Vector<Scalar>& chunk = w.chunk;
   chunk.resize(p);
   RowMatrix<Scalar>& grad_mean = w.grad_mean;
@@ -117,18 +121,12 @@ PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
     policy.mean_net().Backward(&ws, begin, rows, grad_mean,
                                chunk.head(policy.mean_net().num_params()));
     const Eigen::VectorXd g = chunk.template cast<double>();
-    sum += g;
-    sum_sq += g.cwiseProduct(g);
+    all.Add(g);
+    if (halves) (j < k / 2 ? first : second).Add(g);
   }
-  stats.gradient = sum / k;
-  if (k > 1) {
-    stats.variance =
-        ((sum_sq - k * stats.gradient.cwiseProduct(stats.gradient)) / (k - 1))
-            .cwiseMax(0.0) /
-        k;
-  } else {
-    stats.variance = Eigen::VectorXd::Zero(p);
-  }
+  stats.gradient = all.Mean();
+  stats.variance = all.VarianceOfMean();
+  if (halves) stats.null_ell = CrossFittedNullEll(first, second);
   return stats;
 }
 

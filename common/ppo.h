@@ -10,6 +10,7 @@
 #define SHRINKRL_COMMON_PPO_H_
 
 #include <Eigen/Dense>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -46,6 +47,9 @@ struct PolicyGradientStats {
   // sub-batch gradients, divided by K — the variance of their mean.
   Eigen::VectorXd variance;
   int num_subbatches = 0;
+  // ℓ̂_null (CrossFittedNullEll) of the first K/2 sub-batches against the
+  // last K/2, each half with its own Q̂; unset unless K is even and >= 4.
+  std::optional<double> null_ell;
   double loss = 0.0;           // Clipped surrogate loss (mean over the batch).
   double approx_kl = 0.0;      // mean((r - 1) - log r).
   double clip_fraction = 0.0;  // Fraction of samples with |r - 1| > eps.

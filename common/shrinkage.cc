@@ -26,10 +26,11 @@ absl::StatusOr<JsConstant> ParseJsConstant(std::string_view name) {
   if (name == "whitened") return JsConstant::kWhitened;
   if (name == "bock") return JsConstant::kBock;
   if (name == "euclid") return JsConstant::kEuclid;
+  if (name == "calibrated") return JsConstant::kCalibrated;
   return absl::InvalidArgumentError(
       absl::StrCat("unknown James–Stein constant '",
                    absl::string_view(name.data(), name.size()),
-                   "'; expected one of: whitened, bock, euclid"));
+                   "'; expected one of: whitened, bock, euclid, calibrated"));
 }
 
 std::string_view JsConstantName(JsConstant constant) {
@@ -40,6 +41,8 @@ std::string_view JsConstantName(JsConstant constant) {
       return "bock";
     case JsConstant::kEuclid:
       return "euclid";
+    case JsConstant::kCalibrated:
+      return "calibrated";
   }
   return "unknown";
 }
@@ -65,6 +68,11 @@ ShrinkageResult JamesSteinShrink(const Eigen::VectorXd& x,
   SHRINKRL_CHECK(std::isfinite(options.relative_variance_floor) &&
                      options.relative_variance_floor >= 0.0,
                  "relative_variance_floor must be finite and >= 0");
+  SHRINKRL_CHECK(options.constant != JsConstant::kCalibrated ||
+                     (options.null_ell_over_p.has_value() &&
+                      std::isfinite(*options.null_ell_over_p) &&
+                      *options.null_ell_over_p >= 0.0),
+                 "calibrated constant needs a finite null_ell_over_p >= 0");
 
   ShrinkageResult r;
   r.p = static_cast<int>(x.size());
@@ -95,10 +103,14 @@ ShrinkageResult JamesSteinShrink(const Eigen::VectorXd& x,
 
   switch (options.constant) {
     case JsConstant::kWhitened:
-    case JsConstant::kBock: {
+    case JsConstant::kBock:
+    case JsConstant::kCalibrated: {
       const double dim =
-          options.constant == JsConstant::kWhitened ? r.p : r.p_tilde;
-      r.c = options.c_scale * (dim - 2.0);
+          options.constant == JsConstant::kBock ? r.p_tilde : r.p;
+      const double null_ratio = options.constant == JsConstant::kCalibrated
+                                    ? *options.null_ell_over_p
+                                    : 1.0;
+      r.c = options.c_scale * null_ratio * (dim - 2.0);
       r.alpha = JamesSteinAlpha(r.ell, r.c);
       const double expected_ell =
           r.p == 0 ? 0.0 : r.p * ExpectedEllFactor(options.num_subbatches);
@@ -121,6 +133,52 @@ ShrinkageResult JamesSteinShrink(const Eigen::VectorXd& x,
                       : change == 0.0 ? 0.0
                                       : kInf;
   return r;
+}
+
+SubBatchMoments::SubBatchMoments(Eigen::Index p)
+    : sum_(Eigen::VectorXd::Zero(p)), sum_sq_(Eigen::VectorXd::Zero(p)) {}
+
+void SubBatchMoments::Add(const Eigen::VectorXd& g) {
+  SHRINKRL_CHECK(g.size() == sum_.size(), "sub-batch gradient size differs");
+  sum_ += g;
+  sum_sq_ += g.cwiseProduct(g);
+  ++count_;
+}
+
+Eigen::VectorXd SubBatchMoments::Mean() const {
+  SHRINKRL_CHECK(count_ >= 1, "no sub-batch gradient");
+  return sum_ / count_;
+}
+
+Eigen::VectorXd SubBatchMoments::VarianceOfMean() const {
+  SHRINKRL_CHECK(count_ >= 1, "no sub-batch gradient");
+  if (count_ < 2) return Eigen::VectorXd::Zero(sum_.size());
+  const Eigen::VectorXd mean = Mean();
+  return ((sum_sq_ - count_ * mean.cwiseProduct(mean)) / (count_ - 1))
+             .cwiseMax(0.0) /
+         count_;
+}
+
+std::optional<double> CrossFittedNullEll(const SubBatchMoments& a,
+                                         const SubBatchMoments& b,
+                                         double relative_variance_floor) {
+  SHRINKRL_CHECK(a.size() == b.size(), "cross-fitted null: sizes differ");
+  if (a.count() < 2 || b.count() < 2) return std::nullopt;
+  if (a.size() == 0) return 0.0;
+  const Eigen::VectorXd diff = a.Mean() - b.Mean();
+  const Eigen::VectorXd q = a.VarianceOfMean() + b.VarianceOfMean();
+  const double floor = relative_variance_floor * q.mean();
+  double ell = 0.0;
+  for (Eigen::Index i = 0; i < q.size(); ++i) {
+    const double qi = std::max(q[i], floor);
+    const double d2 = diff[i] * diff[i];
+    if (qi > 0.0) {
+      ell += d2 / qi;
+    } else if (d2 > 0.0) {
+      return kInf;
+    }
+  }
+  return ell;
 }
 
 Eigen::VectorXd FixedAlphaCombine(const Eigen::VectorXd& x,

@@ -47,12 +47,13 @@ void ExpectCombinedIs(const ShrinkageResult& r, const SmallCase& s,
   }
 }
 
-TEST(ParseJsConstantTest, AcceptsTheThreeNames) {
+TEST(ParseJsConstantTest, AcceptsTheFourNames) {
   EXPECT_EQ(*ParseJsConstant("whitened"), JsConstant::kWhitened);
   EXPECT_EQ(*ParseJsConstant("bock"), JsConstant::kBock);
   EXPECT_EQ(*ParseJsConstant("euclid"), JsConstant::kEuclid);
-  for (JsConstant c :
-       {JsConstant::kWhitened, JsConstant::kBock, JsConstant::kEuclid}) {
+  EXPECT_EQ(*ParseJsConstant("calibrated"), JsConstant::kCalibrated);
+  for (JsConstant c : {JsConstant::kWhitened, JsConstant::kBock,
+                       JsConstant::kEuclid, JsConstant::kCalibrated}) {
     EXPECT_EQ(*ParseJsConstant(JsConstantName(c)), c);
   }
 }
@@ -62,7 +63,8 @@ TEST(ParseJsConstantTest, RejectsUnknownNameAndListsTheChoices) {
   ASSERT_FALSE(parsed.ok());
   EXPECT_EQ(parsed.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(parsed.status().message(), HasSubstr("'paper'"));
-  EXPECT_THAT(parsed.status().message(), HasSubstr("whitened, bock, euclid"));
+  EXPECT_THAT(parsed.status().message(),
+              HasSubstr("whitened, bock, euclid, calibrated"));
 }
 
 TEST(JamesSteinShrinkTest, WhitenedMatchesHandComputedSmallCase) {
@@ -109,6 +111,96 @@ TEST(JamesSteinShrinkTest, EuclidMatchesHandComputedSmallCase) {
   EXPECT_NEAR(r.alpha0, 0.8, 1e-12);
   EXPECT_NEAR(r.ell, 11.25, 1e-12);
   ExpectCombinedIs(r, s, 14.0 / 15.0);
+}
+
+// calibrated: c = c_scale·(ℓ̂_null/p)·(p − 2). SmallCase: p = 4, ℓ = 11.25;
+// with ℓ̂_null/p = 1.2 and scale 1.25, c = 1.25·1.2·2 = 3, α⁺ = 1 − 3/11.25;
+// α₀ compares c with p(K−1)/(K−3) = 4·15/13 as for whitened: 1 − 0.65.
+TEST(JamesSteinShrinkTest, CalibratedScalesTheWhitenedConstantByTheNull) {
+  const SmallCase s;
+  ShrinkageOptions options = WithConstant(JsConstant::kCalibrated);
+  options.c_scale = 1.25;
+  options.null_ell_over_p = 1.2;
+  const ShrinkageResult r = JamesSteinShrink(s.x, s.t, s.q, options);
+  EXPECT_NEAR(r.c, 3.0, 1e-12);
+  EXPECT_NEAR(r.alpha, 1.0 - 3.0 / 11.25, 1e-12);
+  EXPECT_NEAR(r.alpha0, 0.35, 1e-12);
+  ExpectCombinedIs(r, s, 1.0 - 3.0 / 11.25);
+  // A null ratio of 1 is the whitened constant.
+  options.null_ell_over_p = 1.0;
+  ShrinkageOptions whitened = WithConstant(JsConstant::kWhitened);
+  whitened.c_scale = 1.25;
+  EXPECT_EQ(JamesSteinShrink(s.x, s.t, s.q, options).c,
+            JamesSteinShrink(s.x, s.t, s.q, whitened).c);
+}
+
+// Blockwise, every block uses the whole vector's null ratio with its own
+// p_b: blocks of 10 and 30 with ratio 1.2 give c = 1.2·8 + 1.2·28.
+TEST(BlockwiseShrinkTest, CalibratedUsesTheWholeNullRatioPerBlock) {
+  const int p = 40;
+  Rng rng(23);
+  Eigen::VectorXd x(p), t(p), q = Eigen::VectorXd::Ones(p);
+  for (int i = 0; i < p; ++i) {
+    x(i) = rng.Normal();
+    t(i) = x(i) + rng.Normal();
+  }
+  ShrinkageOptions options = WithConstant(JsConstant::kCalibrated);
+  options.null_ell_over_p = 1.2;
+  const BlockwiseShrinkageResult r =
+      BlockwiseJamesSteinShrink(x, t, q, {{0, 10}, {10, 30}}, options);
+  ASSERT_EQ(r.blocks.size(), 2u);
+  EXPECT_NEAR(r.blocks[0].c, 1.2 * 8, 1e-12);
+  EXPECT_NEAR(r.blocks[1].c, 1.2 * 28, 1e-12);
+  EXPECT_NEAR(r.c, 1.2 * 36, 1e-12);
+}
+
+// SubBatchMoments is the learner's Q̂: gradients (1, 2), (3, 2), (5, 8):
+// mean (3, 4); sample variances (4, 12) (K − 1 = 2 denominator), so Q̂ =
+// (4/3, 4). One gradient has Q̂ = 0.
+TEST(SubBatchMomentsTest, MeanAndVarianceOfTheMeanByHand) {
+  SubBatchMoments m(2);
+  m.Add(Vec({1, 2}));
+  EXPECT_EQ(m.VarianceOfMean(), Eigen::VectorXd::Zero(2));
+  m.Add(Vec({3, 2}));
+  m.Add(Vec({5, 8}));
+  EXPECT_EQ(m.count(), 3);
+  EXPECT_NEAR(m.Mean()[0], 3.0, 1e-12);
+  EXPECT_NEAR(m.Mean()[1], 4.0, 1e-12);
+  EXPECT_NEAR(m.VarianceOfMean()[0], 4.0 / 3.0, 1e-12);
+  EXPECT_NEAR(m.VarianceOfMean()[1], 4.0, 1e-12);
+}
+
+// Halves A = {(0, 0), (2, 2)} and B = {(4, 1), (6, 3)}: g_A = (1, 1), g_B =
+// (5, 2); each half's sample variance (1 denominator) is (2, 2), so q̂_A =
+// q̂_B = (1, 1) and ℓ̂_null = (−4)²/2 + (−1)²/2 = 8.5.
+TEST(CrossFittedNullEllTest, MatchesHandComputedSmallCase) {
+  SubBatchMoments a(2), b(2);
+  a.Add(Vec({0, 0}));
+  a.Add(Vec({2, 2}));
+  b.Add(Vec({4, 1}));
+  b.Add(Vec({6, 3}));
+  EXPECT_NEAR(CrossFittedNullEll(a, b).value(), 8.5, 1e-12);
+}
+
+TEST(CrossFittedNullEllTest, NeedsTwoGradientsPerHalf) {
+  SubBatchMoments a(2), b(2);
+  a.Add(Vec({0, 0}));
+  a.Add(Vec({2, 2}));
+  b.Add(Vec({4, 1}));
+  EXPECT_FALSE(CrossFittedNullEll(a, b).has_value());
+}
+
+// Zero variance in both halves (the floor is 0 too): equal means give 0,
+// differing ones +∞, as JamesSteinShrink's ℓ.
+TEST(CrossFittedNullEllTest, ZeroVarianceGivesZeroOrInfinity) {
+  SubBatchMoments a(1), b(1), c(1);
+  for (int i = 0; i < 2; ++i) {
+    a.Add(Vec({1}));
+    b.Add(Vec({1}));
+    c.Add(Vec({2}));
+  }
+  EXPECT_EQ(CrossFittedNullEll(a, b).value(), 0.0);
+  EXPECT_TRUE(std::isinf(CrossFittedNullEll(a, c).value()));
 }
 
 TEST(JamesSteinShrinkTest, CScaleMultipliesTheConstant) {
