@@ -8,6 +8,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/checkpoint.h"
+#include "common/file_util.h"
 #include "common/status_macros.h"
 
 namespace shrinkrl {
@@ -16,13 +17,29 @@ absl::StatusOr<std::unique_ptr<CsvWriter>> CsvWriter::Open(
     const std::string& path, const std::vector<std::string>& columns) {
   std::error_code ec;
   const bool exists = std::filesystem::exists(path, ec);
+  const std::string header = absl::StrJoin(columns, ",");
+  if (exists) {
+    // A resumed run written by a version with other columns would get rows
+    // that do not match its header.
+    ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
+    const std::string first = text.substr(0, text.find('\n'));
+    if (!text.empty() && first != header) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("'", path,
+                       "' has other columns than this version of shrinkrl "
+                       "writes (its header: ",
+                       first,
+                       "); continue the run with the "
+                       "version that started it"));
+    }
+  }
   std::FILE* file = std::fopen(path.c_str(), "a");
   if (file == nullptr) {
     return absl::InternalError(
         absl::StrCat("cannot open '", path, "' for appending"));
   }
   if (!exists) {
-    std::fprintf(file, "%s\n", absl::StrJoin(columns, ",").c_str());
+    std::fprintf(file, "%s\n", header.c_str());
     std::fflush(file);
   }
   return std::unique_ptr<CsvWriter>(new CsvWriter(file, path, columns.size()));
