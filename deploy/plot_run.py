@@ -169,7 +169,7 @@ def exact_target_ell_over_p(run):
     sub-batches behind Q (common/shrinkage.h); None where it does not apply
     (euclid constant, K <= 3, unknown config)."""
     k = run.config.get("subbatches")
-    if run.config.get("js_c") not in ("whitened", "bock"):
+    if run.config.get("js_c") not in ("whitened", "bock", "calibrated"):
         return None
     if not isinstance(k, (int, float)) or k <= 3:
         return None
@@ -192,6 +192,12 @@ def plot_shrinkage(plt, runs, colors, path):
         if run.has("ell_over_p"):
             line(ax_ell, x, run.metrics["ell_over_p"], color=color,
                  label=run.legend())
+            if run.has("ell_null_over_p"):
+                # The cross-fitted null: what an exact target's ℓ/p should
+                # read on this run's own gradients.
+                ax_ell.plot(x, run.metrics["ell_null_over_p"], color=color,
+                            linestyle="--", linewidth=1.0,
+                            label=f"{run.legend()}: null ℓ̂_null/p")
             reference = exact_target_ell_over_p(run)
             if reference is not None:
                 references.add(round(reference, 6))

@@ -136,6 +136,25 @@ absl::Status ValidateConfig(const TrainConfig& c) {
   if (c.max_policy_lag < 0) return Bad("--max-policy-lag", "must be >= 0");
   if (c.js_c_scale < 0 || !std::isfinite(c.js_c_scale))
     return Bad("--js-c-scale", "must be >= 0");
+  // The calibrated constant needs the cross-fitted null: two halves of K/2
+  // sub-batches, each with its own Q̂ (at least 2 pieces), in every
+  // minibatch.
+  if (c.js_c == JsConstant::kCalibrated) {
+    if (c.subbatches < 4 || c.subbatches % 2 != 0) {
+      return Bad("--subbatches",
+                 absl::StrCat("must be even and at least 4 with --js-c "
+                              "calibrated (two halves of K/2 sub-batches, "
+                              "each with its own variance estimate), got ",
+                              c.subbatches));
+    }
+    if (c.batch_steps / c.minibatches < c.subbatches) {
+      return Bad("--subbatches",
+                 absl::StrCat("must be at most --batch-steps / --minibatches "
+                              "(",
+                              c.batch_steps / c.minibatches,
+                              ") with --js-c calibrated, got ", c.subbatches));
+    }
+  }
   if (absl::Status s = unit("--gamma", c.gamma, true); !s.ok()) return s;
   if (absl::Status s = unit("--gae-lambda", c.gae_lambda, true); !s.ok())
     return s;

@@ -7,6 +7,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "common/check.h"
 #include "common/checkpoint.h"
 #include "common/gae.h"
 #include "common/shrinkage.h"
@@ -257,9 +258,18 @@ ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
                 norm > 0 ? (*combined - stats.gradient).norm() / norm : 0.0,
             .distance = (stats.gradient - target).norm()};
   }
+  std::optional<double> null_ratio;
+  if (stats.null_ell) {
+    null_ratio =
+        *stats.null_ell / std::max<Eigen::Index>(stats.gradient.size(), 1);
+  }
+  // UpdateOrPoison refused minibatches too small for the null beforehand.
+  SHRINKRL_CHECK(config_.js_c != JsConstant::kCalibrated || null_ratio,
+                 "--js-c calibrated without a measured cross-fitted null");
   const ShrinkageOptions options{.constant = config_.js_c,
                                  .c_scale = config_.js_c_scale,
-                                 .num_subbatches = stats.num_subbatches};
+                                 .num_subbatches = stats.num_subbatches,
+                                 .null_ell_over_p = null_ratio};
   if (config_.js_blockwise) {
     BlockwiseShrinkageResult r = BlockwiseJamesSteinShrink(
         stats.gradient, target, stats.variance, blocks_, options);
@@ -269,6 +279,7 @@ ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
             .js_c = r.c,
             .p_tilde = r.p_tilde,
             .alpha0 = r.alpha0,
+            .ell_null_over_p = null_ratio,
             .clamped_low = r.clamped_low_fraction,
             .clamped_high = r.clamped_high_fraction,
             .relative_change = r.relative_change,
@@ -282,6 +293,7 @@ ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
           .js_c = r.c,
           .p_tilde = r.p_tilde,
           .alpha0 = r.alpha0,
+          .ell_null_over_p = null_ratio,
           .clamped_low = r.clamped_low ? 1.0 : 0.0,
           .clamped_high = r.clamped_high ? 1.0 : 0.0,
           .relative_change = r.relative_change,
@@ -360,6 +372,16 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
     value_adam_.set_learning_rate(frac * config_.value_lr);
   }
   const int mb = config_.minibatches;
+  // The smallest minibatch has n / mb rows; with fewer than K rows its
+  // gradient has fewer pieces than K, which may leave no null to calibrate
+  // with (ValidateConfig asks --batch-steps / --minibatches >= K).
+  if (config_.js_c == JsConstant::kCalibrated && !config_.fixed_alpha &&
+      n / mb < config_.subbatches) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--js-c calibrated: a batch of ", n, " steps in ", mb,
+        " minibatches has fewer rows per minibatch than --subbatches ",
+        config_.subbatches));
+  }
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
   Eigen::VectorXd batch_gradient_sum =
@@ -478,6 +500,17 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   out.js_c = mean(&ShrinkStep::js_c, true);
   out.p_tilde = mean(&ShrinkStep::p_tilde, true);
   out.alpha0 = mean(&ShrinkStep::alpha0, true);
+  {
+    double sum = 0.0;
+    int count = 0;
+    for (const InnerStepStats& st : out.inner) {
+      if (st.shrink && st.shrink->ell_null_over_p) {
+        sum += *st.shrink->ell_null_over_p;
+        ++count;
+      }
+    }
+    if (count > 0) out.ell_null_over_p = sum / count;
+  }
   out.clamped_low_frac = mean(&ShrinkStep::clamped_low, true);
   out.clamped_high_frac = mean(&ShrinkStep::clamped_high, true);
   out.relative_change = mean(&ShrinkStep::relative_change);

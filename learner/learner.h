@@ -40,6 +40,10 @@ struct ShrinkStep {
   double js_c = 0.0;
   double p_tilde = 0.0;
   double alpha0 = 1.0;
+  // ℓ̂_null/p, the cross-fitted null of g_c (common/shrinkage.h
+  // CrossFittedNullEll); unset when not measured (--fixed-alpha, or K odd
+  // or < 4).
+  std::optional<double> ell_null_over_p = std::nullopt;
   double clamped_low = 0.0;  // 1 when alpha+ hit 0 (a fraction, blockwise).
   double clamped_high = 0.0;
   double relative_change = 0.0;  // ||g_hat - g_c|| / ||g_c||
@@ -68,6 +72,9 @@ struct IterationStats {
   // step had a target, e.g. PPO, STS without history, MBS fallback).
   std::optional<double> alpha, ell_over_p, js_c, p_tilde, alpha0,
       clamped_low_frac, clamped_high_frac, relative_change, distance;
+  // Mean ℓ̂_null/p over the inner steps that measured it (those that
+  // measured the JS statistics, with K even and >= 4).
+  std::optional<double> ell_null_over_p;
   double approx_kl = 0.0;  // Means over inner steps, before each step.
   double clip_frac = 0.0;
   double ratio_dev_first = 0.0;  // max |r - 1| at inner step 0.

@@ -16,6 +16,7 @@ void LiveTrainingStats::Publish(const IterationReport& r) {
        {std::pair{&s.train_return, &r.train_return},
         std::pair{&s.eval_return, &r.eval_return},
         std::pair{&s.alpha, &r.alpha}, std::pair{&s.ell_over_p, &r.ell_over_p},
+        std::pair{&s.ell_null_over_p, &r.ell_null_over_p},
         std::pair{&s.model_val_loss, &r.model_val_loss}}) {
     if (value->has_value()) *field = *value;
   }
@@ -63,6 +64,10 @@ void AddTrainingMetrics(metrics::Registry* registry,
        {kGauge, "shrinkrl_learner_ell_over_p",
         "The estimated ell/p of the newest update (PPO-STS, PPO-MBS).",
         [](const S& s) { return s.ell_over_p; }},
+       {kGauge, "shrinkrl_learner_ell_null_over_p",
+        "The cross-fitted null ell_null/p of the newest update (PPO-STS, "
+        "PPO-MBS): what an exact target's ell/p should be.",
+        [](const S& s) { return s.ell_null_over_p; }},
        {kGauge, "shrinkrl_learner_model_val_loss",
         "Validation loss of the model server's served model (PPO-MBS).",
         [](const S& s) { return s.model_val_loss; }},

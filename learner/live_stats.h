@@ -29,8 +29,9 @@ struct IterationReport {
   std::optional<double> eval_return;   // Unset: not evaluated this time.
   std::optional<double> alpha;         // PPO-STS / PPO-MBS only.
   std::optional<double> ell_over_p;
-  std::optional<double> model_val_loss;  // Unset without a trained model.
-  bool fallback = false;                 // PPO-MBS fell back to PPO.
+  std::optional<double> ell_null_over_p;  // The cross-fitted null's ℓ̂/p.
+  std::optional<double> model_val_loss;   // Unset without a trained model.
+  bool fallback = false;                  // PPO-MBS fell back to PPO.
   int64_t imagined_steps = 0;
   double imagine_seconds = 0.0;
 };
@@ -42,7 +43,7 @@ struct TrainingState {
   int64_t env_steps = 0;
   double steps_per_second = 0.0;
   std::optional<double> train_return, eval_return, alpha, ell_over_p,
-      model_val_loss;
+      ell_null_over_p, model_val_loss;
   int64_t fallbacks = 0;                   // This process's.
   int64_t imagined_steps = 0;              // This process's.
   double imagined_steps_per_second = 0.0;  // The last imagining's rate.

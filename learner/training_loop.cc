@@ -63,14 +63,17 @@ double Seconds(Clock::time_point since) {
 
 const std::vector<std::string>& MetricsColumns() {
   static const auto* columns = new std::vector<std::string>{
-      "iteration",      "env_steps",       "wall_s",         "train_return",
-      "train_episodes", "alpha",           "ell_over_p",     "js_c",
-      "p_tilde",        "alpha0",          "alpha_low_frac", "alpha_high_frac",
-      "rel_change",     "target_dist",     "imag_steps",     "fallback",
-      "model_val_loss", "approx_kl",       "clip_frac",      "ratio_dev_first",
-      "policy_loss",    "value_loss",      "entropy",        "steps_per_s",
-      "collect_s",      "update_s",        "imagine_s",      "model_wait_s",
-      "stale_steps",    "policy_lag_mean", "policy_lag_max", "update_skipped"};
+      "iteration",       "env_steps",       "wall_s",
+      "train_return",    "train_episodes",  "alpha",
+      "ell_over_p",      "ell_null_over_p", "js_c",
+      "p_tilde",         "alpha0",          "alpha_low_frac",
+      "alpha_high_frac", "rel_change",      "target_dist",
+      "imag_steps",      "fallback",        "model_val_loss",
+      "approx_kl",       "clip_frac",       "ratio_dev_first",
+      "policy_loss",     "value_loss",      "entropy",
+      "steps_per_s",     "collect_s",       "update_s",
+      "imagine_s",       "model_wait_s",    "stale_steps",
+      "policy_lag_mean", "policy_lag_max",  "update_skipped"};
   return *columns;
 }
 
@@ -271,8 +274,8 @@ absl::Status RunTraining(const TrainConfig& config,
       auto inner,
       CsvWriter::Open(dir + "/inner.csv",
                       {"iteration", "inner_step", "alpha", "ell_over_p",
-                       "alpha0", "rel_change", "target_dist", "approx_kl",
-                       "clip_frac", "policy_loss", "value_loss"}));
+                       "ell_null_over_p", "alpha0", "rel_change", "target_dist",
+                       "approx_kl", "clip_frac", "policy_loss", "value_loss"}));
   ASSIGN_OR_RETURN(
       auto evals,
       CsvWriter::Open(dir + "/eval.csv",
@@ -413,6 +416,7 @@ absl::Status RunTraining(const TrainConfig& config,
          absl::StrCat(stats.train_episodes),
          Opt(stats.alpha),
          Opt(stats.ell_over_p),
+         Opt(stats.ell_null_over_p),
          Opt(stats.js_c),
          Opt(stats.p_tilde),
          Opt(stats.alpha0),
@@ -454,10 +458,12 @@ absl::Status RunTraining(const TrainConfig& config,
       };
       RETURN_IF_ERROR(inner->Append(
           {absl::StrCat(iteration), absl::StrCat(k), js(&ShrinkStep::alpha),
-           js(&ShrinkStep::ell_over_p, true), js(&ShrinkStep::alpha0, true),
-           js(&ShrinkStep::relative_change), js(&ShrinkStep::distance),
-           CsvNumber(st.approx_kl), CsvNumber(st.clip_frac),
-           CsvNumber(st.policy_loss), CsvNumber(st.value_loss)}));
+           js(&ShrinkStep::ell_over_p, true),
+           st.shrink ? Opt(st.shrink->ell_null_over_p) : std::string(),
+           js(&ShrinkStep::alpha0, true), js(&ShrinkStep::relative_change),
+           js(&ShrinkStep::distance), CsvNumber(st.approx_kl),
+           CsvNumber(st.clip_frac), CsvNumber(st.policy_loss),
+           CsvNumber(st.value_loss)}));
     }
     const bool last = run.env_steps >= config.steps;
     std::string eval_text;
@@ -491,6 +497,7 @@ absl::Status RunTraining(const TrainConfig& config,
            .eval_return = eval_return,
            .alpha = stats.alpha,
            .ell_over_p = stats.ell_over_p,
+           .ell_null_over_p = stats.ell_null_over_p,
            .model_val_loss = model_val_loss.empty()
                                  ? std::nullopt
                                  : std::optional<double>(model_val_number),

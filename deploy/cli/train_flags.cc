@@ -167,7 +167,9 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   cmd->add_option("--kl-coef", c.kl_coef,
                   "KL-penalty coefficient (--ppo-form kl)")
       ->capture_default_str();
-  cmd->add_option("--js-c", flags->js_c, "whitened | bock | euclid")
+  cmd->add_option("--js-c", flags->js_c,
+                  "whitened (p - 2) | bock (p~ - 2) | euclid | calibrated "
+                  "((ell_null/p)(p - 2), needs an even --subbatches >= 4)")
       ->capture_default_str();
   cmd->add_option("--js-c-scale", c.js_c_scale, "Multiplier of the JS constant")
       ->capture_default_str();

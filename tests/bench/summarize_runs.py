@@ -40,6 +40,7 @@ def summarize(run):
         " / ".join(fmt(split[k], 0) for k in split),
         fmt(mean(column(metrics, "alpha"))),
         fmt(mean(column(metrics, "ell_over_p"))),
+        fmt(mean(column(metrics, "ell_null_over_p"))),
         fmt(mean(column(metrics, "alpha0"))),
         str(fallbacks),
     ]
@@ -48,7 +49,7 @@ def summarize(run):
 def main(runs):
     header = ["run", "env steps", "final return", "AUC", "wall s",
               "collect / update / imagine / model s", "mean α⁺",
-              "mean ℓ/p", "α₀", "fallbacks"]
+              "mean ℓ/p", "mean ℓ̂_null/p", "α₀", "fallbacks"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for run in runs:

@@ -70,6 +70,7 @@ TEST(TrainTest, BadFlagValuesGetOneLineErrorsNamingTheFlag) {
            {"--env nope", "unknown task 'nope'"},
            {"--algo sgd", "--algo"},
            {"--js-c nope", "whitened"},
+           {"--js-c calibrated --subbatches 5", "--subbatches"},
            {"--policy-lr -1", "--policy-lr"}}) {
     const testing::RunResult run = RunShrinkrl("train --in-process " + args);
     EXPECT_EQ(run.exit_code, 2) << args;
@@ -127,12 +128,40 @@ TEST(TrainTest, FixedAlphaLeavesTheUnmeasuredColumnsEmpty) {
   EXPECT_EQ(rows[0].at("alpha"), "");
   for (size_t i = 1; i < rows.size(); ++i) {
     EXPECT_EQ(rows[i].at("alpha"), "0.5");
-    for (const char* column : {"alpha0", "ell_over_p", "js_c", "p_tilde"}) {
+    for (const char* column :
+         {"alpha0", "ell_over_p", "ell_null_over_p", "js_c", "p_tilde"}) {
       EXPECT_EQ(rows[i].at(column), "") << column;
     }
     EXPECT_NE(rows[i].at("rel_change"), "");
   }
   EXPECT_THAT(run.out, Not(HasSubstr("warning")));
+}
+
+// --js-c calibrated end to end: config.json names it, and every iteration
+// that shrank logs the cross-fitted null ℓ̂_null/p beside ℓ/p, with js_c =
+// (ℓ̂_null/p)·(p − 2) (both are means over the same inner steps, and c is
+// linear in the null), p = 5 126 policy parameters on Hopper. The per-step
+// null is in inner.csv too.
+TEST(TrainTest, CalibratedConstantIsTheLoggedNullTimesPMinusTwo) {
+  const std::string dir = testing::MakeTempDir("train_calibrated");
+  const testing::RunResult run =
+      RunShrinkrl(std::string(kSmallRun) + " --js-c calibrated", "", dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(ReadTextFile(dir + "/runs/r/config.json"),
+              HasSubstr("\"js_c\": \"calibrated\""));
+  const testing::CsvRows rows = testing::ReadCsv(dir + "/runs/r/metrics.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0].at("ell_null_over_p"), "");  // No STS history yet.
+  for (size_t i = 1; i < rows.size(); ++i) {
+    double null_ratio = 0.0, c = 0.0;
+    ASSERT_TRUE(absl::SimpleAtod(rows[i].at("ell_null_over_p"), &null_ratio));
+    ASSERT_TRUE(absl::SimpleAtod(rows[i].at("js_c"), &c));
+    EXPECT_GT(null_ratio, 0.0);
+    EXPECT_NEAR(c / null_ratio, 5124.0, 1e-4);
+  }
+  const testing::CsvRows inner = testing::ReadCsv(dir + "/runs/r/inner.csv");
+  ASSERT_FALSE(inner.empty());
+  EXPECT_NE(inner.back().at("ell_null_over_p"), "");
 }
 
 // The cleanrl preset carries CleanRL's recipe into the resolved config

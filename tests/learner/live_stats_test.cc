@@ -54,6 +54,11 @@ TEST(TrainingMetricsTest, FamiliesHaveSamplesOnlyOnceKnown) {
   EXPECT_THAT(text, HasSubstr("\nshrinkrl_learner_env_steps_total 2500\n"));
   EXPECT_THAT(text, HasSubstr("\nshrinkrl_learner_alpha 0.5\n"));
   EXPECT_THAT(text, Not(HasSubstr("\nshrinkrl_learner_ell_over_p ")));
+  EXPECT_THAT(text, Not(HasSubstr("\nshrinkrl_learner_ell_null_over_p ")));
+  stats.Publish({.iteration = 5, .ell_over_p = 3.0, .ell_null_over_p = 1.25});
+  const std::string later = registry.Render();
+  EXPECT_THAT(later, HasSubstr("\nshrinkrl_learner_ell_over_p 3\n"));
+  EXPECT_THAT(later, HasSubstr("\nshrinkrl_learner_ell_null_over_p 1.25\n"));
 }
 
 }  // namespace

@@ -298,6 +298,7 @@ TEST(OracleTest, ReproducesRealTransitions) {
 // every probe of one real batch; only the target differs.
 struct Probe {
   double alpha = 0.0, ell = 0.0, ell0 = 0.0, c = 0.0;
+  double ell_null_over_p = 0.0;  // The real batch's cross-fitted null.
   int p = 0, imagined_steps = 0;
   double ell_over_p() const { return ell / p; }
 };
@@ -325,6 +326,7 @@ Probe RunProbe(const std::vector<TrajectoryChunk>& real,
   // α₀ = 1 − c/ℓ₀ with ℓ₀ = p(K−1)/(K−3), the expected ℓ of an exact target.
   out.ell0 = out.c / (1.0 - s.alpha0.value_or(0.0));
   out.imagined_steps = s.imagined_steps;
+  out.ell_null_over_p = s.ell_null_over_p.value_or(0.0);
   return out;
 }
 
@@ -427,10 +429,12 @@ TargetStudy Study(
   st.variance_over_p = v / all.p;
   st.d_over_p = (all.ell - v / n) / all.p;
   std::printf(
-      "%s: p %d, c %.0f, alpha0 %.4f (ell0/p %.4f) | single targets (%d "
-      "steps): mean alpha %.4f, mean ell/p %.4f | V/p %.4f, D/p %.4f\n",
-      name, st.p, st.c, st.alpha0, st.ell0_over_p, single[0].imagined_steps,
-      st.mean_alpha, st.mean_ell_over_p, st.variance_over_p, st.d_over_p);
+      "%s: p %d, c %.0f, alpha0 %.4f (ell0/p %.4f, ell_null/p %.4f) | single "
+      "targets (%d steps): mean alpha %.4f, mean ell/p %.4f | V/p %.4f, D/p "
+      "%.4f\n",
+      name, st.p, st.c, st.alpha0, st.ell0_over_p, all.ell_null_over_p,
+      single[0].imagined_steps, st.mean_alpha, st.mean_ell_over_p,
+      st.variance_over_p, st.d_over_p);
   return st;
 }
 
@@ -518,6 +522,92 @@ TEST(MbsTargetTest, UntrainedModelGivesAlphaAboveNinetyPercent) {
       status.val_loss, status.zero_delta_val_loss, pr.imagined_steps, pr.alpha,
       pr.ell_over_p());
   EXPECT_GT(pr.alpha, 0.9);
+}
+
+// ---------------------------------------------------------------------------
+// The cross-fitted null ℓ̂_null and --js-c calibrated.
+
+// Every inner step that measures the JS statistics reports ℓ̂_null/p of its
+// g_c (common/shrinkage.h CrossFittedNullEll; K = 8: halves of 4), and with
+// `calibrated` its c is js_c_scale·(ℓ̂_null/p)·(p − 2) of that same step.
+// The null is a property of g_c, not of the constant: a whitened learner on
+// the same batch measures the same null at the first shrinking step (inner
+// history: step 0 has no target, so steps 0 of both runs are identical).
+TEST(CalibratedConstantTest, ConstantIsTheMeasuredNullTimesPMinusTwo) {
+  TrainConfig config = Config(Algo::kPpoSts);
+  config.sts_history = StsHistory::kInner;
+  config.js_c_scale = 1.5;
+  TrainConfig calibrated = config;
+  calibrated.js_c = JsConstant::kCalibrated;
+  auto whitened_learner = MakeLearner(config);
+  auto learner = MakeLearner(calibrated);
+  const int p = static_cast<int>(learner->Snapshot().params.size());
+  ActorCore actor(Hopper(), {.num_envs = 2, .seed = 4});
+  const std::vector<TrajectoryChunk> batch = Collect(actor, *learner, 300);
+  const IterationStats s = UpdateOk(*learner, batch, nullptr);
+  const IterationStats w = UpdateOk(*whitened_learner, batch, nullptr);
+  ASSERT_EQ(s.inner.size(), 3u);
+  EXPECT_FALSE(s.inner[0].shrink.has_value());
+  double sum = 0.0;
+  for (size_t k = 1; k < s.inner.size(); ++k) {
+    ASSERT_TRUE(s.inner[k].shrink.has_value());
+    const ShrinkStep& st = *s.inner[k].shrink;
+    ASSERT_TRUE(st.ell_null_over_p.has_value()) << "step " << k;
+    EXPECT_GT(*st.ell_null_over_p, 0.0);
+    EXPECT_NEAR(st.js_c, 1.5 * *st.ell_null_over_p * (p - 2), 1e-9 * p);
+    sum += *st.ell_null_over_p;
+  }
+  ASSERT_TRUE(s.ell_null_over_p.has_value());
+  EXPECT_NEAR(*s.ell_null_over_p, sum / 2, 1e-12);
+  ASSERT_TRUE(w.inner[1].shrink && w.inner[1].shrink->ell_null_over_p);
+  EXPECT_EQ(*w.inner[1].shrink->ell_null_over_p,
+            *s.inner[1].shrink->ell_null_over_p);
+  EXPECT_NEAR(w.inner[1].shrink->js_c, 1.5 * (p - 2), 1e-9 * p);
+  std::printf("hopper initial policy, K = 8: ell/p %.3f, ell_null/p %.3f\n",
+              s.inner[1].shrink->ell_over_p,
+              *s.inner[1].shrink->ell_null_over_p);
+}
+
+// ℓ̂_null needs two halves of at least 2 sub-batches: K odd (7) or 2 leave
+// it unset while the other JS statistics are measured; --fixed-alpha
+// measures none of them.
+TEST(CalibratedConstantTest, NullIsUnsetForOddOrTinyKAndFixedAlpha) {
+  ActorCore actor(Hopper(), {.num_envs = 2, .seed = 4});
+  for (const auto& [subbatches, fixed] :
+       {std::pair{7, false}, std::pair{2, false}, std::pair{8, true}}) {
+    TrainConfig config = Config(Algo::kPpoSts);
+    config.sts_history = StsHistory::kInner;
+    config.subbatches = subbatches;
+    if (fixed) config.fixed_alpha = 0.5;
+    auto learner = MakeLearner(config);
+    const IterationStats s =
+        UpdateOk(*learner, Collect(actor, *learner, 300), nullptr);
+    EXPECT_FALSE(s.ell_null_over_p.has_value()) << subbatches;
+    EXPECT_EQ(s.ell_over_p.has_value(), !fixed) << subbatches;
+    for (const InnerStepStats& st : s.inner) {
+      if (st.shrink) {
+        EXPECT_FALSE(st.shrink->ell_null_over_p.has_value());
+      }
+    }
+  }
+}
+
+// The learner refuses a batch whose minibatches have fewer rows than K
+// under `calibrated` (ValidateConfig keeps a run's batches from that), so
+// no step is left without a null to calibrate with.
+TEST(CalibratedConstantTest, MinibatchesSmallerThanKAreRefused) {
+  TrainConfig config = Config(Algo::kPpoSts);
+  config.js_c = JsConstant::kCalibrated;
+  config.subbatches = 16;
+  config.minibatches = 4;
+  config.batch_steps = 64;
+  auto learner = MakeLearner(config);
+  ActorCore actor(Hopper(), {.num_envs = 1, .seed = 4});
+  const absl::StatusOr<IterationStats> s =
+      learner->Update(Collect(actor, *learner, 40), nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("--subbatches"), std::string::npos)
+      << s.status();
 }
 
 // ---------------------------------------------------------------------------
