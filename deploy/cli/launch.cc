@@ -4,6 +4,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,6 +19,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
 #include "common/file_util.h"
@@ -42,6 +44,7 @@ struct Child {
   pid_t pid = -1;
   std::optional<int> exit_code;  // Once reaped (128 + signal if killed).
   std::vector<absl::Time> restarts;
+  int64_t peak_rss_kib = 0;  // Its largest resident set, over every start.
 };
 
 std::string DescribeExit(int code) {
@@ -218,9 +221,7 @@ class Launcher {
       std::fprintf(stderr, "shrinkrl train: %s did not stop; killing it\n",
                    c.name.c_str());
       kill(c.pid, SIGKILL);
-      int status = 0;
-      waitpid(c.pid, &status, 0);
-      c.exit_code = 128 + SIGKILL;
+      Wait(c, 0);
     }
     if (progress_log_fd_ >= 0) close(progress_log_fd_);
     progress_log_fd_ = -1;
@@ -235,13 +236,30 @@ class Launcher {
 
   const std::vector<Child>& children() const { return children_; }
 
+  // "peak RSS: learner 95 MiB, model-server 205 MiB, ..." of the reaped
+  // children (kernel figures from wait4, over every restart).
+  std::string PeakMemory() const {
+    std::vector<std::string> parts;
+    for (const Child& c : children_) {
+      parts.push_back(
+          absl::StrCat(c.name, " ", (c.peak_rss_kib + 512) / 1024, " MiB"));
+    }
+    return absl::StrCat("peak RSS: ", absl::StrJoin(parts, ", "));
+  }
+
  private:
   // Whether `c` exited just now (its exit code is then set).
-  bool ReapOne(Child& c) {
+  bool ReapOne(Child& c) { return !c.exit_code && Wait(c, WNOHANG); }
+
+  // wait4 for `c` with `options`: true when it was reaped, with its exit
+  // code and peak resident set recorded.
+  static bool Wait(Child& c, int options) {
     int status = 0;
-    if (c.exit_code || waitpid(c.pid, &status, WNOHANG) != c.pid) return false;
+    rusage usage = {};
+    if (wait4(c.pid, &status, options, &usage) != c.pid) return false;
     c.exit_code =
         WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    c.peak_rss_kib = std::max<int64_t>(c.peak_rss_kib, usage.ru_maxrss);
     return true;
   }
 
@@ -442,6 +460,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
       }
       const int code = *c->exit_code;
       launcher.StopAll(absl::Seconds(10));
+      launcher.Note(launcher.PeakMemory());
       if (code != 0) {
         return absl::InternalError(absl::StrCat("the learner exited with code ",
                                                 code, "; see ", dir,

@@ -1,6 +1,8 @@
 // `shrinkrl train`: the training flags (train_flags.h) onto a TrainConfig,
 // then either the in-process runner or the local launcher of the three
 // processes (launch.h).
+#include <sys/resource.h>
+
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -89,6 +91,10 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
       if (absl::Status s = RunInProcess(*config, stdout); !s.ok()) {
         return fail(s);
       }
+      rusage usage = {};
+      getrusage(RUSAGE_SELF, &usage);
+      std::printf("shrinkrl train: peak RSS: in-process %ld MiB\n",
+                  (usage.ru_maxrss + 512) / 1024);
       PrintSummary(*config, absl::Now() - start);
       *exit_code = kExitOk;
       return;

@@ -123,6 +123,12 @@ TEST_P(DistributedTest, RunMatchesTheInProcessRun) {
   const testing::RunResult remote =
       RunShrinkrl(args + " --sync-model --name remote", "", dir);
   ASSERT_EQ(remote.exit_code, 0) << remote.err << remote.out;
+  // Each process's peak resident set, as the kernel counted it.
+  EXPECT_THAT(local.out,
+              ::testing::ContainsRegex("peak RSS: in-process [1-9][0-9]* MiB"));
+  EXPECT_THAT(remote.out,
+              ::testing::ContainsRegex("peak RSS: .*learner [1-9][0-9]* MiB, "
+                                       "actor-0 [1-9][0-9]* MiB"));
 
   const std::string run = dir + "/runs/remote";
   EXPECT_EQ(WithoutWallClock(ReadTextFile(run + "/metrics.csv")),
