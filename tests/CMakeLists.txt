@@ -99,7 +99,8 @@ if(SHRINKRL_BUILD_BENCH)
   foreach(_bench IN LISTS _benches)
     get_filename_component(_name "${_bench}" NAME_WE)
     add_executable(bench_${_name} "${_bench}")
+    # shrinkrl::cli brings both services, for the loopback benchmarks.
     target_link_libraries(bench_${_name} PRIVATE shrinkrl::model_server
-                          benchmark::benchmark shrinkrl_warnings)
+                          shrinkrl::cli benchmark::benchmark shrinkrl_warnings)
   endforeach()
 endif()

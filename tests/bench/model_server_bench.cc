@@ -5,29 +5,30 @@
 // counts the steps it returned: rollouts that the model ends early
 // (predicted falls) return fewer than 25 000.
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "common/envs/env.h"
 #include "common/gaussian_policy.h"
 #include "common/gemm.h"
 #include "common/normalizer.h"
+#include "common/rpc/rpc.h"
+#include "common/wire.h"
+#include "learner/rpc/remote_model.h"
 #include "model_server/dynamics_model.h"
 #include "model_server/model_server.h"
+#include "model_server/rpc/model_service.h"
+#include "tests/bench/bench_hopper.h"
 
 namespace shrinkrl {
 namespace {
-
-std::shared_ptr<const LoadedTask> Hopper() {
-  static const auto* task = [] {
-    auto t = LoadedTask::Load("hopper");
-    SHRINKRL_CHECK(t.ok(), "cannot load hopper");
-    return new std::shared_ptr<const LoadedTask>(*t);
-  }();
-  return *task;
-}
 
 // Real random-action chunks of Hopper, cut at episode ends.
 std::vector<TrajectoryChunk> RandomChunks(int num_steps, uint64_t seed) {
@@ -68,6 +69,64 @@ std::vector<TrajectoryChunk> RandomChunks(int num_steps, uint64_t seed) {
   }
   return chunks;
 }
+
+// The fastest of three runs of `f`, in seconds.
+template <typename F>
+double BestOf3(F f) {
+  double best = 1e30;
+  for (int i = 0; i < 3; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    f();
+    best = std::min(best, std::chrono::duration<double>(
+                              std::chrono::steady_clock::now() - start)
+                              .count());
+  }
+  return best;
+}
+
+// The size of `c` as a TrajectoryChunk message on the wire.
+int64_t WireBytes(const TrajectoryChunk& c) {
+  proto::TrajectoryChunk wire;
+  ToProto(c, &wire);
+  return static_cast<int64_t>(wire.ByteSizeLong());
+}
+
+// A model service on 127.0.0.1:<free port> around `core`, with a
+// RemoteModel connected to it; its state directory is removed at the end.
+class LoopbackModel {
+ public:
+  LoopbackModel(std::shared_ptr<const LoadedTask> task,
+                std::unique_ptr<ModelServer> core)
+      : state_dir_((std::filesystem::temp_directory_path() /
+                    absl::StrCat("shrinkrl-bench-", getpid()))
+                       .string()) {
+    std::filesystem::create_directories(state_dir_);
+    const std::string env_id = task->spec().id;
+    service_ = std::make_unique<ModelService>(std::move(task), std::move(core),
+                                              state_dir_);
+    auto started = rpc::StartServer("127.0.0.1:0", {service_.get()});
+    SHRINKRL_CHECK(started.ok(), "cannot start the model service");
+    server_ = std::move(started->server);
+    auto client = RemoteModel::Create(absl::StrCat("127.0.0.1:", started->port),
+                                      env_id, absl::Seconds(10));
+    SHRINKRL_CHECK(client.ok(), "cannot connect to the model service");
+    client_ = *std::move(client);
+  }
+  ~LoopbackModel() {
+    client_.reset();
+    server_->Shutdown(rpc::Deadline(absl::Seconds(5)));
+    server_.reset();
+    service_.reset();
+    std::filesystem::remove_all(state_dir_);
+  }
+  RemoteModel& client() { return *client_; }
+
+ private:
+  std::string state_dir_;
+  std::unique_ptr<ModelService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<RemoteModel> client_;
+};
 
 // Arg blas: 1 = the large products through OpenBLAS (the default), 0 = all
 // through Eigen, in the same run.
@@ -144,7 +203,12 @@ BENCHMARK(BM_Sgemm512)
     ->Arg(0)
     ->Unit(benchmark::kMillisecond);
 
+// Arg remote: 0 = the core's Imagine in process; 1 = the same request
+// through RemoteModel and the model service on loopback (issue 11,
+// "Transport"), with the in-process time of the same call measured first
+// (best of 3) for x_in_process = in-process time / remote time.
 void BM_Imagine(benchmark::State& state) {
+  const bool remote = state.range(1) != 0;
   const auto task = Hopper();
   const TaskSpec& spec = task->spec();
   ModelServerOptions options;
@@ -168,18 +232,46 @@ void BM_Imagine(benchmark::State& state) {
   request.policy = MakeSnapshot(0, policy, normalizer);
   request.num_steps = static_cast<int>(state.range(0));
   request.horizon = 30;
-  int64_t steps = 0;
+  double in_process = 0.0;
+  std::unique_ptr<LoopbackModel> loopback;
+  if (remote) {
+    in_process = BestOf3([&] {
+      SHRINKRL_CHECK((*server)->Imagine(request).ok(), "Imagine failed");
+    });
+    loopback = std::make_unique<LoopbackModel>(task, *std::move(server));
+  }
+  int64_t steps = 0, bytes = 0;
+  double seconds = 0.0;
   for (auto _ : state) {
-    auto out = (*server)->Imagine(request);
+    const auto start = std::chrono::steady_clock::now();
+    auto out = remote ? loopback->client().Imagine(request)
+                      : (*server)->Imagine(request);
+    seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
     SHRINKRL_CHECK(out.ok(), "Imagine failed");
-    for (const TrajectoryChunk& c : *out) steps += c.length();
+    for (const TrajectoryChunk& c : *out) {
+      steps += c.length();
+      if (remote) bytes += WireBytes(c);
+    }
     ++request.seed;
   }
   state.SetItemsProcessed(steps);
   state.counters["steps_per_call"] =
-      benchmark::Counter(static_cast<double>(steps) / state.iterations());
+      static_cast<double>(steps) / state.iterations();
+  if (remote) {
+    state.counters["MB_per_s"] = bytes / seconds / 1e6;
+    state.counters["us_per_step"] = 1e6 * seconds / steps;
+    state.counters["x_in_process"] =
+        in_process / (seconds / state.iterations());
+  }
 }
-BENCHMARK(BM_Imagine)->Arg(25'000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Imagine)
+    ->ArgNames({"steps", "remote"})
+    ->Args({25'000, 0})
+    ->Args({25'000, 1})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace shrinkrl
