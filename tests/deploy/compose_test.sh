@@ -39,17 +39,8 @@ say "docker-compose $(docker-compose version --short) validates deploy/compose.y
 
 work=$(mktemp -d /tmp/shrinkrl-compose.XXXXXX)
 project=shrinkrl-test-$$
-# What works on these machines: runc (crun fails on their cgroups),
-# cgroupfs, and no default ulimits.
-cat > "$work/containers.conf" <<'CONF'
-[containers]
-default_ulimits = []
-[engine]
-runtime = "runc"
-cgroup_manager = "cgroupfs"
-events_logger = "file"
-CONF
-export CONTAINERS_CONF=$work/containers.conf
+. "$src/tests/deploy/containers_lib.sh"
+podman_conf "$work"
 compose() { "$src/deploy/podman-compose" -p "$project" -f "$src/deploy/compose.yaml" "$@"; }
 dump() {
   for c in $(podman ps -a --format '{{.Names}}' | grep "^${project}_" || true); do
@@ -64,35 +55,11 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# The Debian 12 base the Dockerfile names, from a cached debootstrap.
-base=docker.io/library/debian:bookworm-slim
-cache=${SHRINKRL_CACHE:-/var/cache/shrinkrl}
-if ! podman image exists "$base"; then
-  tarball=$cache/debian-bookworm-minbase.tar
-  if [ ! -f "$tarball" ]; then
-    say "debootstrap of Debian 12 (cached in $tarball afterwards)"
-    mkdir -p "$cache"
-    debootstrap --variant=minbase bookworm "$work/rootfs" http://deb.debian.org/debian \
-      > "$work/debootstrap.log" 2>&1 || { tail -20 "$work/debootstrap.log"; exit 1; }
-    tar -C "$work/rootfs" -cf "$tarball.tmp" . && mv "$tarball.tmp" "$tarball"
-  fi
-  podman import "$tarball" "$base" >/dev/null
-fi
-say "base image ready"
-
 # The runtime image from the host's binaries.
-cmake --install "$build" --prefix "$work/ctx/stage" >/dev/null
 image=localhost/shrinkrl:test-$$
-podman build --pull=never --network host --target runtime-prebuilt \
-  -t "$image" -f "$src/deploy/Dockerfile" "$work/ctx" > "$work/build.log" 2>&1 ||
-  { tail -30 "$work/build.log"; exit 1; }
-say "runtime image built"
+runtime_image "$src" "$build" "$work" "$image"
 
-read -r learner_port model_port < <(/usr/bin/python3 -c '
-import socket
-s = [socket.socket() for _ in range(2)]
-for x in s: x.bind(("127.0.0.1", 0))
-print(*[x.getsockname()[1] for x in s])')
+read -r learner_port model_port < <(free_ports 2)
 mkdir -m 777 "$work/runs"
 # Every channel under mutual TLS with a token, from files under /runs/tls
 # (the container sees the host's $work/runs as /runs).
