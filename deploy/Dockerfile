@@ -16,7 +16,9 @@ RUN apt-get update \
       libgrpc++1.51 libprotobuf32 libabsl20220623 libmujoco2.2.2 \
       libopenblas0-pthread \
  && rm -rf /var/lib/apt/lists/*
-RUN useradd --system --create-home --home-dir /home/shrinkrl shrinkrl \
+# uid 999, fixed: deploy/stack.yaml gives the Swarm secrets to it and
+# deploy/k8s/learner.yaml's fsGroup is the same number.
+RUN useradd --system --uid 999 --create-home --home-dir /home/shrinkrl shrinkrl \
  && mkdir -p /runs && chown shrinkrl /runs
 WORKDIR /runs
 VOLUME /runs
