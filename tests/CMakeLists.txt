@@ -68,10 +68,11 @@ if(SHRINKRL_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
-# Deploy tests: shell scripts that need root (podman, network namespaces).
+# Deploy tests: shell scripts that need root (podman, network namespaces,
+# a docker daemon of their own).
 # They exit 77 (skipped) where they cannot run, except with CI=true.
 if(SHRINKRL_BUILD_TESTS)
-  foreach(_script compose netns)
+  foreach(_script compose netns swarm)
     add_test(NAME deploy/${_script}
       COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/deploy/${_script}_test.sh"
               "${PROJECT_BINARY_DIR}")
