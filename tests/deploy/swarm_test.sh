@@ -160,9 +160,15 @@ docker swarm init --advertise-addr 127.0.0.1 --listen-addr "127.0.0.1:$swarm_por
   --data-path-addr 127.0.0.1 > /dev/null
 # The routing mesh serves published ports, which services on the host
 # network have none of; without it no VXLAN port (UDP 4789) is open.
+# The node builds the ingress sandbox (and opens the port) after init
+# returns, also after the removal: wait for the network to be gone from
+# the node, and then for the port to be closed.
 echo y | docker network rm ingress > /dev/null
-vxlan_closed() { ! ss -Hlnu | grep -q ':4789 '; }
-wait_for 30 "VXLAN port closed after removing the ingress network" vxlan_closed
+ingress_gone() {
+  ! docker network ls --format '{{.Name}}' | grep -x ingress > /dev/null &&
+    ! ss -Hlnu | grep ':4789 ' > /dev/null
+}
+wait_for 30 "ingress network gone and VXLAN port closed" ingress_gone
 docker node update --label-add shrinkrl.learner=true "$(docker info -f '{{.Swarm.NodeID}}')" > /dev/null
 "$build/deploy/shrinkrl" credentials "$work/tls" > /dev/null
 mkdir "$work/runs" && chown 999 "$work/runs"
@@ -181,9 +187,9 @@ say "swarm on 127.0.0.1:$swarm_port, stack deployed: learner on 127.0.0.1:$learn
 
 # The running containers of a service.
 service_containers() { docker ps -q --filter "label=com.docker.swarm.service.name=${stack}_$1"; }
-learner_log() { docker logs "$(service_containers learner | head -1)" 2>&1; }
+learner_log() { docker logs "$(service_containers learner | sed -n 1p)" 2>&1; }
 healthy() {
-  local c; c=$(service_containers "$1" | head -1)
+  local c; c=$(service_containers "$1" | sed -n 1p)
   [ -n "$c" ] && [ "$(docker inspect -f '{{.State.Health.Status}}' "$c")" = healthy ]
 }
 iterations() {
@@ -197,14 +203,14 @@ replicas() { [ "$(docker service ls --filter "name=${stack}_actor" --format '{{.
 batch_with() {
   local since=$1; shift
   local want; want="steps from actors$(printf ' %s=[0-9]+' "$@")\$"
-  learner_log | tail -n "+$((since + 1))" | grep -Eq "batch of version [0-9]+: [0-9]+ $want"
+  learner_log | tail -n "+$((since + 1))" | grep -E "batch of version [0-9]+: [0-9]+ $want" > /dev/null
 }
 
 wait_for 120 "healthy model server (its stack health check)" healthy model-server
 wait_for 120 "healthy learner (its stack health check)" healthy learner
 wait_for 180 "3 iterations" more_iterations_than 2
 wait_for 30 "batch with both actor replicas" batch_with 0 0 1
-learner_log | grep -q "(mutual TLS, token; run" ||
+learner_log | grep "(mutual TLS, token; run" > /dev/null ||
   fail "the learner does not serve mutual TLS with a token"
 if "$build/deploy/shrinkrl" health "127.0.0.1:$learner_port" --timeout 2 >/dev/null 2>&1; then
   fail "a plaintext health check reached the TLS learner"
@@ -223,7 +229,7 @@ say "scaled to 3 actors: $(iterations) iterations"
 # One actor's process killed from the host (a crash, as Swarm sees it:
 # exit 137). Its container's host name names its slot, and the learner's
 # log line for that host name its actor id.
-victim=$(service_containers actor | head -1)
+victim=$(service_containers actor | sed -n 1p)
 host=$(docker inspect -f '{{.Config.Hostname}}' "$victim")
 pid=$(docker inspect -f '{{.State.Pid}}' "$victim")
 subscribed_id() { learner_log | sed -n "s/.*actor \([0-9]*\) subscribed ($1 pid .*/\1/p" | tail -1; }
@@ -240,7 +246,7 @@ replacement() {
   return 1
 }
 wait_for 60 "new task in $host's slot" replacement
-docker service ps --no-trunc --format '{{.Error}}' "${stack}_actor" | grep -q "non-zero exit (137)" ||
+docker service ps --no-trunc --format '{{.Error}}' "${stack}_actor" | grep "non-zero exit (137)" > /dev/null ||
   fail "Swarm does not list the killed task as failed with exit 137"
 new_id() {
   local id; id=$(learner_log | tail -n "+$((mark + 1))" |
@@ -269,7 +275,7 @@ left=$(ours)
 [ -z "$left" ] || fail "processes left after the daemon stopped: $(ps -o pid=,args= -p "$(echo "$left" | paste -sd,)")"
 # dockerd 20.10 leaves its default network namespace's file mounted;
 # anything else is the test's failure.
-if our_mounts | grep -qx "$work/exec/netns/default"; then umount "$work/exec/netns/default"; fi
+if our_mounts | grep -x "$work/exec/netns/default" > /dev/null; then umount "$work/exec/netns/default"; fi
 left=$(our_mounts)
 [ -z "$left" ] || fail "mounts left after the daemon stopped: $left"
 say "PASS"
