@@ -28,6 +28,12 @@ void AddLearnerServiceMetrics(metrics::Registry* registry,
                        "Trajectory chunks admitted into a batch.", [status] {
                          return static_cast<double>(status().accepted_chunks());
                        });
+  registry->AddCounter(
+      "shrinkrl_learner_refused_calls_total",
+      "Calls and streams refused before any chunk was looked at (no token, a "
+      "Subscribe that does not fit, a bad, repeated or unsubscribed push "
+      "header).",
+      [status] { return static_cast<double>(status().refused_calls()); });
   registry->Add(
       "shrinkrl_learner_chunks_rejected_total", Type::kCounter,
       "Trajectory chunks refused, by reason: invalid (INVALID_ARGUMENT: "

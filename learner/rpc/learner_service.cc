@@ -21,7 +21,7 @@ class LearnerService::Subscriber final
   Subscriber(LearnerService* service, const proto::SubscribeRequest& request)
       : service_(service) {
     if (absl::Status s = service_->AddSubscriber(this, request); !s.ok()) {
-      Close(rpc::ToGrpc(s));
+      Close(service_->Refused(rpc::ToGrpc(s)));
     }
   }
 
@@ -95,21 +95,21 @@ class LearnerService::Pusher final
     if (!ok) return End(grpc::Status::OK);  // The actor half-closed.
     if (!header_) {
       if (!request_.has_header()) {
-        return End(grpc::Status(
+        return Refuse(grpc::Status(
             grpc::StatusCode::FAILED_PRECONDITION,
             "PushTrajectories: the first message must be a StreamHeader"));
       }
       if (absl::Status s =
               CheckStreamHeader(*service_->task_, request_.header());
           !s.ok()) {
-        return End(rpc::ToGrpc(s));
+        return Refuse(rpc::ToGrpc(s));
       }
       absl::StatusOr<int64_t> bound = service_->BindPush(request_.header());
-      if (!bound.ok()) return End(rpc::ToGrpc(bound.status()));
+      if (!bound.ok()) return Refuse(rpc::ToGrpc(bound.status()));
       subscription_ = *bound;
       header_ = request_.header();
     } else if (!request_.has_chunk()) {
-      return End(grpc::Status(
+      return Refuse(grpc::Status(
           grpc::StatusCode::INVALID_ARGUMENT,
           "PushTrajectories: a second StreamHeader; send only chunks after "
           "the first"));
@@ -135,6 +135,8 @@ class LearnerService::Pusher final
     if (header_) service_->ReleasePush(subscription_);
     Finish(status);
   }
+  // Ends the stream for what it sent besides chunks (counted).
+  void Refuse(const grpc::Status& status) { End(service_->Refused(status)); }
 
   LearnerService* const service_;
   proto::PushSummary* const summary_;
@@ -158,7 +160,7 @@ grpc::ServerWriteReactor<proto::PolicyUpdate>* LearnerService::Subscribe(
     grpc::CallbackServerContext* context,
     const proto::SubscribeRequest* request) {
   if (grpc::Status s = rpc::Authorize(*context, options_.auth_token); !s.ok()) {
-    return rpc::RefusedWriter<proto::PolicyUpdate>(s);
+    return rpc::RefusedWriter<proto::PolicyUpdate>(Refused(s));
   }
   return new Subscriber(this, *request);
 }
@@ -166,7 +168,7 @@ grpc::ServerWriteReactor<proto::PolicyUpdate>* LearnerService::Subscribe(
 grpc::ServerReadReactor<proto::PushRequest>* LearnerService::PushTrajectories(
     grpc::CallbackServerContext* context, proto::PushSummary* summary) {
   if (grpc::Status s = rpc::Authorize(*context, options_.auth_token); !s.ok()) {
-    return rpc::RefusedReader<proto::PushRequest>(s);
+    return rpc::RefusedReader<proto::PushRequest>(Refused(s));
   }
   return new Pusher(this, summary);
 }
@@ -175,7 +177,7 @@ grpc::ServerUnaryReactor* LearnerService::Status(
     grpc::CallbackServerContext* context, const proto::LearnerStatusRequest*,
     proto::LearnerStatus* r) {
   if (grpc::Status s = rpc::Authorize(*context, options_.auth_token); !s.ok()) {
-    return rpc::RefusedUnary(context, s);
+    return rpc::RefusedUnary(context, Refused(s));
   }
   *r = counters().status;
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
@@ -206,6 +208,7 @@ LearnerService::Counters LearnerService::counters() const {
     }
     r->set_finished(finished_);
   }
+  r->set_refused_calls(refused_calls_.load());
   return c;
 }
 

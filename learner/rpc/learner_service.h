@@ -22,6 +22,7 @@
 #ifndef SHRINKRL_LEARNER_RPC_LEARNER_SERVICE_H_
 #define SHRINKRL_LEARNER_RPC_LEARNER_SERVICE_H_
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -115,6 +116,14 @@ class LearnerService final : public proto::Learner::CallbackService,
     int64_t received = 0;  // Steps of this version accepted from it.
   };
 
+  // Counts a call or stream refused with an error other than CANCELLED
+  // (LearnerStatus.refused_calls); returns `status`.
+  grpc::Status Refused(grpc::Status status) {
+    if (!status.ok() && status.error_code() != grpc::StatusCode::CANCELLED) {
+      refused_calls_.fetch_add(1);
+    }
+    return status;
+  }
   // Subscribe bookkeeping; the update is sent under mu_.
   absl::Status AddSubscriber(Subscriber* s, const proto::SubscribeRequest& r)
       ABSL_LOCKS_EXCLUDED(mu_);
@@ -180,6 +189,7 @@ class LearnerService final : public proto::Learner::CallbackService,
   std::map<int, int64_t> steps_by_actor_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, int64_t> rejected_by_reason_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, int64_t> stale_by_reason_ ABSL_GUARDED_BY(mu_);
+  std::atomic<int64_t> refused_calls_{0};
 };
 
 }  // namespace shrinkrl

@@ -294,6 +294,7 @@ TEST_F(LearnerServiceTest, CallsWithoutTheTokenAreRefusedAndChangeNothing) {
   EXPECT_EQ(before.accepted_chunks(), 0);
   EXPECT_EQ(before.rejected_chunks(), 0);
   EXPECT_EQ(before.actors(), 0);
+  EXPECT_EQ(before.refused_calls(), 6);  // Three calls, twice.
 
   Join(0);  // The stranger's Subscribe(0) was refused.
   ASSERT_TRUE(PushChunks(0, chunks).ok());
@@ -310,7 +311,29 @@ TEST_F(LearnerServiceTest, ChunkBeforeHeaderIsFailedPrecondition) {
   EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_THAT(status.error_message(), HasSubstr("StreamHeader"));
   EXPECT_EQ(Status().batch_steps(), 0);
+  EXPECT_EQ(Status().refused_calls(), 1);
   ASSERT_TRUE(PushChunks(0, Chunks(0, 0, 100)).ok());
+  EXPECT_TRUE(batch.get().ok());
+}
+
+// Issue 10, "two headers": the second ends the stream, counted as refused;
+// the chunk before it stays in the batch.
+TEST_F(LearnerServiceTest, SecondHeaderIsInvalidArgument) {
+  Start(200);
+  auto batch = CollectAsync(0);
+  const std::vector<TrajectoryChunk> chunks = Chunks(0, 0, 200);
+  Join(0);
+  const grpc::Status status =
+      Push({Header(0), ChunkMessage(chunks[0]), Header(0)});
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("a second StreamHeader"));
+  const proto::LearnerStatus after = Status();
+  EXPECT_EQ(after.refused_calls(), 1);
+  EXPECT_EQ(after.accepted_chunks(), 1);
+  EXPECT_EQ(after.rejected_chunks(), 0);
+  EXPECT_EQ(after.batch_steps(), chunks[0].length());
+  ASSERT_TRUE(
+      PushChunks(0, std::vector(chunks.begin() + 1, chunks.end())).ok());
   EXPECT_TRUE(batch.get().ok());
 }
 
@@ -321,6 +344,7 @@ TEST_F(LearnerServiceTest, HeaderOfAnotherSpecIsInvalidArgument) {
   const grpc::Status status = Push({header});
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(status.error_message(), HasSubstr("spec hash"));
+  EXPECT_EQ(Status().refused_calls(), 1);
 }
 
 TEST_F(LearnerServiceTest, SubscribeForAnotherTaskIsInvalidArgument) {
@@ -331,6 +355,7 @@ TEST_F(LearnerServiceTest, SubscribeForAnotherTaskIsInvalidArgument) {
   const grpc::Status status = s->Finish();
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(status.error_message(), HasSubstr("hopper"));
+  EXPECT_EQ(Status().refused_calls(), 1);
 }
 
 struct Malformation {
@@ -359,6 +384,7 @@ TEST_P(MalformedChunkTest, IsRejectedAndLeavesTheBatchUntouched) {
   EXPECT_THAT(status.error_message(), HasSubstr(GetParam().message));
   const proto::LearnerStatus after = Status();
   EXPECT_EQ(after.rejected_chunks(), before.rejected_chunks() + 1);
+  EXPECT_EQ(after.refused_calls(), 0);  // A chunk error is a rejection.
   EXPECT_EQ(after.batch_steps(), before.batch_steps());
   EXPECT_EQ(after.accepted_chunks(), before.accepted_chunks());
   // The batch closes with exactly the good chunks.
@@ -503,6 +529,7 @@ TEST_F(LearnerServiceTest, PushOfAnIdThatIsNotSubscribedIsFailedPrecondition) {
   EXPECT_EQ(
       after.accepted_chunks() + after.rejected_chunks() + after.stale_chunks(),
       0);
+  EXPECT_EQ(after.refused_calls(), 1);
   ASSERT_TRUE(PushChunks(3, chunks).ok());  // Subscribed first, it counts.
   ASSERT_TRUE(batch.get().ok());
 }
@@ -521,6 +548,7 @@ TEST_F(LearnerServiceTest, SecondPushStreamOfOneSubscriptionIsAlreadyExists) {
   const grpc::Status second = Push({Header(0), ChunkMessage(chunks[1])});
   EXPECT_EQ(second.error_code(), grpc::StatusCode::ALREADY_EXISTS);
   EXPECT_THAT(second.error_message(), HasSubstr("already has a push stream"));
+  EXPECT_EQ(Status().refused_calls(), 1);
   EXPECT_EQ(Status().accepted_chunks(), 1);
   EXPECT_EQ(Status().batch_steps(), chunks[0].length());
   first->writer->WritesDone();
