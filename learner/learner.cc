@@ -482,15 +482,18 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   }
   out.entropy /= inner_steps;
   // Over the steps that shrank (`js_only`: and measured the JS statistics).
-  auto mean = [&](double ShrinkStep::*field,
+  // The mean of a field over the inner steps that have it (a measured one
+  // with js_only; an optional field only where it is set).
+  auto mean = [&](auto ShrinkStep::*field,
                   bool js_only = false) -> std::optional<double> {
     double sum = 0.0;
     int count = 0;
     for (const InnerStepStats& st : out.inner) {
-      if (st.shrink && (st.shrink->measured || !js_only)) {
-        sum += (*st.shrink).*field;
-        ++count;
-      }
+      if (!st.shrink || (js_only && !st.shrink->measured)) continue;
+      const std::optional<double> value = (*st.shrink).*field;
+      if (!value) continue;
+      sum += *value;
+      ++count;
     }
     if (count == 0) return std::nullopt;
     return sum / count;
@@ -500,17 +503,7 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   out.js_c = mean(&ShrinkStep::js_c, true);
   out.p_tilde = mean(&ShrinkStep::p_tilde, true);
   out.alpha0 = mean(&ShrinkStep::alpha0, true);
-  {
-    double sum = 0.0;
-    int count = 0;
-    for (const InnerStepStats& st : out.inner) {
-      if (st.shrink && st.shrink->ell_null_over_p) {
-        sum += *st.shrink->ell_null_over_p;
-        ++count;
-      }
-    }
-    if (count > 0) out.ell_null_over_p = sum / count;
-  }
+  out.ell_null_over_p = mean(&ShrinkStep::ell_null_over_p);
   out.clamped_low_frac = mean(&ShrinkStep::clamped_low, true);
   out.clamped_high_frac = mean(&ShrinkStep::clamped_high, true);
   out.relative_change = mean(&ShrinkStep::relative_change);
