@@ -54,6 +54,9 @@ if(SHRINKRL_BUILD_TESTS)
       if(_label STREQUAL "unit" OR _folder STREQUAL "rpc")
         list(APPEND _unit_rpc_targets ${_leaf}_${_stem})
       endif()
+      if(_label STREQUAL "integration")
+        list(APPEND _integration_targets ${_leaf}_${_stem})
+      endif()
       if(_folder STREQUAL "deploy" OR _folder STREQUAL "rpc")
         add_dependencies(${_folder}_${_stem} ${SHRINKRL_BINARIES})
       endif()
@@ -62,6 +65,10 @@ if(SHRINKRL_BUILD_TESTS)
   # What `ctest -L unit` and `ctest -R '^rpc/'` run, for trees (the sanitizer
   # ones) that build only these: cmake --build B --target shrinkrl_unit_rpc_tests
   add_custom_target(shrinkrl_unit_rpc_tests DEPENDS ${_unit_rpc_targets})
+  # What `ctest -L integration` runs (with the binaries they start), for a
+  # tree whose unit tests run in a sanitizer tree instead (deploy/test.sh).
+  add_custom_target(shrinkrl_integration_tests
+    DEPENDS ${_integration_targets} ${SHRINKRL_BINARIES})
 endif()
 
 if(SHRINKRL_FUZZ)
@@ -103,5 +110,7 @@ if(SHRINKRL_BUILD_BENCH)
     # shrinkrl::cli brings both services, for the loopback benchmarks.
     target_link_libraries(bench_${_name} PRIVATE shrinkrl::model_server
                           shrinkrl::cli benchmark::benchmark shrinkrl_warnings)
+    list(APPEND _bench_targets bench_${_name})
   endforeach()
+  add_custom_target(shrinkrl_benchmarks DEPENDS ${_bench_targets})
 endif()
