@@ -51,7 +51,7 @@ stage build cmake --build "$BUILD_DIR" -j "$JOBS" \
 stage format-check bash -c 'git ls-files "*.cc" "*.h" | xargs clang-format --dry-run --Werror'
 stage asan-configure env CC=clang CXX=clang++ cmake -S . -B "$ASAN_DIR" \
   -DSHRINKRL_SANITIZE=address -DSHRINKRL_FUZZ=ON -DSHRINKRL_BUILD_BENCH=OFF \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -DNDEBUG"
 # In its own process group (setsid), so that a failing stage stops it whole.
 asan_log="$ASAN_DIR/build.log"
 asan_t0=$SECONDS
