@@ -208,9 +208,11 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
           absl::StrCat("OnPolicyIteration(", iteration, "): expected >= 0"));
     }
     if (before != nullptr) {
-      WriteStateLocked(before);
+      WriteStateLocked(before, /*with_buffer=*/false);
       (*before->mutable_blobs())[std::string(kPrefix) + "pending_iteration"] =
           absl::StrCat(iteration);
+      before_iteration_ = iteration;
+      before_added_ = buffer_.total_added();
     }
     last_iteration_ = iteration;
     if (iteration % options_.train_every != 0) return absl::OkStatus();
@@ -229,6 +231,22 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
     trainer_ = std::thread(
         [this, j = *std::move(job)]() mutable { RunJob(std::move(j)); });
   }
+  return absl::OkStatus();
+}
+
+absl::Status ModelServer::AddBufferTo(proto::Checkpoint* before) const {
+  const std::string p = kPrefix;
+  absl::MutexLock lock(&mu_);
+  const auto pending = before->blobs().find(p + "pending_iteration");
+  if (before->kind() != kKind || pending == before->blobs().end() ||
+      pending->second != absl::StrCat(before_iteration_) ||
+      last_iteration_ != before_iteration_ ||
+      buffer_.total_added() != before_added_) {
+    return absl::FailedPreconditionError(
+        "AddBufferTo: the replay buffer is no longer as it was at that "
+        "state's iteration (or it is not the newest OnPolicyIteration's)");
+  }
+  buffer_.ToCheckpoint(p + "buffer/", before);
   return absl::OkStatus();
 }
 
@@ -407,14 +425,15 @@ void ModelServer::ToCheckpoint(proto::Checkpoint* checkpoint) {
   WriteStateLocked(checkpoint);
 }
 
-void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint) const {
+void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint,
+                                   bool with_buffer) const {
   const TaskSpec& spec = task_->spec();
   checkpoint->set_kind(kKind);
   checkpoint->set_iteration(last_iteration_);
   auto& blobs = *checkpoint->mutable_blobs();
   const std::string p = kPrefix;
   blobs[p + "task"] = spec.id;
-  buffer_.ToCheckpoint(p + "buffer/", checkpoint);
+  if (with_buffer) buffer_.ToCheckpoint(p + "buffer/", checkpoint);
   blobs[p + "rng"] = rng_.Serialize();
   const int64_t counters[] = {last_iteration_,     model_version_,
                               trainings_skipped_,  training_model_ != nullptr,
@@ -486,6 +505,7 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
   absl::MutexLock lock(&mu_);
   buffer_ = std::move(buffer);
   rng_ = rng;
+  before_iteration_ = before_added_ = -1;
   last_iteration_ = counters[0];
   model_version_ = counters[1];
   trainings_skipped_ = counters[2];

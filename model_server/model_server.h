@@ -110,13 +110,21 @@ class ModelServer {
   // served until it finishes. In sync mode the training has finished when
   // this returns. Waits for an earlier training still in flight first.
   // A scheduled training with no training or validation data is skipped.
-  // With `before`, the whole state as it is before this call's schedule
-  // runs is written there (with the iteration marked pending), so that a
-  // checkpoint need not wait for the training it starts: Restore of it
-  // re-runs the same training.
+  // With `before`, the state as it is before this call's schedule runs is
+  // written there (with the iteration marked pending), so that a checkpoint
+  // need not wait for the training it starts: Restore of it re-runs the
+  // same training. The replay buffer, which no schedule changes, is left
+  // out (on Humanoid it is hundreds of MB): AddBufferTo completes the state
+  // when a checkpoint is taken.
   absl::Status OnPolicyIteration(int64_t iteration,
                                  proto::Checkpoint* before = nullptr)
       ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
+  // Adds the replay buffer to the newest `before` of OnPolicyIteration,
+  // which makes it a whole state. FAILED_PRECONDITION (and `before`
+  // unchanged) unless the buffer is still as it was then: no transition
+  // added, no other iteration and no restore since.
+  absl::Status AddBufferTo(proto::Checkpoint* before) const
+      ABSL_LOCKS_EXCLUDED(mu_);
   // Blocks until no training is in flight.
   void WaitForTraining() ABSL_LOCKS_EXCLUDED(control_mu_);
 
@@ -177,7 +185,8 @@ class ModelServer {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void RunJob(TrainingJob job) ABSL_LOCKS_EXCLUDED(mu_);
   void JoinTrainer() ABSL_EXCLUSIVE_LOCKS_REQUIRED(control_mu_);
-  void WriteStateLocked(proto::Checkpoint* checkpoint) const
+  void WriteStateLocked(proto::Checkpoint* checkpoint,
+                        bool with_buffer = true) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const std::shared_ptr<const LoadedTask> task_;
@@ -199,6 +208,10 @@ class ModelServer {
   DynamicsTrainingResult last_result_ ABSL_GUARDED_BY(mu_);
   int64_t last_iteration_ ABSL_GUARDED_BY(mu_) = -1;
   int64_t trainings_skipped_ ABSL_GUARDED_BY(mu_) = 0;
+  // The newest `before`'s iteration and buffer_.total_added() then (-1:
+  // none, or a restore came since), for AddBufferTo.
+  int64_t before_iteration_ ABSL_GUARDED_BY(mu_) = -1;
+  int64_t before_added_ ABSL_GUARDED_BY(mu_) = -1;
 };
 
 }  // namespace shrinkrl

@@ -11,8 +11,10 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "common/checkpoint.h"
 #include "common/gaussian_policy.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "tests/model_server/test_data.h"
 
 namespace shrinkrl {
@@ -526,6 +528,7 @@ TEST_F(ModelServerTest, StateBeforeATrainingRestoresToTheTrainedState) {
   for (int i = 0; i <= 4; ++i) ASSERT_TRUE(original->OnPolicyIteration(i).ok());
   proto::Checkpoint before;
   ASSERT_TRUE(original->OnPolicyIteration(5, &before).ok());  // Trains.
+  ASSERT_TRUE(original->AddBufferTo(&before).ok());
   auto resumed = MakeServer(hopper_, SmallOptions(99));
   ASSERT_TRUE(resumed->Restore(before).ok());
   original->WaitForTraining();
@@ -548,6 +551,34 @@ TEST_F(ModelServerTest, StateBeforeATrainingRestoresToTheTrainedState) {
   auto again = MakeServer(hopper_, SmallOptions(7));
   ASSERT_TRUE(again->Restore(plain).ok());
   EXPECT_EQ(again->Status().model_version, a.model_version);
+}
+
+// The state before a training leaves the replay buffer out until
+// AddBufferTo, which adds it only while it is as it was at that iteration.
+TEST_F(ModelServerTest, StateBeforeATrainingTakesOnlyAnUnchangedBuffer) {
+  auto server = MakeServer(hopper_, SmallOptions(12));
+  AddAll(*server, data_);
+  proto::Checkpoint before;
+  ASSERT_TRUE(server->OnPolicyIteration(0, &before).ok());
+  for (const proto::Tensor& t : before.tensors()) {
+    EXPECT_FALSE(absl::StartsWith(t.name(), "model_server/buffer/"))
+        << t.name();
+  }
+  auto fresh = MakeServer(hopper_, SmallOptions(99));
+  EXPECT_FALSE(fresh->Restore(before).ok());  // Not a whole state yet.
+
+  proto::Checkpoint whole = before;
+  ASSERT_TRUE(server->AddBufferTo(&whole).ok());
+  proto::Checkpoint plain;
+  server->ToCheckpoint(&plain);
+  EXPECT_EQ(Tensor(whole, "model_server/buffer/states"),
+            Tensor(plain, "model_server/buffer/states"));
+
+  ASSERT_TRUE(server->AddTransitions(data_[0]).ok());
+  proto::Checkpoint stale = before;
+  EXPECT_TRUE(absl::IsFailedPrecondition(server->AddBufferTo(&stale)));
+  EXPECT_TRUE(
+      google::protobuf::util::MessageDifferencer::Equals(stale, before));
 }
 
 TEST_F(ModelServerTest, MismatchedCheckpointIsRejectedAndChangesNothing) {
