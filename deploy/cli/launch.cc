@@ -52,41 +52,6 @@ std::string DescribeExit(int code) {
                     : absl::StrCat("code ", code);
 }
 
-// The directory of this executable, where the process binaries live.
-std::string BinaryDir() {
-  std::error_code ec;
-  return std::filesystem::read_symlink("/proc/self/exe", ec)
-      .parent_path()
-      .string();
-}
-
-// Starts `argv` with stdin from /dev/null, stdout to `stdout_fd` and stderr
-// to `log_fd`; the child gets SIGTERM when the launcher dies.
-absl::StatusOr<pid_t> SpawnProcess(const std::vector<std::string>& argv,
-                                   int stdout_fd, int log_fd) {
-  const pid_t parent = getpid();
-  const pid_t pid = fork();
-  if (pid < 0) {
-    return absl::InternalError(absl::StrCat("fork: ", std::strerror(errno)));
-  }
-  if (pid == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (getppid() != parent) _exit(1);  // The launcher died meanwhile.
-    const int null = open("/dev/null", O_RDONLY);
-    dup2(null, 0);
-    dup2(stdout_fd, 1);
-    dup2(log_fd, 2);
-    std::vector<char*> args;
-    for (const std::string& a : argv)
-      args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    execv(args[0], args.data());
-    std::fprintf(stderr, "cannot run %s: %s\n", args[0], std::strerror(errno));
-    _exit(127);
-  }
-  return pid;
-}
-
 class Launcher {
  public:
   explicit Launcher(std::string dir) : dir_(std::move(dir)) {}
@@ -336,6 +301,38 @@ class Launcher {
 };
 
 }  // namespace
+
+std::string BinaryDir() {
+  std::error_code ec;
+  return std::filesystem::read_symlink("/proc/self/exe", ec)
+      .parent_path()
+      .string();
+}
+
+absl::StatusOr<pid_t> SpawnProcess(const std::vector<std::string>& argv,
+                                   int stdout_fd, int log_fd) {
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) {
+    return absl::InternalError(absl::StrCat("fork: ", std::strerror(errno)));
+  }
+  if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(1);  // The parent died meanwhile.
+    const int null = open("/dev/null", O_RDONLY);
+    dup2(null, 0);
+    dup2(stdout_fd, 1);
+    dup2(log_fd, 2);
+    std::vector<char*> args;
+    for (const std::string& a : argv)
+      args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    std::fprintf(stderr, "cannot run %s: %s\n", args[0], std::strerror(errno));
+    _exit(127);
+  }
+  return pid;
+}
 
 absl::Status LaunchLocal(const TrainConfig& config,
                          const std::vector<std::string>& train_args,

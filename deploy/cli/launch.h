@@ -10,10 +10,13 @@
 #ifndef SHRINKRL_DEPLOY_CLI_LAUNCH_H_
 #define SHRINKRL_DEPLOY_CLI_LAUNCH_H_
 
+#include <sys/types.h>
+
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "learner/config.h"
 
 namespace shrinkrl::cli {
@@ -26,6 +29,15 @@ namespace shrinkrl::cli {
 absl::Status LaunchLocal(const TrainConfig& config,
                          const std::vector<std::string>& train_args,
                          bool secure, int metrics_port_base = 0);
+
+// The directory of this executable, where the process binaries live.
+std::string BinaryDir();
+
+// Starts `argv` with stdin from /dev/null, stdout to `stdout_fd` and stderr
+// to `log_fd`; the child gets SIGTERM when its parent dies. Reap it with
+// waitpid (or wait4).
+absl::StatusOr<pid_t> SpawnProcess(const std::vector<std::string>& argv,
+                                   int stdout_fd, int log_fd);
 
 }  // namespace shrinkrl::cli
 

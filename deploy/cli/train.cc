@@ -50,34 +50,13 @@ void PrintSummary(const TrainConfig& config, absl::Duration wall) {
 }  // namespace
 
 void AddTrainCommand(CLI::App& app, int* exit_code) {
-  struct Flags {
-    TrainFlags train;
-    bool in_process = false;
-    bool secure = false;
-    int metrics_port_base = 0;
-  };
-  auto flags = std::make_shared<Flags>();
+  auto flags = std::make_shared<TrainCommandFlags>();
   CLI::App* cmd = app.add_subcommand(
       "train",
       "Train a policy with PPO, PPO-STS or PPO-MBS: starts a model server, a "
       "learner and --actors actors on loopback (or one process with "
       "--in-process)");
-  AddTrainFlags(cmd, &flags->train);
-  cmd->add_flag(
-      "--in-process", flags->in_process,
-      "Learner, model server and actors in one deterministic process");
-  cmd->add_flag("--secure", flags->secure,
-                "Mutual TLS and a token on every channel between the "
-                "processes, from a throwaway CA, certificate and token in "
-                "<run>/tls/ (0600)")
-      ->excludes("--in-process");
-  cmd->add_option("--metrics-port-base", flags->metrics_port_base,
-                  "Give the processes --metrics-listen on 127.0.0.1: the "
-                  "learner this port, the model server the next, actor i "
-                  "the one 2 + i past it (0: no metrics; docs/deploy.md, "
-                  "Metrics)")
-      ->check(CLI::Range(0, 65535))
-      ->excludes("--in-process");
+  AddTrainCommandFlags(cmd, flags.get());
   cmd->callback([flags, exit_code] {
     auto fail = [&](const absl::Status& s) {
       std::fprintf(stderr, "shrinkrl train: %s\n",

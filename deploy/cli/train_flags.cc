@@ -11,10 +11,7 @@
 #include "learner/training_loop.h"
 
 namespace shrinkrl::cli {
-namespace {
 
-// --resume-if-exists: resume a run that has a checkpoint, refuse a finished
-// one, and set aside one stopped before its first checkpoint.
 absl::Status ResolveResumeIfExists(TrainConfig* c) {
   const std::string dir = RunDirectory(*c);
   std::error_code ec;
@@ -46,8 +43,6 @@ absl::Status ResolveResumeIfExists(TrainConfig* c) {
                dir.c_str(), aside.c_str());
   return absl::OkStatus();
 }
-
-}  // namespace
 
 absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   TrainConfig& c = f.config;
@@ -212,6 +207,25 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   cmd->add_option("--reset-noise", c.reset_noise,
                   "Scale of the reset distribution")
       ->capture_default_str();
+}
+
+void AddTrainCommandFlags(CLI::App* cmd, TrainCommandFlags* flags) {
+  AddTrainFlags(cmd, &flags->train);
+  cmd->add_flag(
+      "--in-process", flags->in_process,
+      "Learner, model server and actors in one deterministic process");
+  cmd->add_flag("--secure", flags->secure,
+                "Mutual TLS and a token on every channel between the "
+                "processes, from a throwaway CA, certificate and token in "
+                "<run>/tls/ (0600)")
+      ->excludes("--in-process");
+  cmd->add_option("--metrics-port-base", flags->metrics_port_base,
+                  "Give the processes --metrics-listen on 127.0.0.1: the "
+                  "learner this port, the model server the next, actor i "
+                  "the one 2 + i past it (0: no metrics; docs/deploy.md, "
+                  "Metrics)")
+      ->check(CLI::Range(0, 65535))
+      ->excludes("--in-process");
 }
 
 int ExitCodeFor(const absl::Status& status) {

@@ -30,8 +30,24 @@ struct TrainFlags {
 // Registers the flags on `cmd`; `flags` must outlive the parse.
 void AddTrainFlags(CLI::App* cmd, TrainFlags* flags);
 
+// Every flag of `shrinkrl train`: the training flags and the launcher's own
+// (how the run is carried out). `shrinkrl sweep` checks its plan lines
+// against the same set.
+struct TrainCommandFlags {
+  TrainFlags train;
+  bool in_process = false;
+  bool secure = false;
+  int metrics_port_base = 0;
+};
+void AddTrainCommandFlags(CLI::App* cmd, TrainCommandFlags* flags);
+
 // The validated config; errors are user errors naming the flag.
 absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& flags);
+
+// --resume-if-exists on a resolved config: sets `resume` when the run
+// directory has a checkpoint, moves a run without one aside (saying so on
+// stderr), and refuses a finished run (FAILED_PRECONDITION).
+absl::Status ResolveResumeIfExists(TrainConfig* config);
 
 // Exit code for a failed run: kExitUsage when the input was wrong.
 int ExitCodeFor(const absl::Status& status);
