@@ -30,6 +30,8 @@ void AddEnvsCommand(CLI::App& app, int* exit_code);
 void AddReplayCommand(CLI::App& app, int* exit_code);
 // `shrinkrl train ...`: see deploy/cli/train.cc and docs/design.md §8.
 void AddTrainCommand(CLI::App& app, int* exit_code);
+// `shrinkrl sweep --plan FILE ...`: see deploy/cli/sweep.cc.
+void AddSweepCommand(CLI::App& app, int* exit_code);
 // `shrinkrl eval RUN_OR_CHECKPOINT ...`: see deploy/cli/eval.cc.
 void AddEvalCommand(CLI::App& app, int* exit_code);
 // `shrinkrl plot RUN_DIR...`: see deploy/cli/plot.cc.

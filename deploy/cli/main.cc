@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   shrinkrl::cli::AddEnvsCommand(app, &exit_code);
   shrinkrl::cli::AddReplayCommand(app, &exit_code);
   shrinkrl::cli::AddTrainCommand(app, &exit_code);
+  shrinkrl::cli::AddSweepCommand(app, &exit_code);
   shrinkrl::cli::AddEvalCommand(app, &exit_code);
   shrinkrl::cli::AddPlotCommand(app, &exit_code);
   shrinkrl::cli::AddHealthCommand(app, &exit_code);

@@ -74,20 +74,23 @@ std::string WithoutWallClock(const std::string& csv) {
 }
 
 int StartShrinkrl(const std::string& args, const std::string& workdir,
-                  const std::string& log_name) {
-  return StartProgram("shrinkrl", args, workdir, log_name);
+                  const std::string& log_name, bool own_group) {
+  return StartProgram("shrinkrl", args, workdir, log_name, own_group);
 }
 
 int StartProgram(const std::string& program, const std::string& args,
-                 const std::string& workdir, const std::string& log_name) {
+                 const std::string& workdir, const std::string& log_name,
+                 bool own_group) {
   const std::string command =
       absl::StrCat("cd '", workdir, "' && exec '", BinaryDir(), "/deploy/",
                    program, "' ", args, " > '", log_name, "' 2>&1");
   const pid_t pid = fork();
   if (pid == 0) {
+    if (own_group) setpgid(0, 0);
     execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
+  if (pid > 0 && own_group) setpgid(pid, pid);  // Either side may run first.
   return pid;
 }
 

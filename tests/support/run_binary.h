@@ -21,12 +21,15 @@ RunResult RunShrinkrl(const std::string& args, const std::string& input = "",
                       const std::string& workdir = "");
 
 // Starts `shrinkrl <args>` in `workdir` without waiting (output to
-// workdir/<log_name>); returns its pid, or -1. Reap it with WaitFor.
+// workdir/<log_name>); returns its pid, or -1. Reap it with WaitFor. With
+// `own_group` it leads a process group of its own (its pid), which
+// kill(-pid, ...) reaches with every process it starts.
 int StartShrinkrl(const std::string& args, const std::string& workdir,
-                  const std::string& log_name);
+                  const std::string& log_name, bool own_group = false);
 // Same for another built program (e.g. "shrinkrl-actor").
 int StartProgram(const std::string& program, const std::string& args,
-                 const std::string& workdir, const std::string& log_name);
+                 const std::string& workdir, const std::string& log_name,
+                 bool own_group = false);
 // Waits for `pid`; its exit code, or -1 when a signal ended it.
 int WaitFor(int pid);
 

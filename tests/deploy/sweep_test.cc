@@ -1,0 +1,207 @@
+// `shrinkrl sweep` end to end through the real binary: every run of a plan
+// with two at once and a CSV row each, finished runs skipped, a sweep
+// killed with SIGKILL resumed exactly, SIGTERM passed on to the runs, and
+// bad plan lines named.
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/run_binary.h"
+#include "tests/support/test_paths.h"
+
+namespace shrinkrl {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::ReadCsv;
+using testing::ReadTextFile;
+using testing::RunShrinkrl;
+using testing::WithoutWallClock;
+
+// A tiny in-process run: four iterations of 500 steps, no evaluation.
+constexpr char kTiny[] =
+    "--in-process --env hopper --steps 2000 --batch-steps 500 --inner-iters 2 "
+    "--eval-steps 0";
+// Long enough to be killed mid-way: 14 iterations, with evaluations.
+constexpr char kLonger[] =
+    "--in-process --env hopper --steps 7000 --batch-steps 500 --inner-iters 3 "
+    "--subbatches 4 --eval-every-steps 1500 --eval-steps 300 --seed 4";
+
+void WritePlan(const std::string& dir, const std::string& text) {
+  std::ofstream(dir + "/plan") << text;
+}
+
+int Rows(const std::string& path) {
+  const std::vector<std::string> lines =
+      absl::StrSplit(ReadTextFile(path), '\n', absl::SkipEmpty());
+  return static_cast<int>(lines.size()) - 1;
+}
+
+// Waits up to 120 s for `path` to have `rows` rows.
+void AwaitRows(const std::string& path, int rows) {
+  const auto until =
+      std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (Rows(path) < rows && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+std::string TinyPlan() {
+  return absl::StrCat("# three tiny runs\n", "a ", kTiny, " --seed 1\n\n", "b ",
+                      kTiny, " --seed 2  # a comment\n", "c ", kTiny,
+                      " --algo ppo-sts --seed 3\n");
+}
+
+TEST(SweepTest, TwoJobsRunEveryPlanLineAndRecordEachInTheCsv) {
+  const std::string dir = testing::MakeTempDir("sweep");
+  WritePlan(dir, TinyPlan());
+  const testing::RunResult sweep =
+      RunShrinkrl("sweep --plan plan --jobs 2", "", dir);
+  ASSERT_EQ(sweep.exit_code, 0) << sweep.err << sweep.out;
+  const testing::CsvRows rows = ReadCsv(dir + "/runs/sweep.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  bool shared = false;
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.at("action"), "fresh") << row.at("name");
+    EXPECT_EQ(row.at("result"), "ok") << row.at("name");
+    EXPECT_EQ(row.at("exit_code"), "0") << row.at("name");
+    EXPECT_GT(std::stod(row.at("wall_s")), 0.0);
+    shared = shared || row.at("max_running") == "2";
+    EXPECT_EQ(Rows(dir + "/runs/" + row.at("name") + "/metrics.csv"), 4);
+  }
+  EXPECT_TRUE(shared) << "no two runs overlapped with --jobs 2";
+  EXPECT_THAT(ReadTextFile(dir + "/runs/c/logs/train.log"),
+              HasSubstr("done: "));
+}
+
+TEST(SweepTest, SecondSweepSkipsEveryFinishedRun) {
+  const std::string dir = testing::MakeTempDir("sweep");
+  WritePlan(dir, TinyPlan());
+  ASSERT_EQ(RunShrinkrl("sweep --plan plan --jobs 2", "", dir).exit_code, 0);
+  const std::string metrics = ReadTextFile(dir + "/runs/a/metrics.csv");
+  const testing::RunResult again =
+      RunShrinkrl("sweep --plan plan --jobs 2", "", dir);
+  ASSERT_EQ(again.exit_code, 0) << again.err << again.out;
+  EXPECT_THAT(again.out, HasSubstr("skip a (finished: 2000 of 2000 steps)"));
+  const testing::CsvRows rows = ReadCsv(dir + "/runs/sweep.csv");
+  ASSERT_EQ(rows.size(), 6u);
+  for (size_t i = 3; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].at("action"), "skip");
+    EXPECT_EQ(rows[i].at("result"), "skipped");
+  }
+  EXPECT_EQ(ReadTextFile(dir + "/runs/a/metrics.csv"), metrics);
+}
+
+TEST(SweepTest, DryRunSaysWhatEachRunWouldDoAndStartsNothing) {
+  const std::string dir = testing::MakeTempDir("sweep");
+  WritePlan(dir, TinyPlan());
+  const testing::RunResult dry =
+      RunShrinkrl("sweep --plan plan --dry-run", "", dir);
+  ASSERT_EQ(dry.exit_code, 0) << dry.err;
+  EXPECT_THAT(dry.out, HasSubstr("a: fresh (new): shrinkrl train --in-process"
+                                 " --env hopper"));
+  EXPECT_THAT(dry.out, HasSubstr("--seed 3 --name c --out runs\n"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/runs"));
+}
+
+// The sweep's whole process group (sweep, train) dies of SIGKILL mid-run;
+// the next sweep resumes the run, whose rows then equal an uninterrupted
+// run's apart from wall-clock columns.
+TEST(SweepTest, SweepKilledMidRunResumesAndMatchesAnUninterruptedRun) {
+  const std::string dir = testing::MakeTempDir("sweep_kill");
+  ASSERT_EQ(
+      RunShrinkrl(absl::StrCat("train ", kLonger, " --name full"), "", dir)
+          .exit_code,
+      0);
+  WritePlan(dir, absl::StrCat("cut ", kLonger, "\n"));
+  const int pid =
+      testing::StartShrinkrl("sweep --plan plan --out sweep", dir, "first.log",
+                             /*own_group=*/true);
+  ASSERT_GT(pid, 0);
+  AwaitRows(dir + "/sweep/cut/metrics.csv", 4);
+  ASSERT_EQ(kill(-pid, SIGKILL), 0);
+  testing::WaitFor(pid);
+  ASSERT_LT(Rows(dir + "/sweep/cut/metrics.csv"), 14)
+      << "finished before the kill";
+
+  const testing::RunResult resumed =
+      RunShrinkrl("sweep --plan plan --out sweep", "", dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err << resumed.out;
+  EXPECT_THAT(resumed.out, HasSubstr("start cut (resume: checkpoint at "));
+  const testing::CsvRows rows = ReadCsv(dir + "/sweep/sweep.csv");
+  ASSERT_EQ(rows.size(), 1u);  // The killed sweep wrote no row.
+  EXPECT_EQ(rows[0].at("action"), "resume");
+  EXPECT_EQ(rows[0].at("result"), "ok");
+  for (const char* file : {"metrics.csv", "eval.csv", "inner.csv"}) {
+    const std::string full =
+        WithoutWallClock(ReadTextFile(dir + "/runs/full/" + file));
+    EXPECT_FALSE(full.empty());
+    EXPECT_EQ(WithoutWallClock(ReadTextFile(dir + "/sweep/cut/" + file)), full)
+        << file;
+  }
+}
+
+// SIGTERM to the sweep alone reaches the launcher it started, which stops
+// its learner and actor: nothing of the process group is left, the row
+// says stopped, and the next sweep resumes the run.
+TEST(SweepTest, SigtermStopsEveryProcessAndTheNextSweepResumes) {
+  const std::string dir = testing::MakeTempDir("sweep_term");
+  WritePlan(dir,
+            "d --env hopper --steps 10000 --batch-steps 500 --inner-iters 2 "
+            "--eval-steps 0\n");
+  const int pid =
+      testing::StartShrinkrl("sweep --plan plan", dir, "first.log", true);
+  ASSERT_GT(pid, 0);
+  AwaitRows(dir + "/runs/d/metrics.csv", 2);
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  EXPECT_EQ(testing::WaitFor(pid), 130) << ReadTextFile(dir + "/first.log");
+  errno = 0;
+  EXPECT_EQ(kill(-pid, 0), -1);
+  EXPECT_EQ(errno, ESRCH) << "a process of the sweep outlived it";
+  ASSERT_LT(Rows(dir + "/runs/d/metrics.csv"), 20) << "finished before";
+  testing::CsvRows rows = ReadCsv(dir + "/runs/sweep.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].at("result"), "stopped");
+
+  const testing::RunResult again = RunShrinkrl("sweep --plan plan", "", dir);
+  ASSERT_EQ(again.exit_code, 0) << again.err << again.out;
+  rows = ReadCsv(dir + "/runs/sweep.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].at("action"), "resume");
+  EXPECT_EQ(rows[1].at("result"), "ok");
+  EXPECT_EQ(Rows(dir + "/runs/d/metrics.csv"), 20);
+}
+
+TEST(SweepTest, BadPlanLineIsRefusedNamingTheLineAndWhatWasExpected) {
+  for (const auto& [line, expected] :
+       std::vector<std::pair<std::string, std::string>>{
+           {"--env hopper", "'--env' is not a run name"},
+           {"x --env nope", "unknown task 'nope'"},
+           {"x --env hopper --bogus 1", "--bogus"},
+           {"x --env hopper --name y", "--name is the sweep's to set"},
+           {"x --env hopper --resume", "--resume is the sweep's to set"},
+           {"x --batch-steps 1", "--batch-steps"},
+           {"a --env hopper", "run name 'a' is used on line 2 already"}}) {
+    const std::string dir = testing::MakeTempDir("sweep_bad");
+    WritePlan(dir, absl::StrCat("# plan\na --env hopper\n", line, "\n"));
+    const testing::RunResult run = RunShrinkrl("sweep --plan plan", "", dir);
+    EXPECT_EQ(run.exit_code, 2) << line;
+    EXPECT_THAT(run.err, HasSubstr("plan:3: ")) << line;
+    EXPECT_THAT(run.err, HasSubstr(expected)) << line << ": " << run.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/runs")) << line;
+  }
+}
+
+}  // namespace
+}  // namespace shrinkrl
