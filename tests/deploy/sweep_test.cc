@@ -1,12 +1,13 @@
 // `shrinkrl sweep` end to end through the real binary: every run of a plan
 // with two at once and a CSV row each, finished runs skipped, a sweep
 // killed with SIGKILL resumed exactly, SIGTERM passed on to the runs, and
-// bad plan lines named.
+// bad plan lines named; the learning-curve plan is a valid one.
 #include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -201,6 +202,31 @@ TEST(SweepTest, BadPlanLineIsRefusedNamingTheLineAndWhatWasExpected) {
     EXPECT_THAT(run.err, HasSubstr(expected)) << line << ": " << run.err;
     EXPECT_FALSE(std::filesystem::exists(dir + "/runs")) << line;
   }
+}
+
+// The learning-curve plan stays in step with its generator and with the
+// train flags: every one of its 180 lines is a run the sweep accepts.
+TEST(SweepTest, PaperPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
+  const std::string sweeps = testing::TestDataDir() + "/../bench/sweeps";
+  const std::string plan = ReadTextFile(sweeps + "/paper.plan");
+  std::string generated;
+  std::FILE* pipe = popen(
+      absl::StrCat("bash '", sweeps, "/make_paper_plan.sh'").c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char buffer[4096];
+  for (size_t n; (n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0;) {
+    generated.append(buffer, n);
+  }
+  EXPECT_EQ(pclose(pipe), 0);
+  EXPECT_EQ(generated, plan) << "run make_paper_plan.sh > paper.plan";
+  const testing::RunResult dry = RunShrinkrl(
+      absl::StrCat("sweep --dry-run --plan '", sweeps, "/paper.plan'"));
+  ASSERT_EQ(dry.exit_code, 0) << dry.err;
+  const std::vector<std::string> lines =
+      absl::StrSplit(dry.out, '\n', absl::SkipEmpty());
+  EXPECT_EQ(lines.size(), 180u);
+  EXPECT_THAT(dry.out, HasSubstr("pusher-ppo-mbs-calibrated-s4: fresh (new): "
+                                 "shrinkrl train --in-process --env pusher"));
 }
 
 }  // namespace
