@@ -26,6 +26,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "absl/time/clock.h"
 #include "common/file_util.h"
 #include "common/rpc/rpc.h"
@@ -143,7 +144,7 @@ absl::StatusOr<std::vector<PlannedRun>> ReadPlan(const std::string& path,
 
 // What the sweep does with a run, and why.
 struct Plan {
-  enum Action { kFresh, kResume, kSkip } action;
+  enum Action { kFresh, kResume, kSkip, kRefuse } action;
   std::string why;
 };
 
@@ -155,13 +156,16 @@ const char* ActionName(Plan::Action action) {
       return "resume";
     case Plan::kSkip:
       return "skip";
+    case Plan::kRefuse:
+      return "refuse";
   }
   return "";
 }
 
 // Finished means a checkpoint at the step budget: the run's last iteration
 // writes one after its metrics and evaluation, so a killed run never looks
-// finished.
+// finished. A finished run of other flags than its line's is refused, not
+// skipped: the line's experiment was never run.
 Plan Inspect(const TrainConfig& config) {
   const std::string dir = RunDirectory(config);
   std::error_code ec;
@@ -173,7 +177,18 @@ Plan Inspect(const TrainConfig& config) {
     return {Plan::kFresh, "no readable checkpoint: moved aside, started again"};
   }
   const std::string at = absl::StrCat(*steps, " of ", config.steps, " steps");
-  if (*steps >= config.steps) return {Plan::kSkip, "finished: " + at};
+  if (*steps >= config.steps) {
+    const absl::StatusOr<std::string> stored = ReadFile(dir + "/config.json");
+    const absl::Status same =
+        stored.ok() ? CheckSameConfig(*stored, config) : stored.status();
+    if (!same.ok()) {
+      return {Plan::kRefuse,
+              absl::StrCat("finished with other flags: ",
+                           absl::StripPrefix(same.message(), "--resume: "),
+                           "; rename the line's run or move '", dir, "' away")};
+    }
+    return {Plan::kSkip, "finished: " + at};
+  }
   return {Plan::kResume, "checkpoint at " + at};
 }
 
@@ -216,13 +231,15 @@ class Sweep {
         CsvWriter::Open(csv_path,
                         {"name", "action", "result", "exit_code", "started_utc",
                          "wall_s", "cpu_s", "max_running"}));
-    // Two sweeps on one directory would start the same runs twice.
-    const int lock = open(csv_path.c_str(), O_RDONLY | O_CLOEXEC);
+    // Two sweeps on one directory would start the same runs twice. The
+    // runs inherit the lock (no O_CLOEXEC): it holds until the last process
+    // of this sweep exits, even when the sweep itself was killed first.
+    const int lock = open(csv_path.c_str(), O_RDONLY);
     if (lock < 0 || flock(lock, LOCK_EX | LOCK_NB) != 0) {
       if (lock >= 0) close(lock);
-      return absl::FailedPreconditionError(
-          absl::StrCat("another sweep is running on '", out, "' (", csv_path,
-                       " is locked)"));
+      return absl::FailedPreconditionError(absl::StrCat(
+          "another sweep, or a run it started, is still running on '", out,
+          "' (", csv_path, " is locked)"));
     }
     return std::unique_ptr<Sweep>(new Sweep(out, jobs, std::move(csv), lock));
   }
@@ -291,9 +308,11 @@ class Sweep {
 
   void Start(const PlannedRun& run) {
     const Plan plan = Inspect(run.config);
-    if (plan.action == Plan::kSkip) {
-      Note(absl::StrCat("skip ", run.name, " (", plan.why, ")"));
-      Record(run.name, plan.action, "skipped",
+    if (plan.action == Plan::kSkip || plan.action == Plan::kRefuse) {
+      const bool skip = plan.action == Plan::kSkip;
+      Note(absl::StrCat(ActionName(plan.action), " ", run.name, " (", plan.why,
+                        ")"));
+      Record(run.name, plan.action, skip ? "skipped" : "failed",
              {"", UtcTime(absl::Now()), "", "", ""});
       return;
     }

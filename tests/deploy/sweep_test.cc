@@ -1,7 +1,8 @@
 // `shrinkrl sweep` end to end through the real binary: every run of a plan
 // with two at once and a CSV row each, finished runs skipped, a sweep
-// killed with SIGKILL resumed exactly, SIGTERM passed on to the runs, and
-// bad plan lines named; the learning-curve plan is a valid one.
+// killed with SIGKILL resumed exactly, SIGTERM passed on to the runs, one
+// sweep at a time per directory, bad plan lines named, and the
+// learning-curve plan a valid one.
 #include <signal.h>
 #include <unistd.h>
 
@@ -58,6 +59,17 @@ void AwaitRows(const std::string& path, int rows) {
   }
 }
 
+// Waits up to 10 s for every process of the group `pgid` to be gone; they
+// hold the sweep's lock until then.
+bool AwaitGroupGone(int pgid) {
+  const auto until =
+      std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (kill(-pgid, 0) == 0 && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return kill(-pgid, 0) != 0 && errno == ESRCH;
+}
+
 std::string TinyPlan() {
   return absl::StrCat("# three tiny runs\n", "a ", kTiny, " --seed 1\n\n", "b ",
                       kTiny, " --seed 2  # a comment\n", "c ", kTiny,
@@ -104,6 +116,24 @@ TEST(SweepTest, SecondSweepSkipsEveryFinishedRun) {
   EXPECT_EQ(ReadTextFile(dir + "/runs/a/metrics.csv"), metrics);
 }
 
+// A finished run whose line now gives other flags was never run with them:
+// refused, with the setting that differs, and counted as a failure.
+TEST(SweepTest, FinishedRunOfOtherFlagsIsRefusedNotSkipped) {
+  const std::string dir = testing::MakeTempDir("sweep");
+  WritePlan(dir, absl::StrCat("a ", kTiny, "\n"));
+  ASSERT_EQ(RunShrinkrl("sweep --plan plan", "", dir).exit_code, 0);
+  WritePlan(dir, absl::StrCat("a ", kTiny, " --sts-rho 0.97\n"));
+  const testing::RunResult again = RunShrinkrl("sweep --plan plan", "", dir);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_THAT(again.out, HasSubstr("refuse a (finished with other flags: "
+                                   "the flags differ"));
+  EXPECT_THAT(again.out, HasSubstr("sts_rho"));
+  const testing::CsvRows rows = ReadCsv(dir + "/runs/sweep.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].at("action"), "refuse");
+  EXPECT_EQ(rows[1].at("result"), "failed");
+}
+
 TEST(SweepTest, DryRunSaysWhatEachRunWouldDoAndStartsNothing) {
   const std::string dir = testing::MakeTempDir("sweep");
   WritePlan(dir, TinyPlan());
@@ -133,6 +163,7 @@ TEST(SweepTest, SweepKilledMidRunResumesAndMatchesAnUninterruptedRun) {
   AwaitRows(dir + "/sweep/cut/metrics.csv", 4);
   ASSERT_EQ(kill(-pid, SIGKILL), 0);
   testing::WaitFor(pid);
+  ASSERT_TRUE(AwaitGroupGone(pid));
   ASSERT_LT(Rows(dir + "/sweep/cut/metrics.csv"), 14)
       << "finished before the kill";
 
@@ -182,6 +213,21 @@ TEST(SweepTest, SigtermStopsEveryProcessAndTheNextSweepResumes) {
   EXPECT_EQ(rows[1].at("action"), "resume");
   EXPECT_EQ(rows[1].at("result"), "ok");
   EXPECT_EQ(Rows(dir + "/runs/d/metrics.csv"), 20);
+}
+
+TEST(SweepTest, SecondSweepOnTheSameOutIsRefusedWhileTheFirstRuns) {
+  const std::string dir = testing::MakeTempDir("sweep_lock");
+  WritePlan(dir, absl::StrCat("cut ", kLonger, "\n"));
+  const int pid =
+      testing::StartShrinkrl("sweep --plan plan", dir, "first.log", true);
+  ASSERT_GT(pid, 0);
+  AwaitRows(dir + "/runs/cut/metrics.csv", 1);
+  const testing::RunResult second = RunShrinkrl("sweep --plan plan", "", dir);
+  kill(-pid, SIGKILL);
+  testing::WaitFor(pid);
+  EXPECT_EQ(second.exit_code, 2);
+  EXPECT_THAT(second.err, HasSubstr("is still running on 'runs'"));
+  EXPECT_TRUE(AwaitGroupGone(pid));
 }
 
 TEST(SweepTest, BadPlanLineIsRefusedNamingTheLineAndWhatWasExpected) {
