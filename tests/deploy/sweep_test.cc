@@ -1,8 +1,9 @@
 // `shrinkrl sweep` end to end through the real binary: every run of a plan
-// with two at once and a CSV row each, finished runs skipped, a sweep
-// killed with SIGKILL resumed exactly, SIGTERM passed on to the runs, one
-// sweep at a time per directory, bad plan lines named, and the
-// learning-curve plan a valid one.
+// with two at once and a CSV row each, finished runs skipped (refused when
+// their flags changed), failed runs recorded, a run without a checkpoint
+// started again, a sweep killed with SIGKILL resumed exactly, SIGTERM
+// passed on to the runs, one sweep at a time per directory, bad plan lines
+// named, and the learning-curve plan a valid one.
 #include <signal.h>
 #include <unistd.h>
 
@@ -132,6 +133,47 @@ TEST(SweepTest, FinishedRunOfOtherFlagsIsRefusedNotSkipped) {
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[1].at("action"), "refuse");
   EXPECT_EQ(rows[1].at("result"), "failed");
+}
+
+// A run that fails (here: resumed with other flags, which train refuses)
+// is recorded with its exit code and the reason, and the sweep goes on.
+TEST(SweepTest, FailedRunIsRecordedAndTheSweepGoesOn) {
+  const std::string dir = testing::MakeTempDir("sweep");
+  WritePlan(dir, absl::StrCat("a ", kTiny, "\n"));
+  ASSERT_EQ(RunShrinkrl("sweep --plan plan", "", dir).exit_code, 0);
+  WritePlan(dir,
+            absl::StrCat("a --in-process --env hopper --steps 3000 "
+                         "--batch-steps 500 --inner-iters 2 --eval-steps 0 "
+                         "--sts-rho 0.97\nb ",
+                         kTiny, "\n"));
+  const testing::RunResult again = RunShrinkrl("sweep --plan plan", "", dir);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_THAT(again.out, HasSubstr("a failed after "));
+  EXPECT_THAT(again.out, HasSubstr("the flags differ"));
+  const testing::CsvRows rows = ReadCsv(dir + "/runs/sweep.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[1].at("action"), "resume");
+  EXPECT_EQ(rows[1].at("result"), "failed");
+  EXPECT_EQ(rows[1].at("exit_code"), "2");
+  EXPECT_EQ(rows[2].at("name"), "b");
+  EXPECT_EQ(rows[2].at("result"), "ok");
+}
+
+// A run directory left without a checkpoint (killed before its first) is
+// moved aside, as --resume-if-exists does, and the run starts again.
+TEST(SweepTest, RunWithoutACheckpointIsMovedAsideAndStartedAgain) {
+  const std::string dir = testing::MakeTempDir("sweep");
+  WritePlan(dir, absl::StrCat("a ", kTiny, "\n"));
+  ASSERT_EQ(RunShrinkrl("sweep --plan plan", "", dir).exit_code, 0);
+  std::filesystem::remove_all(dir + "/runs/a/checkpoints");
+  const testing::RunResult again = RunShrinkrl("sweep --plan plan", "", dir);
+  ASSERT_EQ(again.exit_code, 0) << again.err << again.out;
+  EXPECT_THAT(again.err, HasSubstr("moved to 'runs/a.no-checkpoint-"));
+  const testing::CsvRows rows = ReadCsv(dir + "/runs/sweep.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].at("action"), "fresh");
+  EXPECT_EQ(rows[1].at("result"), "ok");
+  EXPECT_EQ(Rows(dir + "/runs/a/metrics.csv"), 4);
 }
 
 TEST(SweepTest, DryRunSaysWhatEachRunWouldDoAndStartsNothing) {
