@@ -71,6 +71,15 @@ bool AwaitGroupGone(int pgid) {
   return kill(-pgid, 0) != 0 && errno == ESRCH;
 }
 
+// A fresh directory whose plan's one run, `a` (kTiny), has finished.
+std::string DirWithRunAFinished() {
+  const std::string dir = testing::MakeTempDir("sweep");
+  WritePlan(dir, absl::StrCat("a ", kTiny, "\n"));
+  const testing::RunResult first = RunShrinkrl("sweep --plan plan", "", dir);
+  EXPECT_EQ(first.exit_code, 0) << first.err << first.out;
+  return dir;
+}
+
 std::string TinyPlan() {
   return absl::StrCat("# three tiny runs\n", "a ", kTiny, " --seed 1\n\n", "b ",
                       kTiny, " --seed 2  # a comment\n", "c ", kTiny,
@@ -120,9 +129,7 @@ TEST(SweepTest, SecondSweepSkipsEveryFinishedRun) {
 // A finished run whose line now gives other flags was never run with them:
 // refused, with the setting that differs, and counted as a failure.
 TEST(SweepTest, FinishedRunOfOtherFlagsIsRefusedNotSkipped) {
-  const std::string dir = testing::MakeTempDir("sweep");
-  WritePlan(dir, absl::StrCat("a ", kTiny, "\n"));
-  ASSERT_EQ(RunShrinkrl("sweep --plan plan", "", dir).exit_code, 0);
+  const std::string dir = DirWithRunAFinished();
   WritePlan(dir, absl::StrCat("a ", kTiny, " --sts-rho 0.97\n"));
   const testing::RunResult again = RunShrinkrl("sweep --plan plan", "", dir);
   EXPECT_EQ(again.exit_code, 1);
@@ -138,9 +145,7 @@ TEST(SweepTest, FinishedRunOfOtherFlagsIsRefusedNotSkipped) {
 // A run that fails (here: resumed with other flags, which train refuses)
 // is recorded with its exit code and the reason, and the sweep goes on.
 TEST(SweepTest, FailedRunIsRecordedAndTheSweepGoesOn) {
-  const std::string dir = testing::MakeTempDir("sweep");
-  WritePlan(dir, absl::StrCat("a ", kTiny, "\n"));
-  ASSERT_EQ(RunShrinkrl("sweep --plan plan", "", dir).exit_code, 0);
+  const std::string dir = DirWithRunAFinished();
   WritePlan(dir,
             absl::StrCat("a --in-process --env hopper --steps 3000 "
                          "--batch-steps 500 --inner-iters 2 --eval-steps 0 "
@@ -162,9 +167,7 @@ TEST(SweepTest, FailedRunIsRecordedAndTheSweepGoesOn) {
 // A run directory left without a checkpoint (killed before its first) is
 // moved aside, as --resume-if-exists does, and the run starts again.
 TEST(SweepTest, RunWithoutACheckpointIsMovedAsideAndStartedAgain) {
-  const std::string dir = testing::MakeTempDir("sweep");
-  WritePlan(dir, absl::StrCat("a ", kTiny, "\n"));
-  ASSERT_EQ(RunShrinkrl("sweep --plan plan", "", dir).exit_code, 0);
+  const std::string dir = DirWithRunAFinished();
   std::filesystem::remove_all(dir + "/runs/a/checkpoints");
   const testing::RunResult again = RunShrinkrl("sweep --plan plan", "", dir);
   ASSERT_EQ(again.exit_code, 0) << again.err << again.out;
