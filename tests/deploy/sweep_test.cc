@@ -275,6 +275,48 @@ TEST(SweepTest, SecondSweepOnTheSameOutIsRefusedWhileTheFirstRuns) {
   EXPECT_TRUE(AwaitGroupGone(pid));
 }
 
+// The runs hold the lock too: with the sweep killed and its run still
+// alive, a new sweep is refused. The run is the train launcher, stopped so
+// that it cannot wind down first; a shell between the test and the sweep
+// stays in the group, so that the sweep's death does not orphan the group
+// (which would send the stopped launcher SIGHUP).
+TEST(SweepTest, RunOfAKilledSweepStillHoldsItsDirectory) {
+  const std::string dir = testing::MakeTempDir("sweep_lock");
+  WritePlan(dir,
+            "d --env hopper --steps 10000 --batch-steps 500 --inner-iters 2 "
+            "--eval-steps 0\n");
+  const std::string command =
+      absl::StrCat("cd '", dir, "' && '", testing::BinaryDir(),
+                   "/deploy/shrinkrl' sweep --plan plan > first.log 2>&1; "
+                   "exit $?");
+  const pid_t shell = fork();
+  if (shell == 0) {
+    setpgid(0, 0);
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_GT(shell, 0);
+  setpgid(shell, shell);
+  AwaitRows(dir + "/runs/d/metrics.csv", 1);
+  const std::string log = ReadTextFile(dir + "/first.log");
+  const size_t at = log.find("; pid ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const int run = std::stoi(log.substr(at + 6));
+  const std::string parent = ReadTextFile(absl::StrCat("/proc/", run, "/stat"));
+  const std::vector<std::string> stat =
+      absl::StrSplit(parent.substr(parent.rfind(')') + 2), ' ');
+  const int sweep = std::stoi(stat.at(1));  // The run's parent.
+  ASSERT_NE(sweep, shell);
+  ASSERT_EQ(kill(run, SIGSTOP), 0);
+  ASSERT_EQ(kill(sweep, SIGKILL), 0);
+  testing::WaitFor(shell);  // The shell exits once the sweep is gone.
+  const testing::RunResult second = RunShrinkrl("sweep --plan plan", "", dir);
+  kill(-shell, SIGKILL);
+  EXPECT_EQ(second.exit_code, 2) << second.out;
+  EXPECT_THAT(second.err, HasSubstr("is still running on 'runs'"));
+  EXPECT_TRUE(AwaitGroupGone(shell));
+}
+
 TEST(SweepTest, BadPlanLineIsRefusedNamingTheLineAndWhatWasExpected) {
   for (const auto& [line, expected] :
        std::vector<std::pair<std::string, std::string>>{
