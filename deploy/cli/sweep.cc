@@ -323,7 +323,8 @@ class Sweep {
     };
     // Resumes a run with a checkpoint; moves one without one aside.
     TrainConfig config = run.config;
-    if (absl::Status s = ResolveResumeIfExists(&config); !s.ok()) {
+    if (absl::Status s = ResolveResumeIfExists(&config, "shrinkrl sweep");
+        !s.ok()) {
       return fail(s);
     }
     const Plan::Action action = config.resume ? Plan::kResume : Plan::kFresh;

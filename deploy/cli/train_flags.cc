@@ -12,7 +12,7 @@
 
 namespace shrinkrl::cli {
 
-absl::Status ResolveResumeIfExists(TrainConfig* c) {
+absl::Status ResolveResumeIfExists(TrainConfig* c, const std::string& who) {
   const std::string dir = RunDirectory(*c);
   std::error_code ec;
   if (!std::filesystem::exists(dir + "/config.json", ec))
@@ -21,9 +21,8 @@ absl::Status ResolveResumeIfExists(TrainConfig* c) {
   if (steps.ok()) {
     if (*steps >= c->steps) {
       return absl::FailedPreconditionError(absl::StrCat(
-          "--resume-if-exists: the run in '", dir, "' is finished (", *steps,
-          " of --steps ", c->steps,
-          "); raise --steps to extend it, or choose another --name"));
+          who, ": the run in '", dir, "' is finished (", *steps, " of --steps ",
+          c->steps, "); raise --steps to extend it, or choose another --name"));
     }
     c->resume = true;
     return absl::OkStatus();
@@ -33,14 +32,14 @@ absl::Status ResolveResumeIfExists(TrainConfig* c) {
       absl::StrCat(dir, ".no-checkpoint-", absl::ToUnixSeconds(absl::Now()));
   std::filesystem::rename(dir, aside, ec);
   if (ec) {
-    return absl::InternalError(absl::StrCat("--resume-if-exists: cannot move '",
-                                            dir, "' (no checkpoint) aside to '",
+    return absl::InternalError(absl::StrCat(who, ": cannot move '", dir,
+                                            "' (no checkpoint) aside to '",
                                             aside, "': ", ec.message()));
   }
   std::fprintf(stderr,
-               "--resume-if-exists: '%s' had no readable checkpoint; moved "
-               "to '%s', starting afresh\n",
-               dir.c_str(), aside.c_str());
+               "%s: '%s' had no readable checkpoint; moved to '%s', starting "
+               "afresh\n",
+               who.c_str(), dir.c_str(), aside.c_str());
   return absl::OkStatus();
 }
 
@@ -96,7 +95,10 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
     return s;
   }
   if (f.resume_if_exists) {
-    if (absl::Status s = ResolveResumeIfExists(&c); !s.ok()) return s;
+    if (absl::Status s = ResolveResumeIfExists(&c, "--resume-if-exists");
+        !s.ok()) {
+      return s;
+    }
   }
   return c;
 }

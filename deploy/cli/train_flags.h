@@ -46,8 +46,9 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& flags);
 
 // --resume-if-exists on a resolved config: sets `resume` when the run
 // directory has a checkpoint, moves a run without one aside (saying so on
-// stderr), and refuses a finished run (FAILED_PRECONDITION).
-absl::Status ResolveResumeIfExists(TrainConfig* config);
+// stderr), and refuses a finished run (FAILED_PRECONDITION). `who` opens
+// its messages.
+absl::Status ResolveResumeIfExists(TrainConfig* config, const std::string& who);
 
 // Exit code for a failed run: kExitUsage when the input was wrong.
 int ExitCodeFor(const absl::Status& status);

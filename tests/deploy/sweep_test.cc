@@ -171,7 +171,9 @@ TEST(SweepTest, RunWithoutACheckpointIsMovedAsideAndStartedAgain) {
   std::filesystem::remove_all(dir + "/runs/a/checkpoints");
   const testing::RunResult again = RunShrinkrl("sweep --plan plan", "", dir);
   ASSERT_EQ(again.exit_code, 0) << again.err << again.out;
-  EXPECT_THAT(again.err, HasSubstr("moved to 'runs/a.no-checkpoint-"));
+  EXPECT_THAT(again.err,
+              HasSubstr("shrinkrl sweep: 'runs/a' had no readable "
+                        "checkpoint; moved to 'runs/a.no-checkpoint-"));
   const testing::CsvRows rows = ReadCsv(dir + "/runs/sweep.csv");
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[1].at("action"), "fresh");
