@@ -11,11 +11,8 @@
 #include "learner/training_loop.h"
 
 namespace shrinkrl::cli {
-namespace {
 
-// --resume-if-exists: resume a run that has a checkpoint, refuse a finished
-// one, and set aside one stopped before its first checkpoint.
-absl::Status ResolveResumeIfExists(TrainConfig* c) {
+absl::Status ResolveResumeIfExists(TrainConfig* c, const std::string& who) {
   const std::string dir = RunDirectory(*c);
   std::error_code ec;
   if (!std::filesystem::exists(dir + "/config.json", ec))
@@ -24,9 +21,8 @@ absl::Status ResolveResumeIfExists(TrainConfig* c) {
   if (steps.ok()) {
     if (*steps >= c->steps) {
       return absl::FailedPreconditionError(absl::StrCat(
-          "--resume-if-exists: the run in '", dir, "' is finished (", *steps,
-          " of --steps ", c->steps,
-          "); raise --steps to extend it, or choose another --name"));
+          who, ": the run in '", dir, "' is finished (", *steps, " of --steps ",
+          c->steps, "); raise --steps to extend it, or choose another --name"));
     }
     c->resume = true;
     return absl::OkStatus();
@@ -36,18 +32,16 @@ absl::Status ResolveResumeIfExists(TrainConfig* c) {
       absl::StrCat(dir, ".no-checkpoint-", absl::ToUnixSeconds(absl::Now()));
   std::filesystem::rename(dir, aside, ec);
   if (ec) {
-    return absl::InternalError(absl::StrCat("--resume-if-exists: cannot move '",
-                                            dir, "' (no checkpoint) aside to '",
+    return absl::InternalError(absl::StrCat(who, ": cannot move '", dir,
+                                            "' (no checkpoint) aside to '",
                                             aside, "': ", ec.message()));
   }
   std::fprintf(stderr,
-               "--resume-if-exists: '%s' had no readable checkpoint; moved "
-               "to '%s', starting afresh\n",
-               dir.c_str(), aside.c_str());
+               "%s: '%s' had no readable checkpoint; moved to '%s', starting "
+               "afresh\n",
+               who.c_str(), dir.c_str(), aside.c_str());
   return absl::OkStatus();
 }
-
-}  // namespace
 
 absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   TrainConfig& c = f.config;
@@ -101,7 +95,10 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
     return s;
   }
   if (f.resume_if_exists) {
-    if (absl::Status s = ResolveResumeIfExists(&c); !s.ok()) return s;
+    if (absl::Status s = ResolveResumeIfExists(&c, "--resume-if-exists");
+        !s.ok()) {
+      return s;
+    }
   }
   return c;
 }
@@ -212,6 +209,25 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   cmd->add_option("--reset-noise", c.reset_noise,
                   "Scale of the reset distribution")
       ->capture_default_str();
+}
+
+void AddTrainCommandFlags(CLI::App* cmd, TrainCommandFlags* flags) {
+  AddTrainFlags(cmd, &flags->train);
+  cmd->add_flag(
+      "--in-process", flags->in_process,
+      "Learner, model server and actors in one deterministic process");
+  cmd->add_flag("--secure", flags->secure,
+                "Mutual TLS and a token on every channel between the "
+                "processes, from a throwaway CA, certificate and token in "
+                "<run>/tls/ (0600)")
+      ->excludes("--in-process");
+  cmd->add_option("--metrics-port-base", flags->metrics_port_base,
+                  "Give the processes --metrics-listen on 127.0.0.1: the "
+                  "learner this port, the model server the next, actor i "
+                  "the one 2 + i past it (0: no metrics; docs/deploy.md, "
+                  "Metrics)")
+      ->check(CLI::Range(0, 65535))
+      ->excludes("--in-process");
 }
 
 int ExitCodeFor(const absl::Status& status) {
