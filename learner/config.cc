@@ -1,10 +1,18 @@
 #include "learner/config.h"
 
 #include <cmath>
+#include <initializer_list>
+#include <map>
+#include <type_traits>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "common/random.h"
+#include "common/status_macros.h"
 #include "model_server/model_server.h"
 
 namespace shrinkrl {
@@ -243,6 +251,142 @@ std::string ConfigToJson(const TrainConfig& c) {
 
 uint64_t ModelServerSeed(uint64_t run_seed) {
   return Rng(run_seed).Fork(0x5E4).Next();
+}
+
+absl::StatusOr<TrainConfig> ConfigFromJson(const std::string& json,
+                                           const std::string& source) {
+  auto bad = [&](const std::string& what) {
+    return absl::InvalidArgumentError(absl::StrCat(source, ": ", what));
+  };
+  // "key" -> the raw value text (strings still quoted).
+  std::map<std::string, std::string, std::less<>> values;
+  for (absl::string_view line : absl::StrSplit(json, '\n')) {
+    line = absl::StripAsciiWhitespace(line);
+    if (line.empty() || line == "{" || line == "}") continue;
+    const size_t colon = line.find("\": ");
+    if (!absl::ConsumePrefix(&line, "\"") || colon == absl::string_view::npos) {
+      return bad(absl::StrCat("line '", line, "' is not \"key\": value"));
+    }
+    values[std::string(line.substr(0, colon - 1))] =
+        std::string(absl::StripSuffix(line.substr(colon + 2), ","));
+  }
+  absl::Status status = absl::OkStatus();
+  auto raw = [&](const char* key) -> std::string {
+    auto it = values.find(key);
+    if (it != values.end()) return it->second;
+    if (status.ok()) status = bad(absl::StrCat("no \"", key, "\""));
+    return "";
+  };
+  auto malformed = [&](const char* key, const std::string& v) {
+    if (status.ok()) status = bad(absl::StrCat("\"", key, "\": ", v));
+  };
+  auto str = [&](const char* key) -> std::string {
+    std::string v = raw(key);
+    if (v.size() < 2 || v.front() != '"' || v.back() != '"') {
+      malformed(key, v);
+      return "";
+    }
+    std::string out;
+    for (size_t i = 1; i + 1 < v.size(); ++i) {
+      if (v[i] == '\\' && i + 2 < v.size()) ++i;
+      out += v[i];
+    }
+    return out;
+  };
+  auto read = [&](const char* key, auto* field) {
+    const std::string v = raw(key);
+    using T = std::remove_pointer_t<decltype(field)>;
+    bool ok = false;
+    if constexpr (std::is_same_v<T, bool>) {
+      ok = v == "true" || v == "false";
+      *field = v == "true";
+    } else if constexpr (std::is_floating_point_v<T>) {
+      ok = absl::SimpleAtod(v, field);
+    } else {
+      ok = absl::SimpleAtoi(v, field);
+    }
+    if (!ok) malformed(key, v);
+  };
+  // The value of `key` among an enum's names.
+  auto choose = [&]<typename E>(const char* key, const char* (*names)(E),
+                                E* field, std::initializer_list<E> options) {
+    const std::string v = str(key);
+    for (E option : options) {
+      if (v == names(option)) {
+        *field = option;
+        return;
+      }
+    }
+    malformed(key, v);
+  };
+  TrainConfig c;
+  c.env = str("env");
+  choose("algo", AlgoName, &c.algo, {Algo::kPpo, Algo::kPpoSts, Algo::kPpoMbs});
+  c.preset = str("preset");
+  read("steps", &c.steps);
+  read("seed", &c.seed);
+  c.name = str("name");
+  read("actors", &c.actors);
+  read("envs_per_actor", &c.envs_per_actor);
+  read("batch_steps", &c.batch_steps);
+  read("chunk_length", &c.chunk_length);
+  read("reset_noise", &c.reset_noise);
+  read("max_policy_lag", &c.max_policy_lag);
+  read("inner_iters", &c.inner_iters);
+  read("minibatches", &c.minibatches);
+  read("subbatches", &c.subbatches);
+  read("policy_lr", &c.policy_lr);
+  read("value_lr", &c.value_lr);
+  read("anneal_lr", &c.anneal_lr);
+  read("adam_eps", &c.adam_eps);
+  read("max_grad_norm", &c.max_grad_norm);
+  read("clip_epsilon", &c.clip_epsilon);
+  c.kl_penalty = str("ppo_form") == "kl";
+  read("kl_coef", &c.kl_coef);
+  read("value_clip", &c.value_clip);
+  read("entropy_coef", &c.entropy_coef);
+  read("gamma", &c.gamma);
+  read("gae_lambda", &c.gae_lambda);
+  read("normalize_obs", &c.normalize_obs);
+  read("scale_reward", &c.scale_reward);
+  read("reward_clip", &c.reward_clip);
+  read("bootstrap_truncation", &c.bootstrap_truncation);
+  read("minibatch_adv_norm", &c.minibatch_adv_norm);
+  read("joint_grad_clip", &c.joint_grad_clip);
+  read("value_loss_coef", &c.value_loss_coef);
+  if (absl::StatusOr<JsConstant> js = ParseJsConstant(str("js_c")); js.ok()) {
+    c.js_c = *js;
+  } else {
+    malformed("js_c", raw("js_c"));
+  }
+  read("js_c_scale", &c.js_c_scale);
+  read("js_blockwise", &c.js_blockwise);
+  if (raw("fixed_alpha") != "null") {
+    double alpha = 0.0;
+    read("fixed_alpha", &alpha);
+    c.fixed_alpha = alpha;
+  }
+  read("sts_rho", &c.sts_rho);
+  choose("sts_history", StsHistoryName, &c.sts_history,
+         {StsHistory::kBatch, StsHistory::kInner});
+  read("mbs_horizon", &c.mbs_horizon);
+  read("mbs_imagined_steps", &c.mbs_imagined_steps);
+  choose("mbs_start_states", MbsStartStatesName, &c.mbs_start_states,
+         {MbsStartStates::kCurrent, MbsStartStates::kBuffer});
+  read("mbs_strict", &c.mbs_strict);
+  read("sync_model", &c.sync_model);
+  read("checkpoint_every", &c.checkpoint_every);
+  read("eval_every_steps", &c.eval_every_steps);
+  read("eval_steps", &c.eval_steps);
+  RETURN_IF_ERROR(status);
+  // Anything not read above (an unknown key, another formatting) shows as
+  // a difference here.
+  if (ConfigToJson(c) != json) {
+    return bad(
+        "not in the format `shrinkrl train` writes (it does not write back "
+        "to the same text)");
+  }
+  return c;
 }
 
 }  // namespace shrinkrl

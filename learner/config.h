@@ -9,6 +9,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "common/shrinkage.h"
 
 namespace shrinkrl {
@@ -109,6 +110,14 @@ absl::Status ValidateConfig(const TrainConfig& config);
 
 // The resolved configuration as a JSON object (stable key order).
 std::string ConfigToJson(const TrainConfig& config);
+
+// The inverse of ConfigToJson, for tools that read a run's config.json
+// (`shrinkrl gradient-study`): `out` keeps its default (it is not stored).
+// Only ConfigToJson's own format is accepted: the result must write back
+// to exactly `json`. INVALID_ARGUMENT naming `source` and the key or line
+// that is missing, unknown or malformed.
+absl::StatusOr<TrainConfig> ConfigFromJson(const std::string& json,
+                                           const std::string& source);
 
 // `s` as a JSON string literal (quotes and backslashes escaped).
 std::string JsonQuote(const std::string& s);

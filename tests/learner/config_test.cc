@@ -67,5 +67,52 @@ TEST(ConfigTest, CalibratedRoundTripsThroughConfigJson) {
   EXPECT_THAT(other.message(), HasSubstr("calibrated"));
 }
 
+// `shrinkrl gradient-study` reads a run's config.json back: every field
+// (here set away from its default) survives the round trip.
+TEST(ConfigFromJsonTest, InvertsConfigToJson) {
+  TrainConfig c = Calibrated(8);
+  c.env = "walker2d";
+  c.name = "a \"quoted\" name";
+  c.seed = 18'446'744'073'709'551'615ULL;
+  c.steps = 123'456;
+  c.policy_lr = 1.0 / 3.0;
+  c.fixed_alpha = 0.25;
+  c.kl_penalty = true;
+  c.sts_history = StsHistory::kInner;
+  c.mbs_start_states = MbsStartStates::kBuffer;
+  c.anneal_lr = true;
+  const std::string json = ConfigToJson(c);
+  absl::StatusOr<TrainConfig> back = ConfigFromJson(json, "config.json");
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(ConfigToJson(*back), json);
+  EXPECT_EQ(back->name, c.name);
+  EXPECT_EQ(back->seed, c.seed);
+  EXPECT_EQ(back->policy_lr, c.policy_lr);
+}
+
+TEST(ConfigFromJsonTest, NamesTheSourceAndTheMissingKey) {
+  std::string json = ConfigToJson(TrainConfig());
+  const size_t at = json.find("  \"gamma\"");
+  json.erase(at, json.find('\n', at) - at + 1);
+  const absl::StatusOr<TrainConfig> c = ConfigFromJson(json, "run/config.json");
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(c.status().message(), HasSubstr("run/config.json"));
+  EXPECT_THAT(c.status().message(), HasSubstr("\"gamma\""));
+}
+
+TEST(ConfigFromJsonTest, RefusesAnUnknownKeyAndAMalformedValue) {
+  const std::string json = ConfigToJson(TrainConfig());
+  std::string extra = json;
+  extra.insert(2, "  \"future_flag\": 1,\n");
+  EXPECT_FALSE(ConfigFromJson(extra, "config.json").ok());
+  std::string bad = json;
+  const size_t at = bad.find("\"seed\": ") + 8;
+  bad.replace(at, 1, "x");
+  const absl::StatusOr<TrainConfig> c = ConfigFromJson(bad, "config.json");
+  ASSERT_FALSE(c.ok());
+  EXPECT_THAT(c.status().message(), HasSubstr("\"seed\""));
+}
+
 }  // namespace
 }  // namespace shrinkrl
