@@ -248,7 +248,7 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
 
 ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
                            const Eigen::VectorXd& target,
-                           Eigen::VectorXd* combined) {
+                           Eigen::VectorXd* combined) const {
   if (config_.fixed_alpha) {
     *combined = FixedAlphaCombine(stats.gradient, target, *config_.fixed_alpha);
     const double norm = stats.gradient.norm();
@@ -322,9 +322,7 @@ bool Learner::AllFinite() const {
          finite(obs_normalizer_) && finite(return_normalizer_);
 }
 
-absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
-    std::vector<TrajectoryChunk> batch,
-    const std::vector<TrajectoryChunk>* imagined) {
+absl::Status Learner::CheckAndOrder(std::vector<TrajectoryChunk>& batch) const {
   if (batch.empty()) return absl::InvalidArgumentError("empty batch");
   for (const TrajectoryChunk& c : batch) {
     if (c.policy_version > version_ ||
@@ -339,6 +337,66 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
                      return std::pair(a.actor_id, a.env_index) <
                             std::pair(b.actor_id, b.env_index);
                    });
+  return absl::OkStatus();
+}
+
+void Learner::ShuffleForEpoch(std::vector<int>& order) {
+  if (config_.minibatches <= 1) return;
+  for (int i = static_cast<int>(order.size()) - 1; i > 0; --i) {
+    std::swap(order[i], order[rng_.UniformInt(i + 1)]);
+  }
+}
+
+const Learner::Prepared& Learner::Minibatch(const Prepared& real,
+                                            const std::vector<int>& order,
+                                            int m, Prepared* sub) const {
+  const int mb = config_.minibatches;
+  if (mb <= 1) return real;
+  const int n = real.batch.size();
+  // The minibatch in batch order, so the K gradient sub-batches stay
+  // contiguous pieces of the ordered batch.
+  std::vector<int> rows(order.begin() + static_cast<long>(n) * m / mb,
+                        order.begin() + static_cast<long>(n) * (m + 1) / mb);
+  std::sort(rows.begin(), rows.end());
+  *sub = real.Rows(rows);
+  if (config_.minibatch_adv_norm) NormalizeInPlace(sub->batch.advantages);
+  return *sub;
+}
+
+absl::StatusOr<GradientProbe> Learner::ProbeFirstInnerStep(
+    std::vector<TrajectoryChunk> batch,
+    const std::vector<TrajectoryChunk>* imagined) const {
+  Learner copy(*this);
+  RETURN_IF_ERROR(copy.CheckAndOrder(batch));
+  const Prepared real =
+      copy.Prepare(batch, /*update_reward_scaler=*/true, nullptr);
+  const PpoOptions ppo{.clip_epsilon = config_.clip_epsilon,
+                       .clipped = !config_.kl_penalty};
+  std::vector<int> order(real.batch.size());
+  std::iota(order.begin(), order.end(), 0);
+  copy.ShuffleForEpoch(order);
+  Prepared sub;
+  const Prepared& view = copy.Minibatch(real, order, 0, &sub);
+  GradientProbe probe;
+  probe.stats = PpoPolicyGradient(policy_, view.batch, ppo, config_.subbatches,
+                                  &copy.workspace_);
+  if (config_.algo == Algo::kPpoSts && !smoother_.empty()) {
+    probe.target = smoother_.Target();
+  } else if (config_.algo == Algo::kPpoMbs && imagined != nullptr &&
+             !imagined->empty()) {
+    const Prepared imag =
+        copy.Prepare(*imagined, /*update_reward_scaler=*/false, &real);
+    probe.target =
+        PpoPolicyGradient(policy_, imag.batch, ppo, 1, &copy.workspace_)
+            .gradient;
+  }
+  return probe;
+}
+
+absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
+    std::vector<TrajectoryChunk> batch,
+    const std::vector<TrajectoryChunk>* imagined) {
+  RETURN_IF_ERROR(CheckAndOrder(batch));
   IterationStats out;
   out.version = version_;
   Prepared real = Prepare(batch, /*update_reward_scaler=*/true, nullptr);
@@ -389,24 +447,9 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   int inner_steps = 0;
   Prepared sub;
   for (int epoch = 0; epoch < config_.inner_iters; ++epoch) {
-    if (mb > 1) {
-      for (int i = n - 1; i > 0; --i) {
-        std::swap(order[i], order[rng_.UniformInt(i + 1)]);
-      }
-    }
+    ShuffleForEpoch(order);
     for (int m = 0; m < mb; ++m) {
-      const Prepared* view = &real;
-      if (mb > 1) {
-        // The minibatch in batch order, so the K gradient sub-batches stay
-        // contiguous pieces of the ordered batch.
-        std::vector<int> rows(
-            order.begin() + static_cast<long>(n) * m / mb,
-            order.begin() + static_cast<long>(n) * (m + 1) / mb);
-        std::sort(rows.begin(), rows.end());
-        sub = real.Rows(rows);
-        if (config_.minibatch_adv_norm) NormalizeInPlace(sub.batch.advantages);
-        view = &sub;
-      }
+      const Prepared* view = &Minibatch(real, order, m, &sub);
       const PolicyGradientStats stats = PpoPolicyGradient(
           policy_, view->batch, ppo, config_.subbatches, &workspace_);
       if (inner_steps == 0) {

@@ -87,6 +87,18 @@ struct IterationStats {
   std::vector<InnerStepStats> inner;  // Every inner step, in order.
 };
 
+// What inner step 0 of an update would compute from a batch, for the
+// gradient study (issue 14; docs/training.md "The gradient study").
+struct GradientProbe {
+  // g_c of inner step 0 (the full batch, or its first shuffled minibatch),
+  // with its diagonal Q̂ from the K sub-batches.
+  PolicyGradientStats stats;
+  // The target inner step 0 shrinks towards: the PPO-STS smoother's (when
+  // it has history) or, for PPO-MBS, the gradient of the imaginary chunks;
+  // unset otherwise.
+  std::optional<Eigen::VectorXd> target;
+};
+
 class Learner {
  public:
   static absl::StatusOr<std::unique_ptr<Learner>> Create(
@@ -108,6 +120,21 @@ class Learner {
       std::vector<TrajectoryChunk> batch,
       const std::vector<TrajectoryChunk>* imagined);
 
+  // What inner step 0 of Update(batch, imagined) would compute, with this
+  // version's frozen value net, observation normalizer and STS history.
+  // Runs on a copy, so this learner does not change: the copy's reward
+  // scaler sees the batch as Update's would. Errors as Update's.
+  absl::StatusOr<GradientProbe> ProbeFirstInnerStep(
+      std::vector<TrajectoryChunk> batch,
+      const std::vector<TrajectoryChunk>* imagined) const;
+
+  // Combines g_c (in `stats`) with `target` into `combined` as Update does:
+  // James–Stein with the config's --js-c, --js-c-scale and --js-blockwise,
+  // or the config's --fixed-alpha.
+  ShrinkStep Shrink(const PolicyGradientStats& stats,
+                    const Eigen::VectorXd& target,
+                    Eigen::VectorXd* combined) const;
+
   // Full state for checkpoints (parameters, Adam, normalizers, STS history,
   // reward-scaler streams, version).
   void SaveTo(proto::Checkpoint* checkpoint) const;
@@ -128,9 +155,14 @@ class Learner {
 
   Prepared Prepare(const std::vector<TrajectoryChunk>& chunks,
                    bool update_reward_scaler, const Prepared* real);
-  // Combines g_c (in `stats`) with `target` into `combined`.
-  ShrinkStep Shrink(const PolicyGradientStats& stats,
-                    const Eigen::VectorXd& target, Eigen::VectorXd* combined);
+  // Refuses an empty batch or chunks of versions outside the lag window;
+  // orders the chunks by (actor, env).
+  absl::Status CheckAndOrder(std::vector<TrajectoryChunk>& batch) const;
+  // The epoch's minibatch permutation (with --minibatches > 1).
+  void ShuffleForEpoch(std::vector<int>& order);
+  // Minibatch m of the epoch's `order` (in `*sub`), or `real` itself.
+  const Prepared& Minibatch(const Prepared& real, const std::vector<int>& order,
+                            int m, Prepared* sub) const;
 
   TrainConfig config_;
   std::shared_ptr<const LoadedTask> task_;

@@ -73,6 +73,44 @@ TEST(LearnerTest, RatiosAreOneAtInnerIterationZero) {
   }
 }
 
+// The gradient study's probe computes what inner step 0 of Update would
+// (same loss and KL) and leaves the learner as it was.
+TEST(LearnerTest, ProbeFirstInnerStepIsUpdatesFirstStepAndChangesNothing) {
+  auto task = Load("hopper");
+  auto learner = *Learner::Create(SmallConfig("hopper"), task);
+  ActorCore actor(task, {.num_envs = 2, .seed = 5});
+  ASSERT_TRUE(learner->Update(Collect(actor, *learner, 200), nullptr).ok());
+  const std::vector<TrajectoryChunk> batch = Collect(actor, *learner, 200);
+  absl::StatusOr<GradientProbe> first =
+      learner->ProbeFirstInnerStep(batch, nullptr);
+  ASSERT_TRUE(first.ok()) << first.status();
+  absl::StatusOr<GradientProbe> again =
+      learner->ProbeFirstInnerStep(batch, nullptr);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(first->stats.gradient, again->stats.gradient);
+  EXPECT_EQ(first->stats.variance.size(), first->stats.gradient.size());
+  EXPECT_FALSE(first->target);  // PPO has none.
+  absl::StatusOr<IterationStats> stats = learner->Update(batch, nullptr);
+  ASSERT_TRUE(stats.ok());
+  EXPECT_DOUBLE_EQ(stats->inner[0].policy_loss, first->stats.loss);
+  EXPECT_DOUBLE_EQ(stats->inner[0].approx_kl, first->stats.approx_kl);
+}
+
+// For PPO-STS the probe's target is the smoother's, as inner step 0 uses.
+TEST(LearnerTest, ProbeFirstInnerStepOfStsHasTheSmoothersTarget) {
+  auto task = Load("hopper");
+  TrainConfig config = SmallConfig("hopper");
+  config.algo = Algo::kPpoSts;
+  auto learner = *Learner::Create(config, task);
+  ActorCore actor(task, {.num_envs = 2, .seed = 6});
+  ASSERT_TRUE(learner->Update(Collect(actor, *learner, 200), nullptr).ok());
+  absl::StatusOr<GradientProbe> probe =
+      learner->ProbeFirstInnerStep(Collect(actor, *learner, 200), nullptr);
+  ASSERT_TRUE(probe.ok()) << probe.status();
+  ASSERT_TRUE(probe->target);
+  EXPECT_EQ(*probe->target, learner->sts_history().Target());
+}
+
 // Issue 10, defect 3: an update that would make the policy non-finite (here
 // a NaN action, which ValidateChunk refuses on the wire) is undone: the next
 // version keeps every parameter, the iteration says so, and the learner goes
