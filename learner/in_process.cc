@@ -111,6 +111,11 @@ class LocalModel final : public ModelClient {
 
 }  // namespace
 
+std::unique_ptr<BatchSource> MakeLocalActors(
+    const TrainConfig& config, std::shared_ptr<const LoadedTask> task) {
+  return std::make_unique<LocalActors>(config, std::move(task));
+}
+
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   RETURN_IF_ERROR(ValidateConfig(config));
   if (config.mbs_strict) {
@@ -122,7 +127,7 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   }
   ASSIGN_OR_RETURN(std::shared_ptr<const LoadedTask> task,
                    LoadedTask::Load(config.env));
-  LocalActors actors(config, task);
+  std::unique_ptr<BatchSource> actors = MakeLocalActors(config, task);
   std::unique_ptr<LocalModel> model;
   if (config.algo == Algo::kPpoMbs) {
     ModelServerOptions options;
@@ -133,7 +138,7 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
     model =
         std::make_unique<LocalModel>(std::move(server), RunDirectory(config));
   }
-  return RunTraining(config, task, actors, model.get(), progress);
+  return RunTraining(config, task, *actors, model.get(), progress);
 }
 
 }  // namespace shrinkrl

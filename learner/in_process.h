@@ -5,9 +5,12 @@
 #define SHRINKRL_LEARNER_IN_PROCESS_H_
 
 #include <cstdio>
+#include <memory>
 
 #include "absl/status/status.h"
+#include "common/envs/env.h"
 #include "learner/config.h"
+#include "learner/training_loop.h"
 
 namespace shrinkrl {
 
@@ -15,6 +18,13 @@ namespace shrinkrl {
 // `progress` (may be null). Errors name the input that was wrong; an
 // existing run directory is refused unless config.resume.
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress);
+
+// The in-process actors: config.actors ActorCores of config.envs_per_actor
+// environments, seeded by config.seed, each collecting its quota of
+// ⌈batch_steps / actors⌉ steps per Collect. Also for tools that need fresh
+// on-policy batches of a checkpoint's policy (`shrinkrl gradient-study`).
+std::unique_ptr<BatchSource> MakeLocalActors(
+    const TrainConfig& config, std::shared_ptr<const LoadedTask> task);
 
 }  // namespace shrinkrl
 

@@ -34,6 +34,8 @@ void AddTrainCommand(CLI::App& app, int* exit_code);
 void AddEvalCommand(CLI::App& app, int* exit_code);
 // `shrinkrl plot RUN_DIR...`: see deploy/cli/plot.cc.
 void AddPlotCommand(CLI::App& app, int* exit_code);
+// `shrinkrl gradient-study --run DIR ...`: see deploy/cli/gradient_study.cc.
+void AddGradientStudyCommand(CLI::App& app, int* exit_code);
 // `shrinkrl health HOST:PORT`: the gRPC health check of a server.
 void AddHealthCommand(CLI::App& app, int* exit_code);
 // `shrinkrl credentials DIR`: see deploy/cli/credentials.cc.

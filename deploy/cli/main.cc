@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   shrinkrl::cli::AddTrainCommand(app, &exit_code);
   shrinkrl::cli::AddEvalCommand(app, &exit_code);
   shrinkrl::cli::AddPlotCommand(app, &exit_code);
+  shrinkrl::cli::AddGradientStudyCommand(app, &exit_code);
   shrinkrl::cli::AddHealthCommand(app, &exit_code);
   shrinkrl::cli::AddCredentialsCommand(app, &exit_code);
   shrinkrl::cli::SetCommandLine(argc, argv);

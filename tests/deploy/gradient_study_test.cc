@@ -1,0 +1,123 @@
+// `shrinkrl gradient-study` end to end through the real binary on a tiny
+// PPO-STS Hopper run trained by the test itself: the CSV has one row per
+// (checkpoint, estimator, units), MSE = squared bias + variance in every
+// row, and bad input exits 2 with a message naming it.
+#include <cmath>
+#include <map>
+#include <set>
+#include <string>
+#include <utility>
+
+#include "absl/strings/numbers.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/run_binary.h"
+#include "tests/support/test_paths.h"
+
+namespace shrinkrl {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::RunShrinkrl;
+
+class GradientStudyTest : public ::testing::Test {
+ protected:
+  // Three checkpoints (iterations 0-2) of 400-step batches.
+  static void SetUpTestSuite() {
+    dir_ = new std::string(testing::MakeTempDir("gradient_study"));
+    const testing::RunResult run = RunShrinkrl(
+        "train --in-process --env hopper --algo ppo-sts --steps 1200 "
+        "--batch-steps 400 --inner-iters 2 --subbatches 4 --eval-steps 0 "
+        "--seed 3 --name r",
+        "", *dir_);
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+  }
+  static void TearDownTestSuite() { delete dir_; }
+
+  static std::string RunDir() { return *dir_ + "/runs/r"; }
+
+  static double Number(const std::map<std::string, std::string>& row,
+                       const std::string& column) {
+    double v = NAN;
+    EXPECT_TRUE(absl::SimpleAtod(row.at(column), &v))
+        << column << " '" << row.at(column) << "'";
+    return v;
+  }
+
+  static std::string* dir_;
+};
+
+std::string* GradientStudyTest::dir_ = nullptr;
+
+TEST_F(GradientStudyTest, WritesEveryEstimatorInBothUnitsAtEveryCheckpoint) {
+  const std::string out = *dir_ + "/study.csv";
+  const testing::RunResult run = RunShrinkrl(
+      "gradient-study --run '" + RunDir() +
+      "' --truth-batches 4 --replicates 3 --seed 2 --out '" + out + "'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const testing::CsvRows rows = testing::ReadCsv(out);
+  std::set<std::pair<std::string, std::string>> seen;
+  std::set<std::string> iterations;
+  for (const auto& row : rows) {
+    seen.insert({row.at("estimator"), row.at("units")});
+    iterations.insert(row.at("iteration"));
+    const double mse = Number(row, "mse");
+    EXPECT_NEAR(mse, Number(row, "sq_bias") + Number(row, "variance"),
+                1e-8 * std::abs(mse))
+        << row.at("estimator") << " " << row.at("units");
+    EXPECT_GE(Number(row, "variance_se"), 0.0);
+    const bool js = row.at("estimator") == "js_sts";
+    EXPECT_EQ(row.at("alpha_mean").empty(),
+              !js && row.at("estimator").rfind("alpha", 0) != 0);
+  }
+  EXPECT_EQ(iterations, (std::set<std::string>{"0", "1", "2"}));
+  for (const char* estimator : {"g_c", "sts", "js_sts", "alpha0.25_sts",
+                                "alpha0.5_sts", "alpha0.75_sts"}) {
+    for (const char* units : {"euclid", "whitened"}) {
+      EXPECT_TRUE(seen.count({estimator, units})) << estimator << " " << units;
+    }
+  }
+  EXPECT_EQ(rows.size(), 3u * 6u * 2u);
+}
+
+TEST_F(GradientStudyTest, StudiesOnlyTheNamedCheckpoints) {
+  const std::string out = *dir_ + "/one.csv";
+  const testing::RunResult run = RunShrinkrl(
+      "gradient-study --run '" + RunDir() +
+      "' --checkpoints 1 --truth-batches 3 --replicates 3 --out '" + out + "'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  for (const auto& row : testing::ReadCsv(out)) {
+    EXPECT_EQ(row.at("iteration"), "1");
+  }
+}
+
+TEST_F(GradientStudyTest, MissingRunDirectoryExitsTwoNamingIt) {
+  const testing::RunResult run =
+      RunShrinkrl("gradient-study --run /nonexistent/run-dir");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("/nonexistent/run-dir"));
+}
+
+TEST_F(GradientStudyTest, AbsentCheckpointExitsTwoNamingIt) {
+  const testing::RunResult run =
+      RunShrinkrl("gradient-study --run '" + RunDir() + "' --checkpoints 7");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("iteration 7"));
+}
+
+TEST_F(GradientStudyTest, TooFewReplicatesExitTwoNamingTheFlag) {
+  const testing::RunResult run =
+      RunShrinkrl("gradient-study --run '" + RunDir() + "' --replicates 2");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("--replicates"));
+}
+
+TEST_F(GradientStudyTest, UnknownFlagExitsTwoNamingIt) {
+  const testing::RunResult run =
+      RunShrinkrl("gradient-study --run '" + RunDir() + "' --bogus 1");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("--bogus"));
+}
+
+}  // namespace
+}  // namespace shrinkrl
