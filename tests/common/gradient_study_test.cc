@@ -40,6 +40,13 @@ struct Synthetic {
   }
 };
 
+// A truth known exactly (no variance of its own to subtract).
+StudyTruth ExactTruth(const Eigen::VectorXd& mean) {
+  StudyTruth truth;
+  truth.mean = mean;
+  return truth;
+}
+
 // R draws of t + α(g − t), one fresh (g, t) pair each.
 std::vector<Eigen::VectorXd> FixedAlphaDraws(const Synthetic& s, double alpha,
                                              int r, Rng& rng) {
@@ -66,7 +73,7 @@ TEST(EstimateErrorTest, UnbiasedEstimatorMatchesClosedFormInEuclideanUnits) {
   std::vector<Eigen::VectorXd> draws;
   for (int i = 0; i < 200; ++i) draws.push_back(s.Estimate(rng));
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(Synthetic::kP);
-  ExpectMatchesClosedForm(EstimateError(draws, {.mean = s.mu}, ones), 0.0,
+  ExpectMatchesClosedForm(EstimateError(draws, ExactTruth(s.mu), ones), 0.0,
                           s.sigma.squaredNorm());
 }
 
@@ -76,7 +83,7 @@ TEST(EstimateErrorTest, WhitenedVarianceOfTheUnbiasedEstimatorIsP) {
   std::vector<Eigen::VectorXd> draws;
   for (int i = 0; i < 200; ++i) draws.push_back(s.Estimate(rng));
   const Eigen::VectorXd w = WhiteningWeights(s.sigma.cwiseAbs2());
-  const ErrorStats e = EstimateError(draws, {.mean = s.mu}, w);
+  const ErrorStats e = EstimateError(draws, ExactTruth(s.mu), w);
   ExpectMatchesClosedForm(e, 0.0, Synthetic::kP);
 }
 
@@ -90,7 +97,7 @@ TEST(EstimateErrorTest, FixedAlphaMatchesClosedFormsInBothUnits) {
     const std::vector<Eigen::VectorXd> draws =
         FixedAlphaDraws(s, alpha, 300, rng);
     for (const Eigen::VectorXd& weights : {ones, w}) {
-      ExpectMatchesClosedForm(EstimateError(draws, {.mean = s.mu}, weights),
+      ExpectMatchesClosedForm(EstimateError(draws, ExactTruth(s.mu), weights),
                               s.SqBias(alpha, weights),
                               s.Variance(alpha, weights));
     }
@@ -102,7 +109,7 @@ TEST(EstimateErrorTest, TargetAloneHasItsBiasAndVariance) {
   Rng rng(4);
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(Synthetic::kP);
   ExpectMatchesClosedForm(
-      EstimateError(FixedAlphaDraws(s, 0.0, 300, rng), {.mean = s.mu}, ones),
+      EstimateError(FixedAlphaDraws(s, 0.0, 300, rng), ExactTruth(s.mu), ones),
       s.b.squaredNorm(), s.tau.squaredNorm());
 }
 
@@ -110,7 +117,7 @@ TEST(EstimateErrorTest, MseIsSquaredBiasPlusVariance) {
   const Synthetic s;
   Rng rng(5);
   const ErrorStats e =
-      EstimateError(FixedAlphaDraws(s, 0.5, 20, rng), {.mean = s.mu},
+      EstimateError(FixedAlphaDraws(s, 0.5, 20, rng), ExactTruth(s.mu),
                     WhiteningWeights(s.sigma.cwiseAbs2()));
   EXPECT_NEAR(e.mse, e.sq_bias + e.variance, 1e-12 * e.mse);
 }
@@ -138,7 +145,7 @@ TEST(EstimateErrorTest, SubtractingTheTruthsVarianceRemovesItsNoise) {
   for (int i = 0; i < 400; ++i) draws.push_back(s.Estimate(rng));
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(Synthetic::kP);
   const ErrorStats with = EstimateError(draws, truth, ones);
-  const ErrorStats without = EstimateError(draws, {.mean = mean}, ones);
+  const ErrorStats without = EstimateError(draws, ExactTruth(mean), ones);
   const double truth_noise = s.sigma.squaredNorm() / kTruthDraws;
   // The truth's own error (‖η‖² − its estimate) is outside the SE; it is
   // about sqrt(2 Σσ⁴)/T ≈ 0.04 here, so allow it on top of 3 SE.
@@ -159,7 +166,7 @@ TEST(EstimateErrorTest, StandardErrorsAreCalibrated) {
   double z2_bias = 0.0, z2_var = 0.0;
   for (int k = 0; k < kStudies; ++k) {
     const ErrorStats e =
-        EstimateError(FixedAlphaDraws(s, 0.5, 20, rng), {.mean = s.mu}, ones);
+        EstimateError(FixedAlphaDraws(s, 0.5, 20, rng), ExactTruth(s.mu), ones);
     z2_bias += std::pow((e.sq_bias - s.SqBias(0.5, ones)) / e.sq_bias_se, 2);
     z2_var += std::pow((e.variance - s.Variance(0.5, ones)) / e.variance_se, 2);
   }
