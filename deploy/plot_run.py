@@ -8,6 +8,9 @@ writes into the first run directory, or --out:
   learning_curve.png  evaluation return (mean +- std) and training return
   shrinkage.png       alpha, alpha0 and ell/p (runs that shrink)
   model.png           dynamics-model validation loss (PPO-MBS runs)
+  gradient_study.png  squared bias, variance and MSE per estimator over
+                      training (runs with a gradient-study.csv, written by
+                      `shrinkrl gradient-study`; the paper's Figures 1-2)
 Several runs are overlaid, one colour per run. Empty CSV cells mean
 "undefined" and are drawn as gaps.
 
@@ -75,6 +78,37 @@ def read_csv(path, required):
     return columns
 
 
+STUDY_CSV = "gradient-study.csv"
+STUDY_STATS = (("sq_bias", "squared bias"), ("variance", "variance"),
+               ("mse", "MSE"))
+
+
+def read_study(path):
+    """The rows of a run's gradient-study.csv as dicts (numbers as floats,
+    empty cells as nan), or [] when it has none."""
+    if not os.path.isfile(path):
+        return []
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError) as e:
+        raise RunDirError(f"cannot read {path}: {e}") from e
+    out = []
+    for line_number, row in enumerate(rows, start=2):
+        parsed = {"estimator": row.get("estimator"), "units": row.get("units")}
+        for name in ("env_steps",) + tuple(
+                f"{s}{suffix}" for s, _ in STUDY_STATS for suffix in ("", "_se")):
+            cell = (row.get(name) or "").strip()
+            try:
+                parsed[name] = float(cell) if cell else math.nan
+            except ValueError:
+                raise RunDirError(
+                    f"{path} line {line_number}: column '{name}' holds "
+                    f"'{cell}', expected a number") from None
+        out.append(parsed)
+    return out
+
+
 class Run:
     """One run directory's curves."""
 
@@ -96,6 +130,7 @@ class Run:
         except (OSError, ValueError):
             pass  # Only used for the legend.
         self.label = os.path.basename(os.path.abspath(self.path))
+        self.study = read_study(os.path.join(self.path, STUDY_CSV))
 
     def has(self, column):
         """Whether metrics.csv has at least one value in `column`."""
@@ -238,6 +273,41 @@ def plot_model(plt, runs, colors, path):
     plt.close(fig)
 
 
+def plot_study(plt, runs, colors, path):
+    """One line per (run, estimator) over training, ± 1 standard error;
+    rows: whitened then Euclidean units; columns: squared bias, variance,
+    MSE (the layout of the paper's Figures 1-2)."""
+    units = ("whitened", "euclid")
+    fig, axes = plt.subplots(len(units), len(STUDY_STATS), figsize=(15, 8),
+                             squeeze=False)
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = ("-", "--", ":", "-.")
+    for r, (run, _) in enumerate(zip(runs, colors)):
+        estimators = sorted({row["estimator"] for row in run.study})
+        for e, estimator in enumerate(estimators):
+            label = estimator if len(runs) == 1 else f"{run.label}: {estimator}"
+            for u, unit in enumerate(units):
+                rows = sorted((row for row in run.study
+                               if row["estimator"] == estimator
+                               and row["units"] == unit),
+                              key=lambda row: row["env_steps"])
+                for c, (stat, _) in enumerate(STUDY_STATS):
+                    axes[u][c].errorbar(
+                        [row["env_steps"] for row in rows],
+                        [row[stat] for row in rows],
+                        yerr=[row[f"{stat}_se"] for row in rows],
+                        color=cycle[e % len(cycle)],
+                        linestyle=styles[r % len(styles)], marker="o",
+                        markersize=3, capsize=2, label=label)
+    for u, unit in enumerate(units):
+        for c, (_, title) in enumerate(STUDY_STATS):
+            style(axes[u][c], f"{title} ({unit} units)", title)
+    axes[0][0].legend(fontsize="small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def main(argv):
     parser = argparse.ArgumentParser(
         prog=PROG, description="Plot shrinkrl run directories.")
@@ -294,6 +364,12 @@ def main(argv):
         if not draw(plot_model, "model.png", "model_val_loss"):
             print("no model.png: no run has model_val_loss values "
                   "(only PPO-MBS trains a dynamics model)")
+        studied = [(r, c) for r, c in zip(runs, colors) if r.study]
+        if studied:
+            path = os.path.join(out, "gradient_study.png")
+            plot_study(plt, [r for r, _ in studied], [c for _, c in studied],
+                       path)
+            print(f"wrote {path}")
     except OSError as e:
         print(f"{prog}: cannot write into {out}: {e}", file=sys.stderr)
         return EXIT_FAILURE

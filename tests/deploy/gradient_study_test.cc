@@ -3,6 +3,7 @@
 // (checkpoint, estimator, units), MSE = squared bias + variance in every
 // row, and bad input exits 2 with a message naming it.
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <string>
@@ -89,6 +90,26 @@ TEST_F(GradientStudyTest, StudiesOnlyTheNamedCheckpoints) {
   for (const auto& row : testing::ReadCsv(out)) {
     EXPECT_EQ(row.at("iteration"), "1");
   }
+}
+
+// Without --out the CSV goes into the run directory, where `shrinkrl plot`
+// finds it and draws the Figures 1-2 panels.
+TEST_F(GradientStudyTest, PlotDrawsTheStudyOfTheRunDirectory) {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") !=
+      0) {
+    GTEST_SKIP() << "/usr/bin/python3 has no matplotlib";
+  }
+  const testing::RunResult study =
+      RunShrinkrl("gradient-study --run '" + RunDir() +
+                  "' --checkpoints 0,2 --truth-batches 3 --replicates 3");
+  ASSERT_EQ(study.exit_code, 0) << study.err;
+  EXPECT_THAT(study.out, HasSubstr(RunDir() + "/gradient-study.csv"));
+  const std::string out = *dir_ + "/pngs";
+  const testing::RunResult plot =
+      RunShrinkrl("plot '" + RunDir() + "' --out '" + out + "'");
+  ASSERT_EQ(plot.exit_code, 0) << plot.err;
+  EXPECT_TRUE(testing::ReadTextFile(out + "/gradient_study.png")
+                  .starts_with("\x89PNG\r\n\x1a\n"));
 }
 
 TEST_F(GradientStudyTest, MissingRunDirectoryExitsTwoNamingIt) {
