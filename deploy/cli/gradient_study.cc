@@ -2,8 +2,8 @@
 // docs/training.md "The gradient study"). At checkpoints of a run it
 // restores the learner, collects fresh on-policy batches with the
 // checkpoint's policy, and compares the inner-step-0 gradient estimators
-// (g_c, the run's target, JS⁺ towards it, fixed α) against a truth from
-// many independent batches. One thread; writes one CSV.
+// (g_c, the run's STS or MBS target, JS⁺ towards it, fixed α) against a
+// truth from many independent batches. One thread; writes one CSV.
 #include "common/gradient_study.h"
 
 #include <algorithm>
@@ -35,6 +35,7 @@
 #include "learner/in_process.h"
 #include "learner/learner.h"
 #include "learner/run_dir.h"
+#include "model_server/model_server.h"
 
 namespace shrinkrl::cli {
 namespace {
@@ -109,17 +110,63 @@ struct EstimatorDraws {
   std::vector<double> alphas;
 };
 
+// The checkpoint's model server (PPO-MBS runs), frozen: its model is not
+// retrained on the study's batches. Null when the run has no model state
+// for the iteration.
+absl::StatusOr<std::unique_ptr<ModelServer>> FrozenModel(
+    const StudyOptions& options, const TrainConfig& config,
+    std::shared_ptr<const LoadedTask> task, int64_t iteration) {
+  const std::string file = CheckpointPath(options.run, "model", iteration);
+  std::error_code ec;
+  if (config.algo != Algo::kPpoMbs || !std::filesystem::exists(file, ec)) {
+    return nullptr;
+  }
+  ASSIGN_OR_RETURN(const proto::Checkpoint state, ReadCheckpoint(file));
+  ModelServerOptions server_options;
+  server_options.sync_model = true;
+  server_options.seed = ModelServerSeed(config.seed);
+  ASSIGN_OR_RETURN(std::unique_ptr<ModelServer> server,
+                   ModelServer::Create(std::move(task), server_options));
+  if (absl::Status s = server->FromCheckpoint(state); !s.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model checkpoint '", file, "': ", s.message()));
+  }
+  return server;
+}
+
 // Collects `count` batches with `actors` and probes inner step 0 of each.
-absl::StatusOr<std::vector<GradientProbe>> ProbeBatches(const Learner& learner,
-                                                        BatchSource& actors,
-                                                        int count) {
+// With `model`, each batch's transitions are added to its buffer and the
+// MBS target is imagined from the batch's own states (the paper's order,
+// --mbs-start-states current) with the run's horizon and step count.
+absl::StatusOr<std::vector<GradientProbe>> ProbeBatches(
+    const Learner& learner, BatchSource& actors, int count,
+    const TrainConfig& config, ModelServer* model, Rng& seeds) {
   std::vector<GradientProbe> probes;
   const PolicySnapshot snapshot = learner.Snapshot();
   for (int i = 0; i < count; ++i) {
     ASSIGN_OR_RETURN(CollectedBatch batch, actors.Collect(snapshot));
-    ASSIGN_OR_RETURN(
-        GradientProbe probe,
-        learner.ProbeFirstInnerStep(std::move(batch.chunks), nullptr));
+    std::optional<std::vector<TrajectoryChunk>> imagined;
+    if (model != nullptr) {
+      int steps = 0;
+      for (const TrajectoryChunk& c : batch.chunks) {
+        RETURN_IF_ERROR(model->AddTransitions(c));
+        steps += c.length();
+      }
+      absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
+          model->Imagine({.policy = snapshot,
+                          .num_steps = config.mbs_imagined_steps,
+                          .horizon = config.mbs_horizon,
+                          .seed = seeds.Next(),
+                          .start_from_newest = steps});
+      if (rollouts.ok()) {
+        imagined = std::move(*rollouts);
+      } else if (!absl::IsFailedPrecondition(rollouts.status())) {
+        return rollouts.status();
+      }  // No model trained yet: no target, as the learner falls back.
+    }
+    ASSIGN_OR_RETURN(GradientProbe probe, learner.ProbeFirstInnerStep(
+                                              std::move(batch.chunks),
+                                              imagined ? &*imagined : nullptr));
     probes.push_back(std::move(probe));
   }
   return probes;
@@ -154,7 +201,9 @@ std::vector<EstimatorDraws> Estimators(const Learner& learner,
   std::vector<EstimatorDraws> out(1);
   out[0].name = "g_c";
   for (const GradientProbe& p : reps) out[0].draws.push_back(p.stats.gradient);
-  if (!reps.front().target) return out;
+  for (const GradientProbe& p : reps) {
+    if (!p.target) return out;  // Target rows need a target in every draw.
+  }
   EstimatorDraws target, js;
   target.name = target_name;
   js.name = absl::StrCat("js_", target_name);
@@ -197,15 +246,22 @@ absl::Status StudyCheckpoint(const StudyOptions& options,
   TrainConfig actors_config = config;
   actors_config.seed = Rng(options.seed).Fork(checkpoint.iteration()).Next();
   std::unique_ptr<BatchSource> actors = MakeLocalActors(actors_config, task);
+  ASSIGN_OR_RETURN(const std::unique_ptr<ModelServer> model,
+                   FrozenModel(options, config, task, checkpoint.iteration()));
+  Rng imagine_seeds = Rng(actors_config.seed).Fork(0x1A6);
   ASSIGN_OR_RETURN(const std::vector<GradientProbe> truth_probes,
-                   ProbeBatches(*learner, *actors, options.truth_batches));
+                   ProbeBatches(*learner, *actors, options.truth_batches,
+                                config, nullptr, imagine_seeds));
   const Truth truth = MakeTruth(truth_probes);
   ASSIGN_OR_RETURN(const std::vector<GradientProbe> reps,
-                   ProbeBatches(*learner, *actors, options.replicates));
+                   ProbeBatches(*learner, *actors, options.replicates, config,
+                                model.get(), imagine_seeds));
   const std::string target_name = config.algo == Algo::kPpoMbs ? "mbs" : "sts";
   const Eigen::VectorXd euclid = Eigen::VectorXd::Ones(truth.q.size());
   const Eigen::VectorXd whitened = WhiteningWeights(truth.q);
-  for (const EstimatorDraws& e : Estimators(*learner, reps, target_name)) {
+  const std::vector<EstimatorDraws> estimators =
+      Estimators(*learner, reps, target_name);
+  for (const EstimatorDraws& e : estimators) {
     const AlphaSummary alpha = SummarizeAlphas(e.alphas);
     for (const auto& [units, weights] :
          {std::pair{"euclid", &euclid}, std::pair{"whitened", &whitened}}) {
@@ -232,10 +288,7 @@ absl::Status StudyCheckpoint(const StudyOptions& options,
       options.replicates, config.batch_steps,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count(),
-      reps.front().target ? ""
-      : config.algo == Algo::kPpoMbs
-          ? " (the MBS target is not yet measured: g_c only)"
-          : " (no target: g_c only)");
+      estimators.size() > 1 ? "" : " (no target: g_c only)");
   return absl::OkStatus();
 }
 
@@ -292,10 +345,10 @@ void AddGradientStudyCommand(CLI::App& app, int* exit_code) {
       "The paper's gradient study (Figures 1-2): at checkpoints of a run, "
       "the squared bias, variance and MSE of the inner-step-0 gradient "
       "estimators (g_c; for PPO-STS runs the STS target, JS+ towards it and "
-      "t + A (g_c - t) for A = 0.25, 0.5, 0.75) against a truth from fresh "
-      "batches of the checkpoint's policy, in Euclidean and whitened units "
-      "(docs/training.md). The MBS target is not yet measured: PPO-MBS runs "
-      "get g_c rows only");
+      "t + A (g_c - t) for A = 0.25, 0.5, 0.75; for PPO-MBS runs the same "
+      "with the MBS target of the checkpoint's frozen model) against a "
+      "truth from fresh batches of the checkpoint's policy, in Euclidean "
+      "and whitened units (docs/training.md)");
   cmd->add_option("--run", options->run, "A run directory (runs/<name>)")
       ->required();
   cmd->add_option("--checkpoints", options->checkpoints,

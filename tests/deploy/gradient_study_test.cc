@@ -1,7 +1,8 @@
 // `shrinkrl gradient-study` end to end through the real binary on a tiny
 // PPO-STS Hopper run trained by the test itself: the CSV has one row per
 // (checkpoint, estimator, units), MSE = squared bias + variance in every
-// row, and bad input exits 2 with a message naming it.
+// row, and bad input exits 2 with a message naming it; a tiny PPO-MBS run
+// gets the MBS target's rows.
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -110,6 +111,35 @@ TEST_F(GradientStudyTest, PlotDrawsTheStudyOfTheRunDirectory) {
   ASSERT_EQ(plot.exit_code, 0) << plot.err;
   EXPECT_TRUE(testing::ReadTextFile(out + "/gradient_study.png")
                   .starts_with("\x89PNG\r\n\x1a\n"));
+}
+
+// A PPO-MBS run's checkpoints hold the model server's state: the study
+// imagines the MBS target from each replicate's states with that frozen
+// model and writes the same estimator rows for it.
+TEST_F(GradientStudyTest, MbsRunGetsTheMbsTargetRows) {
+  const std::string dir = testing::MakeTempDir("gradient_study_mbs");
+  const testing::RunResult train = RunShrinkrl(
+      "train --in-process --env hopper --algo ppo-mbs --steps 800 "
+      "--batch-steps 400 --inner-iters 2 --subbatches 4 --eval-steps 0 "
+      "--mbs-imagined-steps 400 --seed 4 --name m",
+      "", dir);
+  ASSERT_EQ(train.exit_code, 0) << train.err;
+  const std::string out = dir + "/mbs.csv";
+  const testing::RunResult run = RunShrinkrl(
+      "gradient-study --run '" + dir +
+      "/runs/m' --checkpoints 1 --truth-batches 3 --replicates 3 --out '" +
+      out + "'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::set<std::string> estimators;
+  for (const auto& row : testing::ReadCsv(out)) {
+    estimators.insert(row.at("estimator"));
+    const double mse = Number(row, "mse");
+    EXPECT_NEAR(mse, Number(row, "sq_bias") + Number(row, "variance"),
+                1e-8 * std::abs(mse));
+  }
+  EXPECT_EQ(estimators,
+            (std::set<std::string>{"g_c", "mbs", "js_mbs", "alpha0.25_mbs",
+                                   "alpha0.5_mbs", "alpha0.75_mbs"}));
 }
 
 TEST_F(GradientStudyTest, MissingRunDirectoryExitsTwoNamingIt) {
