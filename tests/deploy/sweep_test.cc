@@ -310,6 +310,18 @@ TEST(SweepTest, RunOfAKilledSweepStillHoldsItsDirectory) {
   const int sweep = std::stoi(stat.at(1));  // The run's parent.
   ASSERT_NE(sweep, shell);
   ASSERT_EQ(kill(run, SIGSTOP), 0);
+  // Only once the run is stopped (state T): a SIGTERM the sweep's death
+  // sends it before then could still end it.
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  const auto state = [run] {
+    const std::string now = ReadTextFile(absl::StrCat("/proc/", run, "/stat"));
+    return now.substr(now.rfind(')') + 2, 1);
+  };
+  while (state() != "T" && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(state(), "T");
   ASSERT_EQ(kill(sweep, SIGKILL), 0);
   testing::WaitFor(shell);  // The shell exits once the sweep is gone.
   const testing::RunResult second = RunShrinkrl("sweep --plan plan", "", dir);
