@@ -52,12 +52,17 @@ stage format-check bash -c 'git ls-files "*.cc" "*.h" | xargs clang-format --dry
 stage asan-configure env CC=clang CXX=clang++ cmake -S . -B "$ASAN_DIR" \
   -DSHRINKRL_SANITIZE=address -DSHRINKRL_FUZZ=ON -DSHRINKRL_BUILD_BENCH=OFF \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -DNDEBUG"
-# In its own process group (setsid), so that a failing stage stops it whole.
+# In its own process group (job control for this one command), so that a
+# failing stage stops it whole. Not setsid: a new session gets its own
+# scheduler autogroup, which takes an equal share of the CPU whatever nice
+# says.
 asan_log="$ASAN_DIR/build.log"
 asan_t0=$SECONDS
-setsid nice -n 19 ionice -c 3 cmake --build "$ASAN_DIR" -j "$JOBS" \
-  --target shrinkrl_unit_rpc_tests shrinkrl_fuzzers >"$asan_log" 2>&1 &
+set -m
+nice -n 19 ionice -c 3 cmake --build "$ASAN_DIR" -j "$JOBS" \
+  --target shrinkrl_unit_rpc_tests shrinkrl_fuzzers </dev/null >"$asan_log" 2>&1 &
 asan_pid=$!
+set +m
 trap 'kill -- -"$asan_pid" 2>/dev/null || kill "$asan_pid" 2>/dev/null || true' EXIT
 wait_asan_build() {
   local rc=0
