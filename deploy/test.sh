@@ -9,9 +9,10 @@
 #
 # Without, every test runs once, each where it says most:
 # - the Release tree (BUILD_DIR, default build) builds the binaries, the
-#   integration tests and the benchmarks (built, never run), and runs
-#   `ctest -L integration`, then the `deploy` tests (containers, network
-#   namespaces; root) as their own stage;
+#   end-to-end tests (tests/deploy) and the benchmarks (built, never run),
+#   and runs them with `ctest -L integration` (the rpc tests, also
+#   labelled so, are not built there), then the `deploy` tests
+#   (containers, network namespaces; root) as their own stage;
 # - one clang tree with ASan + UBSan (ASAN_DIR, default build-asan) builds
 #   the unit and service tests and the fuzz targets, runs `ctest -L unit`
 #   and `ctest -R '^rpc/'` there, then every fuzz target for FUZZ_SECONDS
@@ -47,7 +48,7 @@ if [ $# -gt 0 ]; then
 fi
 
 stage build cmake --build "$BUILD_DIR" -j "$JOBS" \
-  --target shrinkrl_integration_tests shrinkrl_benchmarks
+  --target shrinkrl_end_to_end_tests shrinkrl_benchmarks
 stage format-check bash -c 'git ls-files "*.cc" "*.h" | xargs clang-format --dry-run --Werror'
 stage asan-configure env CC=clang CXX=clang++ cmake -S . -B "$ASAN_DIR" \
   -DSHRINKRL_SANITIZE=address -DSHRINKRL_FUZZ=ON -DSHRINKRL_BUILD_BENCH=OFF \

@@ -54,8 +54,8 @@ if(SHRINKRL_BUILD_TESTS)
       if(_label STREQUAL "unit" OR _folder STREQUAL "rpc")
         list(APPEND _unit_rpc_targets ${_leaf}_${_stem})
       endif()
-      if(_label STREQUAL "integration")
-        list(APPEND _integration_targets ${_leaf}_${_stem})
+      if(_folder STREQUAL "deploy")
+        list(APPEND _end_to_end_targets ${_leaf}_${_stem})
       endif()
       if(_folder STREQUAL "deploy" OR _folder STREQUAL "rpc")
         add_dependencies(${_folder}_${_stem} ${SHRINKRL_BINARIES})
@@ -65,10 +65,11 @@ if(SHRINKRL_BUILD_TESTS)
   # What `ctest -L unit` and `ctest -R '^rpc/'` run, for trees (the sanitizer
   # ones) that build only these: cmake --build B --target shrinkrl_unit_rpc_tests
   add_custom_target(shrinkrl_unit_rpc_tests DEPENDS ${_unit_rpc_targets})
-  # What `ctest -L integration` runs (with the binaries they start), for a
-  # tree whose unit tests run in a sanitizer tree instead (deploy/test.sh).
-  add_custom_target(shrinkrl_integration_tests
-    DEPENDS ${_integration_targets} ${SHRINKRL_BINARIES})
+  # The tests/deploy programs, which run the real binaries end to end (with
+  # the binaries), for a tree whose unit and rpc tests run in a sanitizer
+  # tree instead (deploy/test.sh).
+  add_custom_target(shrinkrl_end_to_end_tests
+    DEPENDS ${_end_to_end_targets} ${SHRINKRL_BINARIES})
 endif()
 
 if(SHRINKRL_FUZZ)
