@@ -194,7 +194,10 @@ void ModelServer::RunJob(TrainingJob job) {
 absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
                                             proto::Checkpoint* before) {
   absl::MutexLock control(&control_mu_);
-  JoinTrainer();
+  const bool scheduled = iteration % options_.train_every == 0;
+  // Only a new training waits for the one in flight: the others overlap
+  // with the learner's iterations until then.
+  if (scheduled) JoinTrainer();
   std::optional<TrainingJob> job;
   {
     absl::MutexLock lock(&mu_);
@@ -207,15 +210,26 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
       return absl::InvalidArgumentError(
           absl::StrCat("OnPolicyIteration(", iteration, "): expected >= 0"));
     }
-    if (before != nullptr) {
-      WriteStateLocked(before, /*with_buffer=*/false);
-      (*before->mutable_blobs())[std::string(kPrefix) + "pending_iteration"] =
+    // A state before this iteration's schedule; while an earlier training
+    // is in flight, the one from before that training (Restore re-runs it,
+    // on the buffer CompleteState adds).
+    proto::Checkpoint state;
+    if (in_flight_) {
+      state = in_flight_before_;
+    } else if (before != nullptr || (scheduled && !options_.sync_model)) {
+      WriteStateLocked(&state, /*with_buffer=*/false);
+      (*state.mutable_blobs())[std::string(kPrefix) + "pending_iteration"] =
           absl::StrCat(iteration);
+    }
+    if (before != nullptr) {
+      *before = state;
       before_iteration_ = iteration;
+      before_pending_ =
+          state.blobs().at(std::string(kPrefix) + "pending_iteration");
       before_added_ = buffer_.total_added();
     }
     last_iteration_ = iteration;
-    if (iteration % options_.train_every != 0) return absl::OkStatus();
+    if (!scheduled) return absl::OkStatus();
     const bool reset =
         iteration % options_.reset_every == 0 || training_model_ == nullptr;
     job = PrepareJob(reset);
@@ -224,6 +238,7 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
       return absl::OkStatus();
     }
     in_flight_ = true;
+    if (!options_.sync_model) in_flight_before_ = std::move(state);
   }
   if (options_.sync_model) {
     RunJob(*std::move(job));
@@ -234,19 +249,26 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
   return absl::OkStatus();
 }
 
-absl::Status ModelServer::AddBufferTo(proto::Checkpoint* before) const {
+absl::Status ModelServer::CompleteState(proto::Checkpoint* before) const {
   const std::string p = kPrefix;
   absl::MutexLock lock(&mu_);
   const auto pending = before->blobs().find(p + "pending_iteration");
   if (before->kind() != kKind || pending == before->blobs().end() ||
-      pending->second != absl::StrCat(before_iteration_) ||
+      pending->second != before_pending_ ||
       last_iteration_ != before_iteration_ ||
       buffer_.total_added() != before_added_) {
     return absl::FailedPreconditionError(
-        "AddBufferTo: the replay buffer is no longer as it was at that "
+        "CompleteState: the replay buffer is no longer as it was at that "
         "state's iteration (or it is not the newest OnPolicyIteration's)");
   }
-  buffer_.ToCheckpoint(p + "buffer/", before);
+  if (in_flight_) {
+    buffer_.ToCheckpoint(p + "buffer/", before);
+  } else {
+    // The training it would re-run has finished: the state as it is now
+    // is the same state, and restores without training again.
+    before->Clear();
+    WriteStateLocked(before);
+  }
   return absl::OkStatus();
 }
 

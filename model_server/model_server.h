@@ -108,22 +108,30 @@ class ModelServer {
   // increasing) once its transitions were added. Starts the scheduled
   // training, if any, from the buffer as it is now; the previous model is
   // served until it finishes. In sync mode the training has finished when
-  // this returns. Waits for an earlier training still in flight first.
-  // A scheduled training with no training or validation data is skipped.
+  // this returns. An iteration that schedules a training first waits for
+  // an earlier one still in flight; one that schedules none leaves it
+  // running. A scheduled training with no training or validation data is
+  // skipped.
   // With `before`, the state as it is before this call's schedule runs is
   // written there (with the iteration marked pending), so that a checkpoint
   // need not wait for the training it starts: Restore of it re-runs the
-  // same training. The replay buffer, which no schedule changes, is left
-  // out (on Humanoid it is hundreds of MB): AddBufferTo completes the state
-  // when a checkpoint is taken.
+  // same training. While an earlier training is in flight, that is the
+  // state from before that training, with its iteration pending: Restore
+  // re-runs it on the restored buffer (the same data only if nothing was
+  // added since; background mode promises no exact resume). The replay
+  // buffer, which no schedule changes, is left out (on Humanoid it is
+  // hundreds of MB): CompleteState completes the state when a checkpoint
+  // is taken.
   absl::Status OnPolicyIteration(int64_t iteration,
                                  proto::Checkpoint* before = nullptr)
       ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
-  // Adds the replay buffer to the newest `before` of OnPolicyIteration,
-  // which makes it a whole state. FAILED_PRECONDITION (and `before`
-  // unchanged) unless the buffer is still as it was then: no transition
-  // added, no other iteration and no restore since.
-  absl::Status AddBufferTo(proto::Checkpoint* before) const
+  // Makes the newest `before` of OnPolicyIteration a whole state: adds the
+  // replay buffer while the training it awaits is still in flight, and
+  // otherwise replaces it by the state as it is now (nothing pending).
+  // FAILED_PRECONDITION (and `before` unchanged) unless the buffer is still
+  // as it was then: no transition added, no other iteration and no restore
+  // since.
+  absl::Status CompleteState(proto::Checkpoint* before) const
       ABSL_LOCKS_EXCLUDED(mu_);
   // Blocks until no training is in flight.
   void WaitForTraining() ABSL_LOCKS_EXCLUDED(control_mu_);
@@ -202,6 +210,9 @@ class ModelServer {
   // first training).
   std::unique_ptr<Model> training_model_ ABSL_GUARDED_BY(mu_);
   bool in_flight_ ABSL_GUARDED_BY(mu_) = false;
+  // In background mode, the state from before the training in flight
+  // (without the buffer, its iteration pending).
+  proto::Checkpoint in_flight_before_ ABSL_GUARDED_BY(mu_);
   // The model Imagine uses: a copy of the last finished training.
   std::shared_ptr<const Model> served_ ABSL_GUARDED_BY(mu_);
   int64_t model_version_ ABSL_GUARDED_BY(mu_) = 0;
@@ -209,8 +220,9 @@ class ModelServer {
   int64_t last_iteration_ ABSL_GUARDED_BY(mu_) = -1;
   int64_t trainings_skipped_ ABSL_GUARDED_BY(mu_) = 0;
   // The newest `before`'s iteration and buffer_.total_added() then (-1:
-  // none, or a restore came since), for AddBufferTo.
+  // none, or a restore came since), for CompleteState.
   int64_t before_iteration_ ABSL_GUARDED_BY(mu_) = -1;
+  std::string before_pending_ ABSL_GUARDED_BY(mu_);  // Its pending iteration.
   int64_t before_added_ ABSL_GUARDED_BY(mu_) = -1;
 };
 

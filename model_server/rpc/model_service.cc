@@ -446,9 +446,9 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
     if (before_ != nullptr && before_iteration_ == iteration &&
         core_->Status().last_iteration == iteration) {
       checkpoint = *before_;
-      // With the buffer as it is, unless it changed since (then the whole
-      // state after the training is saved below).
-      if (!core_->AddBufferTo(&checkpoint).ok()) checkpoint.Clear();
+      // Completed with the buffer as it is, unless it changed since (then
+      // the whole state after the training is saved below).
+      if (!core_->CompleteState(&checkpoint).ok()) checkpoint.Clear();
     }
   }
   if (checkpoint.kind().empty()) {

@@ -202,10 +202,13 @@ TEST(DistributedRunTest, SecureRunMatchesTheInProcessRun) {
   EXPECT_FALSE(ReadTextFile(run + "/tls/token").empty());
 }
 
+// --sync-model: in background mode the newest snapshot may hold the state
+// from before a training still in flight, which the restored server
+// re-runs while the resumed iteration falls back (model_server_test.cc).
 TEST(DistributedRunTest, ResumeContinuesFromTheSavedIteration) {
   const std::string dir = testing::MakeTempDir("distributed_resume");
   const std::string args =
-      absl::StrCat("train ", kSmall, " --algo ppo-mbs --name r");
+      absl::StrCat("train ", kSmall, " --algo ppo-mbs --sync-model --name r");
   const testing::RunResult first =
       RunShrinkrl(absl::StrCat(args, " --steps 1500"), "", dir);
   ASSERT_EQ(first.exit_code, 0) << first.err;

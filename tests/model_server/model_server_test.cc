@@ -520,15 +520,16 @@ TEST_F(ModelServerTest, CheckpointRoundTripContinuesIdentically) {
                          cb.adam(0).v().values().begin()));
 }
 
-// A snapshot need not wait for a training: the state from before the
-// iteration's schedule, restored, re-runs that training to the same model.
-TEST_F(ModelServerTest, StateBeforeATrainingRestoresToTheTrainedState) {
+// A training that has finished when the state before it is completed
+// leaves nothing pending: the state restores as the trained one.
+TEST_F(ModelServerTest, StateBeforeAFinishedTrainingRestoresToTheTrainedState) {
   auto original = MakeServer(hopper_, SmallOptions(12));
   AddAll(*original, data_);
   for (int i = 0; i <= 4; ++i) ASSERT_TRUE(original->OnPolicyIteration(i).ok());
   proto::Checkpoint before;
   ASSERT_TRUE(original->OnPolicyIteration(5, &before).ok());  // Trains.
-  ASSERT_TRUE(original->AddBufferTo(&before).ok());
+  ASSERT_TRUE(original->CompleteState(&before).ok());
+  EXPECT_FALSE(before.blobs().contains("model_server/pending_iteration"));
   auto resumed = MakeServer(hopper_, SmallOptions(99));
   ASSERT_TRUE(resumed->Restore(before).ok());
   original->WaitForTraining();
@@ -553,8 +554,52 @@ TEST_F(ModelServerTest, StateBeforeATrainingRestoresToTheTrainedState) {
   EXPECT_EQ(again->Status().model_version, a.model_version);
 }
 
+// Background options whose training lasts about a second here (Release),
+// long beside the microseconds of an iteration that schedules none.
+ModelServerOptions SlowBackgroundOptions(uint64_t seed) {
+  ModelServerOptions o = SmallOptions(seed);
+  o.sync_model = false;
+  o.epochs = 100;
+  o.model.hidden = {128, 128};
+  return o;
+}
+
+TEST_F(ModelServerTest, IterationsWithoutATrainingDoNotWaitForTheOneInFlight) {
+  auto server = MakeServer(hopper_, SlowBackgroundOptions(12));
+  AddAll(*server, data_);
+  ASSERT_TRUE(server->OnPolicyIteration(0).ok());  // Starts a training.
+  for (int i = 1; i <= 4; ++i) ASSERT_TRUE(server->OnPolicyIteration(i).ok());
+  EXPECT_TRUE(server->Status().training_in_flight);
+  EXPECT_EQ(server->Status().last_iteration, 4);
+  ASSERT_TRUE(server->OnPolicyIteration(5).ok());  // Waits, then trains.
+  server->WaitForTraining();
+  EXPECT_EQ(server->Status().model_version, 2);
+}
+
+// A snapshot need not wait for a training: while one is in flight, the
+// state before an iteration is the one from before that training, and
+// restored it re-runs that training to the same model.
+TEST_F(ModelServerTest, StateBeforeDuringATrainingReRunsThatTraining) {
+  auto original = MakeServer(hopper_, SlowBackgroundOptions(12));
+  AddAll(*original, data_);
+  ASSERT_TRUE(original->OnPolicyIteration(0).ok());
+  proto::Checkpoint before;
+  ASSERT_TRUE(original->OnPolicyIteration(1, &before).ok());
+  ASSERT_TRUE(original->Status().training_in_flight);
+  EXPECT_EQ(before.blobs().at("model_server/pending_iteration"), "0");
+  ASSERT_TRUE(original->CompleteState(&before).ok());
+  auto resumed = MakeServer(hopper_, SlowBackgroundOptions(99));
+  ASSERT_TRUE(resumed->Restore(before).ok());
+  original->WaitForTraining();
+  resumed->WaitForTraining();
+  EXPECT_EQ(resumed->Status().model_version, 1);
+  EXPECT_EQ(ServedTensor(*original, "params"),
+            ServedTensor(*resumed, "params"));
+}
+
 // The state before a training leaves the replay buffer out until
-// AddBufferTo, which adds it only while it is as it was at that iteration.
+// CompleteState, which completes it only while the buffer is as it was at
+// that iteration.
 TEST_F(ModelServerTest, StateBeforeATrainingTakesOnlyAnUnchangedBuffer) {
   auto server = MakeServer(hopper_, SmallOptions(12));
   AddAll(*server, data_);
@@ -568,7 +613,7 @@ TEST_F(ModelServerTest, StateBeforeATrainingTakesOnlyAnUnchangedBuffer) {
   EXPECT_FALSE(fresh->Restore(before).ok());  // Not a whole state yet.
 
   proto::Checkpoint whole = before;
-  ASSERT_TRUE(server->AddBufferTo(&whole).ok());
+  ASSERT_TRUE(server->CompleteState(&whole).ok());
   proto::Checkpoint plain;
   server->ToCheckpoint(&plain);
   EXPECT_EQ(Tensor(whole, "model_server/buffer/states"),
@@ -576,7 +621,7 @@ TEST_F(ModelServerTest, StateBeforeATrainingTakesOnlyAnUnchangedBuffer) {
 
   ASSERT_TRUE(server->AddTransitions(data_[0]).ok());
   proto::Checkpoint stale = before;
-  EXPECT_TRUE(absl::IsFailedPrecondition(server->AddBufferTo(&stale)));
+  EXPECT_TRUE(absl::IsFailedPrecondition(server->CompleteState(&stale)));
   EXPECT_TRUE(
       google::protobuf::util::MessageDifferencer::Equals(stale, before));
 }
