@@ -380,17 +380,31 @@ absl::StatusOr<GradientProbe> Learner::ProbeFirstInnerStep(
   GradientProbe probe;
   probe.stats = PpoPolicyGradient(policy_, view.batch, ppo, config_.subbatches,
                                   &copy.workspace_);
-  if (config_.algo == Algo::kPpoSts && !smoother_.empty()) {
-    probe.target = smoother_.Target();
-  } else if (config_.algo == Algo::kPpoMbs && imagined != nullptr &&
-             !imagined->empty()) {
-    const Prepared imag =
-        copy.Prepare(*imagined, /*update_reward_scaler=*/false, &real);
-    probe.target =
-        PpoPolicyGradient(policy_, imag.batch, ppo, 1, &copy.workspace_)
-            .gradient;
-  }
+  probe.target = copy.MakeTarget(real, imagined, nullptr)->ForStep(policy_);
   return probe;
+}
+
+std::unique_ptr<ShrinkTarget> Learner::MakeTarget(
+    const Prepared& real, const std::vector<TrajectoryChunk>* imagined,
+    IterationStats* out) {
+  switch (config_.algo) {
+    case Algo::kPpo:
+      break;
+    case Algo::kPpoSts:
+      return MakeStsTarget(&smoother_, config_.sts_history, config_.sts_rho);
+    case Algo::kPpoMbs: {
+      if (imagined == nullptr || imagined->empty()) {
+        if (out != nullptr) out->fallback = true;
+        break;
+      }
+      Prepared imag = Prepare(*imagined, /*update_reward_scaler=*/false, &real);
+      if (out != nullptr) out->imagined_steps = imag.batch.size();
+      return MakeMbsTarget(std::move(imag.batch),
+                           {.clip_epsilon = config_.clip_epsilon,
+                            .clipped = !config_.kl_penalty});
+    }
+  }
+  return MakeNoTarget();
 }
 
 absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
@@ -404,15 +418,7 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   out.batch_steps = n;
   out.train_episodes = real.episodes;
   out.train_return = real.episodes > 0 ? real.return_sum / real.episodes : 0.0;
-  std::optional<Prepared> imag;
-  if (config_.algo == Algo::kPpoMbs) {
-    if (imagined != nullptr && !imagined->empty()) {
-      imag = Prepare(*imagined, /*update_reward_scaler=*/false, &real);
-      out.imagined_steps = imag->batch.size();
-    } else {
-      out.fallback = true;
-    }
-  }
+  const std::unique_ptr<ShrinkTarget> target = MakeTarget(real, imagined, &out);
 
   const PpoOptions ppo{.clip_epsilon = config_.clip_epsilon,
                        .clipped = !config_.kl_penalty};
@@ -442,8 +448,6 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   }
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
-  Eigen::VectorXd batch_gradient_sum =
-      Eigen::VectorXd::Zero(policy_.num_params());
   int inner_steps = 0;
   Prepared sub;
   for (int epoch = 0; epoch < config_.inner_iters; ++epoch) {
@@ -463,21 +467,10 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
       out.entropy += policy_.Entropy();
 
       Eigen::VectorXd combined = stats.gradient;
-      if (config_.algo == Algo::kPpoSts && !smoother_.empty()) {
-        step.shrink = Shrink(stats, smoother_.Target(), &combined);
-      } else if (imag) {
-        const Eigen::VectorXd g_mb =
-            PpoPolicyGradient(policy_, imag->batch, ppo, 1, &workspace_)
-                .gradient;
-        step.shrink = Shrink(stats, g_mb, &combined);
+      if (const std::optional<Eigen::VectorXd> t = target->ForStep(policy_)) {
+        step.shrink = Shrink(stats, *t, &combined);
       }
-      if (config_.algo == Algo::kPpoSts) {
-        if (config_.sts_history == StsHistory::kInner) {
-          smoother_.Add(stats.gradient, config_.sts_rho);
-        } else {
-          batch_gradient_sum += stats.gradient;
-        }
-      }
+      target->AfterStep(stats.gradient);
       if (config_.kl_penalty) {
         combined +=
             KlPenaltyLossAndGradient(policy_, view->batch.obs, view->old_mean,
@@ -511,11 +504,7 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
       ++inner_steps;
     }
   }
-  if (config_.algo == Algo::kPpoSts &&
-      config_.sts_history == StsHistory::kBatch) {
-    smoother_.Add(batch_gradient_sum / inner_steps,
-                  std::pow(config_.sts_rho, inner_steps));
-  }
+  target->AfterUpdate(inner_steps);
   // Means over the inner steps (JS fields: over the steps that shrank).
   for (const InnerStepStats& st : out.inner) {
     out.approx_kl += st.approx_kl / inner_steps;

@@ -26,6 +26,7 @@
 #include "common/shrinkage.h"
 #include "common/trajectory.h"
 #include "learner/config.h"
+#include "learner/shrink_target.h"
 #include "proto/checkpoint.pb.h"
 
 namespace shrinkrl {
@@ -155,6 +156,12 @@ class Learner {
 
   Prepared Prepare(const std::vector<TrajectoryChunk>& chunks,
                    bool update_reward_scaler, const Prepared* real);
+  // The algorithm's shrinkage target for one update on `real` (PPO-MBS:
+  // from `imagined`, recording imagined_steps or the fallback in `*out`
+  // when given).
+  std::unique_ptr<ShrinkTarget> MakeTarget(
+      const Prepared& real, const std::vector<TrajectoryChunk>* imagined,
+      IterationStats* out);
   // Refuses an empty batch or chunks of versions outside the lag window;
   // orders the chunks by (actor, env).
   absl::Status CheckAndOrder(std::vector<TrajectoryChunk>& batch) const;

@@ -48,8 +48,10 @@ BENCHMARK(BM_MlpForwardBackward)
     ->Arg(0)
     ->Unit(benchmark::kMillisecond);
 
+// Args: K, batch rows (25 000: the PPO-MBS target's imaginary batch, K = 1).
 void BM_PpoGradientWithSubBatchStats(benchmark::State& state) {
   const int k = static_cast<int>(state.range(0));
+  const int kBatch = static_cast<int>(state.range(1));
   Rng rng(1);
   GaussianPolicy<float> policy(kObs, kAct);
   policy.Init(rng);
@@ -69,8 +71,12 @@ void BM_PpoGradientWithSubBatchStats(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kBatch);
 }
 BENCHMARK(BM_PpoGradientWithSubBatchStats)
-    ->Arg(1)
-    ->Arg(16)
+    ->ArgNames({"k", "n"})
+    ->Args({1, 5000})
+    ->Args({16, 5000})
+    ->Args({1, 25000})
+    ->Args({1, 1000})
+    ->Args({1, 2500})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -46,7 +46,7 @@ def bench_mlp():
     return timeit(step)
 
 
-def bench_ppo(k):
+def bench_ppo(k, N=N):
     net = mlp()
     log_std = torch.zeros(ACT, requires_grad=True)
     params = list(net.parameters()) + [log_std]
@@ -133,6 +133,7 @@ def main():
     print(f"mlp_forward_backward {bench_mlp():.4f}")
     for k in (1, 16):
         print(f"ppo_gradient_k{k} {bench_ppo(k):.4f}")
+    print(f"ppo_gradient_k1_n25000 {bench_ppo(1, 25000):.4f}")
     print(f"dynamics_train_step {bench_dynamics_train_step():.4f}")
     print(f"imagine_25000_h30 {bench_imagine():.4f}")
 

@@ -48,8 +48,9 @@ def row(name, case):
     print(f"{case + ' (' + name.split('/', 1)[-1] + ')':<44} {ms:12.3f} {theirs:10.3f} {theirs / ms:7.2f}")
 for blas_arg in ("blas:1", "blas:0"):
     row(f"BM_MlpForwardBackward/{blas_arg}", "mlp_forward_backward")
-row("BM_PpoGradientWithSubBatchStats/1", "ppo_gradient_k1")
-row("BM_PpoGradientWithSubBatchStats/16", "ppo_gradient_k16")
+row("BM_PpoGradientWithSubBatchStats/k:1/n:5000", "ppo_gradient_k1")
+row("BM_PpoGradientWithSubBatchStats/k:16/n:5000", "ppo_gradient_k16")
+row("BM_PpoGradientWithSubBatchStats/k:1/n:25000", "ppo_gradient_k1_n25000")
 for blas_arg in ("blas:1", "blas:0"):
     row(f"BM_DynamicsTrainStep/{blas_arg}", "dynamics_train_step")
 # Imagine ends rollouts that fall, so it returns fewer steps than the

@@ -139,5 +139,66 @@ TEST(LearnerTest, NonFiniteUpdateIsUndoneAndCounted) {
   EXPECT_NE(learner->Snapshot().params, before.params);
 }
 
+// learner/shrink_target.h: the targets each algorithm's inner steps shrink
+// towards, and what each feeds back into the STS history.
+TEST(ShrinkTargetTest, PpoHasNoTarget) {
+  GaussianPolicy<float> policy(3, 2);
+  EXPECT_FALSE(MakeNoTarget()->ForStep(policy).has_value());
+}
+
+TEST(ShrinkTargetTest, StsInnerHistoryTakesEveryStepsGradient) {
+  GaussianPolicy<float> policy(3, 2);
+  GradientSmoother history(2), expected(2);
+  auto target = MakeStsTarget(&history, StsHistory::kInner, 0.5);
+  EXPECT_FALSE(target->ForStep(policy).has_value());  // No history yet.
+  const Eigen::VectorXd g1{{1.0, 2.0}}, g2{{3.0, -1.0}};
+  target->AfterStep(g1);
+  expected.Add(g1, 0.5);
+  EXPECT_EQ(*target->ForStep(policy), expected.Target());
+  target->AfterStep(g2);
+  target->AfterUpdate(2);
+  expected.Add(g2, 0.5);
+  EXPECT_EQ(history.Target(), expected.Target());
+  EXPECT_EQ(history.count(), 2);
+}
+
+TEST(ShrinkTargetTest, StsBatchHistoryTakesTheUpdatesMeanGradient) {
+  GaussianPolicy<float> policy(3, 2);
+  GradientSmoother history(2);
+  history.Add(Eigen::VectorXd{{10.0, 10.0}}, 1.0);
+  auto target = MakeStsTarget(&history, StsHistory::kBatch, 0.5);
+  const Eigen::VectorXd before = history.Target();
+  target->AfterStep(Eigen::VectorXd{{1.0, 2.0}});
+  target->AfterStep(Eigen::VectorXd{{3.0, -4.0}});
+  EXPECT_EQ(*target->ForStep(policy), before);  // Unchanged within it.
+  target->AfterUpdate(2);
+  // Old entry weight 0.5^2, the mean (2, -1) weight 1.
+  const Eigen::VectorXd want =
+      (0.25 * Eigen::VectorXd{{10.0, 10.0}} + Eigen::VectorXd{{2.0, -1.0}}) /
+      1.25;
+  EXPECT_NEAR((history.Target() - want).norm(), 0.0, 1e-12);
+}
+
+TEST(ShrinkTargetTest, MbsTargetIsTheImaginaryBatchsGradientAtEachStep) {
+  Rng rng(5);
+  GaussianPolicy<float> policy(3, 2);
+  policy.Init(rng);
+  PpoBatch<float> batch;
+  batch.obs = RowMatrix<float>::Random(40, 3);
+  batch.actions = RowMatrix<float>::Random(40, 2);
+  batch.old_log_prob = Vector<float>::Constant(40, -1.5f);
+  batch.advantages = Vector<float>::Random(40);
+  const PpoOptions options{.clip_epsilon = 0.2};
+  auto target = MakeMbsTarget(batch, options);
+  for (int step = 0; step < 2; ++step) {
+    EXPECT_EQ(
+        *target->ForStep(policy),
+        PpoPolicyGradient<float>(policy, batch, options, 1, nullptr).gradient);
+    Eigen::VectorXf params = policy.FlatParams();
+    params.array() += 0.01f;  // The next step's parameters.
+    policy.SetFlatParams(params);
+  }
+}
+
 }  // namespace
 }  // namespace shrinkrl
