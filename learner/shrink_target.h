@@ -8,7 +8,8 @@
 //   parameters.
 //
 // Threading: a target is made, used and dropped by the learner's update
-// thread within one Update (or one ProbeFirstInnerStep).
+// thread within one Update (or one ProbeFirstInnerStep); the MBS target
+// runs a helper thread inside ForStep, joined before it returns.
 #ifndef SHRINKRL_LEARNER_SHRINK_TARGET_H_
 #define SHRINKRL_LEARNER_SHRINK_TARGET_H_
 
@@ -47,8 +48,13 @@ std::unique_ptr<ShrinkTarget> MakeStsTarget(GradientSmoother* history,
 
 // PPO-MBS: the clipped-surrogate gradient of `imagined` (its advantages
 // normalized with the real batch's statistics) with one sub-batch. It keeps
-// its own workspace, so the real batch's and the imaginary batch's
-// buffers are not resized against each other at every step.
+// its own workspaces, so the real batch's and the imaginary batch's
+// buffers are not resized against each other at every step. A batch of at
+// least 2 · kMbsMinRowsPerThread rows is split into two halves computed on
+// two threads (the learner's and a helper started per step): on two cores
+// the actors wait during the update, so the second core is free unless
+// the model server is training on it.
+inline constexpr int kMbsMinRowsPerThread = 2048;
 std::unique_ptr<ShrinkTarget> MakeMbsTarget(PpoBatch<float> imagined,
                                             const PpoOptions& options);
 

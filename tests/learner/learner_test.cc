@@ -179,6 +179,27 @@ TEST(ShrinkTargetTest, StsBatchHistoryTakesTheUpdatesMeanGradient) {
   EXPECT_NEAR((history.Target() - want).norm(), 0.0, 1e-12);
 }
 
+// Above 2 * kMbsMinRowsPerThread rows the two halves run on two threads:
+// the same mean gradient, summed in another order.
+TEST(ShrinkTargetTest, MbsTargetOfALargeBatchIsItsGradientInTwoHalves) {
+  Rng rng(6);
+  GaussianPolicy<float> policy(3, 2);
+  policy.Init(rng);
+  const int n = 2 * kMbsMinRowsPerThread + 1;
+  PpoBatch<float> batch;
+  batch.obs = RowMatrix<float>::Random(n, 3);
+  batch.actions = RowMatrix<float>::Random(n, 2);
+  batch.old_log_prob = Vector<float>::Constant(n, -1.5f);
+  batch.advantages = Vector<float>::Random(n);
+  const PpoOptions options{.clip_epsilon = 0.2};
+  const Eigen::VectorXd whole =
+      PpoPolicyGradient<float>(policy, batch, options, 1, nullptr).gradient;
+  const Eigen::VectorXd halves =
+      *MakeMbsTarget(batch, options)->ForStep(policy);
+  EXPECT_NE(whole, halves);  // Rounded differently: it really took halves.
+  EXPECT_LT((halves - whole).norm(), 1e-5 * whole.norm());
+}
+
 TEST(ShrinkTargetTest, MbsTargetIsTheImaginaryBatchsGradientAtEachStep) {
   Rng rng(5);
   GaussianPolicy<float> policy(3, 2);
