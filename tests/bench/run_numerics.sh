@@ -23,7 +23,7 @@ unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
 taskset -c 0 "$bench" --benchmark_format=json --benchmark_min_time=2 \
   > "$work/numerics.json" 2>/dev/null
 taskset -c 0 "$build/tests/bench_model_server_bench" \
-  --benchmark_filter='BM_DynamicsTrainStep|BM_Sgemm512|BM_Imagine' \
+  --benchmark_filter='BM_DynamicsTrainStep|BM_Sgemm512|BM_Imagine/steps:25000/remote:0' \
   --benchmark_format=json --benchmark_min_time=2 > "$work/model.json" 2>/dev/null
 taskset -c 0 /usr/bin/python3 \
   "$(dirname "$0")/numerics_torch.py" > "$work/torch.txt"
@@ -55,8 +55,9 @@ for blas_arg in ("blas:1", "blas:0"):
     row(f"BM_DynamicsTrainStep/{blas_arg}", "dynamics_train_step")
 # Imagine ends rollouts that fall, so it returns fewer steps than the
 # PyTorch loop (which never terminates): compare steps per second.
-if "BM_Imagine/25000" in ours:
-    mine = ours["BM_Imagine/25000"]["items_per_second"]
+imagine = "BM_Imagine/steps:25000/remote:0/real_time"
+if imagine in ours:
+    mine = ours[imagine]["items_per_second"]
     theirs = 25000 / float(ref["imagine_25000_h30"]) * 1e3
     print(f"imagine, horizon 30 (steps/s)                 {mine:12.0f} {theirs:10.0f} {mine / theirs:7.2f}")
 peak = ours.get("BM_Sgemm512/blas:1", {}).get("GFLOPs")
