@@ -4,6 +4,7 @@ them alone.
 
     /usr/bin/python3 tests/bench/results.py collect RUNS_DIR [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py table [RESULTS_DIR]
+    /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
 
 `collect` copies metrics.csv, eval.csv, config.json and provenance.json
 of every finished run in RUNS_DIR (a `shrinkrl sweep --out` folder whose
@@ -13,7 +14,10 @@ metrics.csv reaches config.json's step budget. Unfinished ones are listed
 and left out. `table` prints one Markdown row per (task, config): seeds,
 final return (mean of the last 3 evaluations) and AUC (mean of all
 evaluations), each as mean ± sample std over seeds, then the means over
-seeds of α⁺, ℓ/p and wall time.
+seeds of α⁺, ℓ/p and wall time. `figure` writes learning_curves.png
+(per task, mean evaluation return against environment steps with a ±1
+sample-std band over seeds, one line per config) and alpha.png (mean α⁺
+per iteration over seeds) into OUT_DIR (default docs/figures/results).
 """
 import csv
 import json
@@ -86,31 +90,88 @@ def table(results_dir):
               "mean α⁺", "mean ℓ/p", "wall s"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
+    for task, config, runs in configs(results_dir):
+        final, auc, alpha, ell, wall = [], [], [], [], []
+        for run in runs:
+            returns = column(rows(os.path.join(run, "eval.csv")),
+                             "eval_return_mean")
+            metrics = rows(os.path.join(run, "metrics.csv"))
+            final.append(mean(returns[-3:]))
+            auc.append(mean(returns))
+            alpha.append(mean(column(metrics, "alpha")))
+            ell.append(mean(column(metrics, "ell_over_p")))
+            wall.append(float(metrics[-1]["wall_s"]))
+        alpha = [a for a in alpha if a == a]
+        ell = [e for e in ell if e == e]
+        seeds = ", ".join(os.path.basename(r)[4:] for r in runs)
+        print(f"| {task} | {config} | {seeds} | {fmt(final)} | {fmt(auc)} | "
+              f"{fmt_mean(alpha)} | {fmt_mean(ell)} | {fmt_mean(wall, 0)} |")
+
+
+def fmt_mean(values, digits=2):
+    m = mean(values)
+    return "—" if m != m else f"{m:.{digits}f}"
+
+
+def configs(results_dir):
+    """(task, config, [run dirs]) for every config folder with seeds."""
     for task in sorted(os.listdir(results_dir)):
         task_dir = os.path.join(results_dir, task)
         if not os.path.isdir(task_dir):
             continue
         for config in sorted(os.listdir(task_dir)):
-            seeds = sorted(d for d in os.listdir(os.path.join(task_dir, config))
-                           if d.startswith("seed"))
-            final, auc, alpha, ell, wall = [], [], [], [], []
-            for seed in seeds:
-                run = os.path.join(task_dir, config, seed)
-                returns = column(rows(os.path.join(run, "eval.csv")),
-                                 "eval_return_mean")
-                metrics = rows(os.path.join(run, "metrics.csv"))
-                final.append(mean(returns[-3:]))
-                auc.append(mean(returns))
-                alpha.append(mean(column(metrics, "alpha")))
-                ell.append(mean(column(metrics, "ell_over_p")))
-                wall.append(float(metrics[-1]["wall_s"]))
-            alpha = [a for a in alpha if a == a]
-            ell = [e for e in ell if e == e]
-            print(f"| {task} | {config} | "
-                  f"{', '.join(s[4:] for s in seeds)} | {fmt(final)} | "
-                  f"{fmt(auc)} | {fmt(alpha, 2).split(' ±')[0]} | "
-                  f"{fmt(ell, 2).split(' ±')[0]} | "
-                  f"{fmt(wall).split(' ±')[0]} |")
+            runs = sorted(os.path.join(task_dir, config, d)
+                          for d in os.listdir(os.path.join(task_dir, config))
+                          if d.startswith("seed"))
+            if runs:
+                yield task, config, runs
+
+
+def across_seeds(runs, filename, x_name, y_name):
+    """Steps shared by every run, with the mean and std of y over runs."""
+    series = []
+    for run in runs:
+        table = rows(os.path.join(run, filename))
+        series.append({int(r[x_name]): float(r[y_name]) for r in table
+                       if r.get(y_name, "") != ""})
+    steps = sorted(set.intersection(*(set(s) for s in series)))
+    ys = [[s[x] for s in series] for x in steps]
+    return steps, [mean(y) for y in ys], [std(y) for y in ys]
+
+
+def figure(results_dir, out_dir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    entries = list(configs(results_dir))
+    tasks = sorted({task for task, _, _ in entries})
+    os.makedirs(out_dir, exist_ok=True)
+    for name, filename, y_name, title in (
+            ("learning_curves.png", "eval.csv", "eval_return_mean",
+             "evaluation return"),
+            ("alpha.png", "metrics.csv", "alpha", "α⁺ (mean over seeds)")):
+        fig, axes = plt.subplots(1, len(tasks), squeeze=False,
+                                 figsize=(6 * len(tasks), 4.5))
+        for ax, task in zip(axes[0], tasks):
+            for _, config, runs in (e for e in entries if e[0] == task):
+                steps, m, s = across_seeds(runs, filename, "env_steps", y_name)
+                if not steps:
+                    continue
+                label = f"{config} ({len(runs)} seeds)"
+                ax.plot(steps, m, label=label)
+                if y_name == "eval_return_mean" and len(runs) > 1:
+                    ax.fill_between(steps, [a - b for a, b in zip(m, s)],
+                                    [a + b for a, b in zip(m, s)], alpha=0.2,
+                                    linewidth=0)
+            ax.set_title(f"{task}: {title}")
+            ax.set_xlabel("environment steps")
+            ax.grid(True, alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize="small")
+        fig.tight_layout()
+        fig.savefig(os.path.join(out_dir, name), dpi=100)
+        plt.close(fig)
+        print(os.path.join(out_dir, name))
 
 
 def main(argv):
@@ -118,6 +179,9 @@ def main(argv):
         collect(argv[2], argv[3] if len(argv) == 4 else "docs/results")
     elif len(argv) >= 2 and argv[1] == "table" and len(argv) in (2, 3):
         table(argv[2] if len(argv) == 3 else "docs/results")
+    elif len(argv) >= 2 and argv[1] == "figure" and len(argv) in (2, 3, 4):
+        figure(argv[2] if len(argv) >= 3 else "docs/results",
+               argv[3] if len(argv) == 4 else "docs/figures/results")
     else:
         sys.exit(__doc__)
 
