@@ -554,12 +554,13 @@ TEST_F(ModelServerTest, StateBeforeAFinishedTrainingRestoresToTheTrainedState) {
   EXPECT_EQ(again->Status().model_version, a.model_version);
 }
 
-// Background options whose training lasts about a second here (Release),
-// long beside the microseconds of an iteration that schedules none.
+// Background options whose training lasts about 0.2 s here (Release; tens
+// of times longer under the sanitizers), long beside the microseconds of
+// an iteration that schedules none.
 ModelServerOptions SlowBackgroundOptions(uint64_t seed) {
   ModelServerOptions o = SmallOptions(seed);
   o.sync_model = false;
-  o.epochs = 100;
+  o.epochs = 25;
   o.model.hidden = {128, 128};
   return o;
 }
