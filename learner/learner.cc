@@ -370,8 +370,7 @@ absl::StatusOr<GradientProbe> Learner::ProbeFirstInnerStep(
   RETURN_IF_ERROR(copy.CheckAndOrder(batch));
   const Prepared real =
       copy.Prepare(batch, /*update_reward_scaler=*/true, nullptr);
-  const PpoOptions ppo{.clip_epsilon = config_.clip_epsilon,
-                       .clipped = !config_.kl_penalty};
+  const PpoOptions ppo = ppo_options();
   std::vector<int> order(real.batch.size());
   std::iota(order.begin(), order.end(), 0);
   copy.ShuffleForEpoch(order);
@@ -382,6 +381,10 @@ absl::StatusOr<GradientProbe> Learner::ProbeFirstInnerStep(
                                   &copy.workspace_);
   probe.target = copy.MakeTarget(real, imagined, nullptr)->ForStep(policy_);
   return probe;
+}
+
+PpoOptions Learner::ppo_options() const {
+  return {.clip_epsilon = config_.clip_epsilon, .clipped = !config_.kl_penalty};
 }
 
 std::unique_ptr<ShrinkTarget> Learner::MakeTarget(
@@ -399,9 +402,7 @@ std::unique_ptr<ShrinkTarget> Learner::MakeTarget(
       }
       Prepared imag = Prepare(*imagined, /*update_reward_scaler=*/false, &real);
       if (out != nullptr) out->imagined_steps = imag.batch.size();
-      return MakeMbsTarget(std::move(imag.batch),
-                           {.clip_epsilon = config_.clip_epsilon,
-                            .clipped = !config_.kl_penalty});
+      return MakeMbsTarget(std::move(imag.batch), ppo_options());
     }
   }
   return MakeNoTarget();
@@ -420,8 +421,7 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   out.train_return = real.episodes > 0 ? real.return_sum / real.episodes : 0.0;
   const std::unique_ptr<ShrinkTarget> target = MakeTarget(real, imagined, &out);
 
-  const PpoOptions ppo{.clip_epsilon = config_.clip_epsilon,
-                       .clipped = !config_.kl_penalty};
+  const PpoOptions ppo = ppo_options();
   const Vector<float> old_log_std = policy_.log_std();
   if (config_.kl_penalty) {
     Mlp<float>::Workspace ws;

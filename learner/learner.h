@@ -156,6 +156,8 @@ class Learner {
 
   Prepared Prepare(const std::vector<TrajectoryChunk>& chunks,
                    bool update_reward_scaler, const Prepared* real);
+  // The clipped surrogate, or the plain one under --ppo-form kl.
+  PpoOptions ppo_options() const;
   // The algorithm's shrinkage target for one update on `real` (PPO-MBS:
   // from `imagined`, recording imagined_steps or the fallback in `*out`
   // when given).

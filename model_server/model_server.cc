@@ -214,18 +214,17 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
     // is in flight, the one from before that training (Restore re-runs it,
     // on the buffer CompleteState adds).
     proto::Checkpoint state;
-    if (in_flight_) {
-      state = in_flight_before_;
-    } else if (before != nullptr || (scheduled && !options_.sync_model)) {
+    if (!in_flight_ &&
+        (before != nullptr || (scheduled && !options_.sync_model))) {
       WriteStateLocked(&state, /*with_buffer=*/false);
       (*state.mutable_blobs())[std::string(kPrefix) + "pending_iteration"] =
           absl::StrCat(iteration);
     }
     if (before != nullptr) {
-      *before = state;
+      *before = in_flight_ ? in_flight_before_ : state;
       before_iteration_ = iteration;
       before_pending_ =
-          state.blobs().at(std::string(kPrefix) + "pending_iteration");
+          before->blobs().at(std::string(kPrefix) + "pending_iteration");
       before_added_ = buffer_.total_added();
     }
     last_iteration_ = iteration;

@@ -27,6 +27,8 @@ import re
 import shutil
 import sys
 
+from summarize_runs import column, fmt as fmt_number, mean
+
 FILES = ("metrics.csv", "eval.csv", "config.json", "provenance.json")
 NAME = re.compile(r"^([a-z0-9]+)-(.+)-s(\d+)$")
 
@@ -34,14 +36,6 @@ NAME = re.compile(r"^([a-z0-9]+)-(.+)-s(\d+)$")
 def rows(path):
     with open(path) as f:
         return list(csv.DictReader(f))
-
-
-def column(table, name):
-    return [float(r[name]) for r in table if r.get(name, "") != ""]
-
-
-def mean(values):
-    return sum(values) / len(values) if values else float("nan")
 
 
 def std(values):
@@ -105,12 +99,8 @@ def table(results_dir):
         ell = [e for e in ell if e == e]
         seeds = ", ".join(os.path.basename(r)[4:] for r in runs)
         print(f"| {task} | {config} | {seeds} | {fmt(final)} | {fmt(auc)} | "
-              f"{fmt_mean(alpha)} | {fmt_mean(ell)} | {fmt_mean(wall, 0)} |")
-
-
-def fmt_mean(values, digits=2):
-    m = mean(values)
-    return "—" if m != m else f"{m:.{digits}f}"
+              f"{fmt_number(mean(alpha))} | {fmt_number(mean(ell))} | "
+              f"{fmt_number(mean(wall), 0)} |")
 
 
 def configs(results_dir):
