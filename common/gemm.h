@@ -18,7 +18,7 @@
 namespace shrinkrl {
 
 // Products with at least this many multiply-adds (m·n·k) use the BLAS.
-inline constexpr int64_t kBlasMinMultiplyAdds = int64_t{1} << 24;
+inline constexpr int64_t kBlasMinMultiplyAdds = int64_t{1} << 16;
 
 // C (m x n, leading dimension ldc) = op(A) (m x k) · op(B) (k x n) + beta·C,
 // where op(X) is X or its transpose; lda/ldb are the row strides of A and B

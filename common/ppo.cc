@@ -16,38 +16,39 @@ struct SurrogateTerms {
   Eigen::VectorXd dloss_dlogp;  // d(per-sample loss)/d log pi.
 };
 
+// The terms of rows [begin, begin + rows) of `batch`, from one forward pass
+// of those rows (kept in `ws` for the backward pass).
 template <typename Scalar>
-SurrogateTerms Surrogate(const GaussianPolicy<Scalar>& policy,
-                         const PpoBatch<Scalar>& batch,
-                         const PpoOptions& options,
-                         typename Mlp<Scalar>::Workspace* ws) {
-  policy.Mean(batch.obs, ws);
-  const Vector<Scalar> logp = policy.LogProb(ws->output(), batch.actions);
-  const int n = batch.size();
+void Surrogate(const GaussianPolicy<Scalar>& policy,
+               const PpoBatch<Scalar>& batch, int begin, int rows,
+               const PpoOptions& options, typename Mlp<Scalar>::Workspace* ws,
+               SurrogateTerms* t) {
+  policy.Mean(batch.obs.middleRows(begin, rows), ws);
+  const Vector<Scalar> logp =
+      policy.LogProb(ws->output(), batch.actions.middleRows(begin, rows));
   const double eps = options.clip_epsilon;
-  SurrogateTerms t;
-  t.ratio.resize(n);
-  t.loss.resize(n);
-  t.dloss_dlogp.resize(n);
-  for (int i = 0; i < n; ++i) {
-    const double r = std::exp(static_cast<double>(logp(i)) -
-                              static_cast<double>(batch.old_log_prob(i)));
-    const double a = batch.advantages(i);
+  t->ratio.resize(rows);
+  t->loss.resize(rows);
+  t->dloss_dlogp.resize(rows);
+  for (int i = 0; i < rows; ++i) {
+    const double r =
+        std::exp(static_cast<double>(logp(i)) -
+                 static_cast<double>(batch.old_log_prob(begin + i)));
+    const double a = batch.advantages(begin + i);
     const double unclipped = r * a;
     const double clipped =
         options.clipped ? std::clamp(r, 1.0 - eps, 1.0 + eps) * a : unclipped;
-    t.ratio(i) = r;
+    t->ratio(i) = r;
     // min() picks the unclipped term exactly when it does not exceed the
     // clipped one; only then does the sample carry gradient.
     if (unclipped <= clipped) {
-      t.loss(i) = -unclipped;
-      t.dloss_dlogp(i) = -unclipped;  // d(-r a)/d log pi = -r a.
+      t->loss(i) = -unclipped;
+      t->dloss_dlogp(i) = -unclipped;  // d(-r a)/d log pi = -r a.
     } else {
-      t.loss(i) = -clipped;
-      t.dloss_dlogp(i) = 0.0;
+      t->loss(i) = -clipped;
+      t->dloss_dlogp(i) = 0.0;
     }
   }
-  return t;
 }
 
 }  // namespace
@@ -65,7 +66,9 @@ template <typename Scalar>
 double PpoPolicyLoss(const GaussianPolicy<Scalar>& policy,
                      const PpoBatch<Scalar>& batch, const PpoOptions& options) {
   typename Mlp<Scalar>::Workspace ws;
-  return Surrogate(policy, batch, options, &ws).loss.mean();
+  SurrogateTerms terms;
+  Surrogate(policy, batch, 0, batch.size(), options, &ws, &terms);
+  return terms.loss.mean();
 }
 
 template <typename Scalar>
@@ -78,7 +81,7 @@ PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
   PpoWorkspace<Scalar> local;
   PpoWorkspace<Scalar>& w = workspace != nullptr ? *workspace : local;
   typename Mlp<Scalar>::Workspace& ws = w.mlp;
-  const SurrogateTerms terms = Surrogate(policy, batch, options, &ws);
+  SurrogateTerms terms;
   const int n = batch.size();
   const int p = policy.num_params();
   const std::vector<int> bounds = SubBatchBounds(n, num_subbatches);
@@ -86,44 +89,47 @@ PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
 
   PolicyGradientStats stats;
   stats.num_subbatches = k;
-  stats.loss = terms.loss.mean();
   const double eps = options.clip_epsilon;
-  for (int i = 0; i < n; ++i) {
-    const double r = terms.ratio(i);
-    stats.approx_kl += (r - 1.0) - std::log(r);
-    stats.clip_fraction += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
-    stats.max_ratio_deviation =
-        std::max(stats.max_ratio_deviation, std::abs(r - 1.0));
-  }
-  stats.approx_kl /= n;
-  stats.clip_fraction /= n;
 
   // Each sub-batch's gradient of its share of the mean loss (weights 1/N),
   // scaled by K: the K scaled gradients average to the full gradient. The
   // first and second halves of the sub-batches also make the cross-fitted
-  // null (K even, >= 4).
+  // null (K even, >= 4). A sub-batch goes through the networks in blocks of
+  // at most kPpoRowBlock rows, so that a block's activations stay in cache.
   SubBatchMoments all(p);
   const bool halves = k >= 4 && k % 2 == 0;
   SubBatchMoments first(halves ? p : 0), second(halves ? p : 0);
   Vector<Scalar>& chunk = w.chunk;
   chunk.resize(p);
   RowMatrix<Scalar>& grad_mean = w.grad_mean;
-  const RowMatrix<Scalar>& mean = ws.output();
   for (int j = 0; j < k; ++j) {
-    const int begin = bounds[j], rows = bounds[j + 1] - bounds[j];
-    const Vector<Scalar> weights =
-        (terms.dloss_dlogp.segment(begin, rows) * (static_cast<double>(k) / n))
-            .template cast<Scalar>();
     chunk.setZero();
-    policy.LogProbBackward(mean.middleRows(begin, rows),
-                           batch.actions.middleRows(begin, rows), weights,
-                           &grad_mean, chunk.tail(policy.act_dim()));
-    policy.mean_net().Backward(&ws, begin, rows, grad_mean,
-                               chunk.head(policy.mean_net().num_params()));
+    for (int begin = bounds[j]; begin < bounds[j + 1]; begin += kPpoRowBlock) {
+      const int rows = std::min(kPpoRowBlock, bounds[j + 1] - begin);
+      Surrogate(policy, batch, begin, rows, options, &ws, &terms);
+      for (int i = 0; i < rows; ++i) {
+        const double r = terms.ratio(i);
+        stats.loss += terms.loss(i);
+        stats.approx_kl += (r - 1.0) - std::log(r);
+        stats.clip_fraction += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
+        stats.max_ratio_deviation =
+            std::max(stats.max_ratio_deviation, std::abs(r - 1.0));
+      }
+      const Vector<Scalar> weights =
+          (terms.dloss_dlogp * (static_cast<double>(k) / n))
+              .template cast<Scalar>();
+      policy.LogProbBackward(ws.output(), batch.actions.middleRows(begin, rows),
+                             weights, &grad_mean, chunk.tail(policy.act_dim()));
+      policy.mean_net().Backward(&ws, 0, rows, grad_mean,
+                                 chunk.head(policy.mean_net().num_params()));
+    }
     const Eigen::VectorXd g = chunk.template cast<double>();
     all.Add(g);
     if (halves) (j < k / 2 ? first : second).Add(g);
   }
+  stats.loss /= n;
+  stats.approx_kl /= n;
+  stats.clip_fraction /= n;
   stats.gradient = all.Mean();
   stats.variance = all.VarianceOfMean();
   if (halves) stats.null_ell = CrossFittedNullEll(first, second);

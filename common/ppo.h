@@ -66,14 +66,21 @@ struct PpoWorkspace {
   Vector<Scalar> chunk;
 };
 
+// PpoPolicyGradient runs a sub-batch through the networks in blocks of at
+// most this many rows: a block's activations (1 024 x 64 floats per layer)
+// stay in the core's L2 cache, and its products stay large enough for the
+// BLAS (common/gemm.h). On the 2-vCPU Xeon of docs/PERFORMANCE.md this made
+// the 25 000-row gradient about 1.5x faster than one pass over all rows.
+inline constexpr int kPpoRowBlock = 1024;
+
 // Start offsets of `k` contiguous, near-equal pieces of `n` rows, plus n at
 // the end (k + 1 entries). Uses min(k, n) pieces (at least 1).
 std::vector<int> SubBatchBounds(int n, int k);
 
 // Clipped-surrogate loss L = -mean_i min(r_i A_i, clip(r_i, 1-eps, 1+eps) A_i)
 // with r_i = exp(log pi(a_i|s_i) - old_log_prob_i), its gradient, and the
-// sub-batch statistics: one forward pass, one backward pass per sub-batch
-// (rows), sub-batch k weighted by K * n_k / N so the K weighted gradients
+// sub-batch statistics: one forward and one backward pass per row block of
+// each sub-batch (contiguous rows), sub-batch k weighted by K * n_k / N so the K weighted gradients
 // average to the full-batch gradient exactly. `workspace` may be null.
 template <typename Scalar>
 PolicyGradientStats PpoPolicyGradient(

@@ -29,7 +29,7 @@ class GemmTest : public ::testing::TestWithParam<Case> {
   void TearDown() override { SetBlasEnabled(true); }
 };
 
-// 256 x 256 x 256 is at the BLAS threshold, so the BLAS runs when enabled.
+// 256 x 256 x 256 is above the BLAS threshold, so the BLAS runs when enabled.
 TEST_P(GemmTest, BothPathsMatchTheDoublePrecisionProduct) {
   static_assert(int64_t{256} * 256 * 256 >= kBlasMinMultiplyAdds);
   const auto [ta, tb, beta] = GetParam();

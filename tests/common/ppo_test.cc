@@ -75,6 +75,22 @@ TEST(PpoTest, ClippedLossGradientMatchesFiniteDifferencesOutsideClipRegion) {
       1e-5);
 }
 
+// Sub-batches longer than a row block go through the networks in pieces
+// (kPpoRowBlock); the gradient and the loss are still those of the whole
+// batch (PpoPolicyLoss takes one pass over every row).
+TEST(PpoTest, SubBatchesOfSeveralRowBlocksGiveTheWholeBatchGradient) {
+  const int n = 2 * kPpoRowBlock + 500;  // K = 2: each half spans 2 blocks.
+  Fixture f = MakeFixture(n, 0.15, 10);
+  const PpoOptions options;
+  const PolicyGradientStats stats =
+      PpoPolicyGradient(f.policy, f.batch, options, 2);
+  ASSERT_GT(stats.clip_fraction, 0.2);
+  EXPECT_NEAR(stats.loss, PpoPolicyLoss(f.policy, f.batch, options), 1e-12);
+  EXPECT_LT(
+      testing::RelativeError(stats.gradient, NumericPolicyGradient(f, options)),
+      1e-5);
+}
+
 TEST(PpoTest, AtTheBehaviourPolicyEveryRatioIsOneAndNothingIsClipped) {
   Fixture f = MakeFixture(100, 0.0, 3);
   const PolicyGradientStats stats =
