@@ -80,8 +80,9 @@ std::vector<int> SubBatchBounds(int n, int k);
 // Clipped-surrogate loss L = -mean_i min(r_i A_i, clip(r_i, 1-eps, 1+eps) A_i)
 // with r_i = exp(log pi(a_i|s_i) - old_log_prob_i), its gradient, and the
 // sub-batch statistics: one forward and one backward pass per row block of
-// each sub-batch (contiguous rows), sub-batch k weighted by K * n_k / N so the K weighted gradients
-// average to the full-batch gradient exactly. `workspace` may be null.
+// each sub-batch (contiguous rows), sub-batch k weighted by K * n_k / N so
+// the K weighted gradients average to the full-batch gradient exactly.
+// `workspace` may be null.
 template <typename Scalar>
 PolicyGradientStats PpoPolicyGradient(
     const GaussianPolicy<Scalar>& policy, const PpoBatch<Scalar>& batch,
