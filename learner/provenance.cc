@@ -14,6 +14,9 @@
 #include "learner/config.h"
 
 namespace shrinkrl {
+
+extern const char kGitCommit[];  // git_commit.cc, generated at build time.
+
 namespace {
 
 std::string CpuModel() {
@@ -36,7 +39,7 @@ std::string ProvenanceJson() {
     absl::StrAppend(&j, "  ", JsonQuote(key), ": ", JsonQuote(value),
                     last ? "\n" : ",\n");
   };
-  add("git_commit_at_configure", SHRINKRL_GIT_COMMIT);
+  add("git_commit", kGitCommit);
   add("build_type", SHRINKRL_BUILD_TYPE);
   add("cxx_flags", SHRINKRL_CXX_FLAGS);
   add("compiler", __VERSION__);

@@ -8,9 +8,10 @@
 
 namespace shrinkrl {
 
-// A JSON object with keys git_commit_at_configure (the source commit when
-// CMake last configured the build), build_type, cxx_flags, compiler, cpu,
-// mujoco, eigen, protobuf, abseil, grpc.
+// A JSON object with keys git_commit (the source tree's HEAD commit when the
+// binary was built, "-dirty" after it if tracked files differed, "unknown"
+// outside git), build_type, cxx_flags, compiler, cpu, mujoco, eigen,
+// protobuf, abseil, grpc.
 std::string ProvenanceJson();
 
 }  // namespace shrinkrl
