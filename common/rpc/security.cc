@@ -10,6 +10,7 @@
 #include <openssl/x509v3.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
@@ -192,9 +193,11 @@ absl::Status AddExtension(X509* cert, X509* issuer, int nid,
 }
 
 // A certificate for `key` named `cn`, valid from an hour ago for 30 days,
-// signed by `issuer_key` (self-signed when `issuer` is null).
+// signed by `issuer_key` (self-signed when `issuer` is null). A leaf
+// certificate holds the subjectAltName `alt_names` (OpenSSL's syntax).
 absl::StatusOr<Cert> MakeCert(EVP_PKEY* key, const char* cn, X509* issuer,
-                              EVP_PKEY* issuer_key, bool ca) {
+                              EVP_PKEY* issuer_key, bool ca,
+                              const std::string& alt_names = "") {
   Cert cert(X509_new());
   BIGNUM* serial = BN_new();
   bool ok =
@@ -232,7 +235,7 @@ absl::StatusOr<Cert> MakeCert(EVP_PKEY* key, const char* cn, X509* issuer,
     RETURN_IF_ERROR(AddExtension(cert.get(), signer, NID_ext_key_usage,
                                  "serverAuth,clientAuth"));
     RETURN_IF_ERROR(AddExtension(cert.get(), signer, NID_subject_alt_name,
-                                 "IP:127.0.0.1,IP:::1,DNS:localhost"));
+                                 alt_names.c_str()));
     RETURN_IF_ERROR(AddExtension(cert.get(), signer,
                                  NID_authority_key_identifier, "keyid"));
   }
@@ -396,7 +399,38 @@ std::string InsecureExposure(const std::string& listen,
       "it serves, and stall or end the run (see docs/deploy.md, Security)");
 }
 
-absl::StatusOr<SecurityFiles> WriteLoopbackCredentials(const std::string& dir) {
+namespace {
+
+// "IP:..." for an IPv4 or IPv6 address, "DNS:..." for a host name (letters,
+// digits, '-' and '.', at most 253 characters); an error naming `name`
+// otherwise.
+absl::StatusOr<std::string> AltName(const std::string& name) {
+  unsigned char address[sizeof(in6_addr)];
+  if (inet_pton(AF_INET, name.c_str(), address) == 1 ||
+      inet_pton(AF_INET6, name.c_str(), address) == 1) {
+    return "IP:" + name;
+  }
+  const bool dns = !name.empty() && name.size() <= 253 && name.front() != '-' &&
+                   name.front() != '.' && name.back() != '.' &&
+                   std::all_of(name.begin(), name.end(), [](char c) {
+                     return absl::ascii_isalnum(c) || c == '-' || c == '.';
+                   });
+  if (!dns) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "'", name, "' is neither an IP address nor a DNS host name"));
+  }
+  return "DNS:" + name;
+}
+
+}  // namespace
+
+absl::StatusOr<SecurityFiles> WriteLoopbackCredentials(
+    const std::string& dir, const std::vector<std::string>& extra_names) {
+  std::string alt_names = "IP:127.0.0.1,IP:::1,DNS:localhost";
+  for (const std::string& name : extra_names) {
+    ASSIGN_OR_RETURN(const std::string alt, AltName(name));
+    absl::StrAppend(&alt_names, ",", alt);
+  }
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec || ::chmod(dir.c_str(), 0700) != 0) {
@@ -409,7 +443,7 @@ absl::StatusOr<SecurityFiles> WriteLoopbackCredentials(const std::string& dir) {
                                      nullptr, nullptr, true));
   ASSIGN_OR_RETURN(Key key, MakeKey());
   ASSIGN_OR_RETURN(Cert cert, MakeCert(key.get(), "shrinkrl loopback", ca.get(),
-                                       ca_key.get(), false));
+                                       ca_key.get(), false, alt_names));
   unsigned char random[32];
   if (RAND_bytes(random, sizeof(random)) != 1) {
     return absl::InternalError(

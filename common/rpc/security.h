@@ -24,6 +24,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -113,7 +114,11 @@ std::string InsecureExposure(const std::string& listen,
 // (server and client use) signed by it, its key and a random token into
 // `dir` (created 0700; files 0600), replacing earlier ones; returns the
 // files for both sides of a loopback run with mutual TLS and the token.
-absl::StatusOr<SecurityFiles> WriteLoopbackCredentials(const std::string& dir);
+// `extra_names` (IP addresses or DNS host names, e.g. Kubernetes Service
+// names) are added to the certificate; INVALID_ARGUMENT names one that is
+// neither, before anything is written.
+absl::StatusOr<SecurityFiles> WriteLoopbackCredentials(
+    const std::string& dir, const std::vector<std::string>& extra_names = {});
 
 }  // namespace shrinkrl::rpc
 

@@ -4,6 +4,9 @@
 # docs/deploy.md "Kubernetes"). Actors listen on nothing, so they have no
 # ports, Service or probe; ids are assigned by the learner (no --actor-id),
 # and each id gets its own environment streams from the shared --seed.
+# They connect with mutual TLS and the token, from the Secret
+# shrinkrl-credentials (learner.yaml); the learner's certificate must hold
+# the Service name shrinkrl-learner (`shrinkrl credentials --host`).
 #
 # replicas must equal the learner's --actors (learner.yaml) at the start:
 # the learner waits for that many before its first batch. Later, scale
@@ -31,6 +34,14 @@ spec:
         app.kubernetes.io/component: actor
     spec:
       terminationGracePeriodSeconds: 10
+      # The Secret's files are group-readable (0440) for the image's user.
+      securityContext:
+        fsGroup: 999
+      volumes:
+        - name: credentials
+          secret:
+            secretName: shrinkrl-credentials
+            defaultMode: 0440
       containers:
         - name: actor
           image: localhost/shrinkrl:latest
@@ -40,6 +51,10 @@ spec:
             - --env=hopper
             - --learner=shrinkrl-learner:50051
             - --seed=0
+            - --tls-cert=/etc/shrinkrl/credentials/cert.pem
+            - --tls-key=/etc/shrinkrl/credentials/key.pem
+            - --tls-ca=/etc/shrinkrl/credentials/ca.pem
+            - --auth-token-file=/etc/shrinkrl/credentials/token
           # Guesses, not measurements: one thread steps the environments
           # and runs the policy.
           resources:
@@ -52,3 +67,7 @@ spec:
             allowPrivilegeEscalation: false
             capabilities:
               drop: ["ALL"]
+          volumeMounts:
+            - name: credentials
+              mountPath: /etc/shrinkrl/credentials
+              readOnly: true

@@ -6,9 +6,11 @@
 #
 # Inside the pod the learner reaches the model server over the pod's
 # loopback (127.0.0.1:50052). Both servers bind 0.0.0.0 so that the
-# Services in services.yaml can reach them; there is no TLS or
-# authentication yet, so keep those Services ClusterIP and apply
-# networkpolicy.yaml.
+# Services in services.yaml can reach them, and both serve mutual TLS with
+# the token only (--refuse-insecure), from the Secret shrinkrl-credentials
+# mounted at /etc/shrinkrl/credentials: create it first (docs/deploy.md,
+# "Kubernetes"; `shrinkrl credentials --host shrinkrl-learner ...`). Keep
+# the Services ClusterIP and apply networkpolicy.yaml as well.
 #
 # The run settings (task, algorithm, steps, seed, run name, actor count)
 # are literals repeated in the three containers here and in actors.yaml:
@@ -49,6 +51,13 @@ spec:
       # collection and continues from its last checkpoint (--resume). 60 s is
       # a guess for an update in progress to finish.
       terminationGracePeriodSeconds: 60
+      # The certificates and the token: readable by the pod's fsGroup (the
+      # image's shrinkrl user), not by others.
+      volumes:
+        - name: credentials
+          secret:
+            secretName: shrinkrl-credentials
+            defaultMode: 0440
       containers:
         - name: model-server
           # Push deploy/build-image.sh's image to a registry your nodes pull
@@ -62,13 +71,21 @@ spec:
             - --listen=0.0.0.0:50052
             - --state-dir=/runs/k8s-model-server
             - --seed=0
+            - --tls-cert=/etc/shrinkrl/credentials/cert.pem
+            - --tls-key=/etc/shrinkrl/credentials/key.pem
+            - --tls-client-ca=/etc/shrinkrl/credentials/ca.pem
+            - --auth-token-file=/etc/shrinkrl/credentials/token
+            - --refuse-insecure
           ports:
             - name: model-server
               containerPort: 50052
               protocol: TCP
           readinessProbe:
             exec:
-              command: ["shrinkrl", "health", "--timeout=2", "127.0.0.1:50052"]
+              command: ["shrinkrl", "health", "--timeout=2",
+                        "--tls-ca=/etc/shrinkrl/credentials/ca.pem",
+                        "--tls-cert=/etc/shrinkrl/credentials/cert.pem",
+                        "--tls-key=/etc/shrinkrl/credentials/key.pem", "127.0.0.1:50052"]
             periodSeconds: 5
             timeoutSeconds: 5
             failureThreshold: 3
@@ -88,6 +105,9 @@ spec:
           volumeMounts:
             - name: runs
               mountPath: /runs
+            - name: credentials
+              mountPath: /etc/shrinkrl/credentials
+              readOnly: true
         - name: learner
           image: localhost/shrinkrl:latest
           imagePullPolicy: IfNotPresent
@@ -131,13 +151,22 @@ spec:
             - --name=k8s
             - --listen=0.0.0.0:50051
             - --model-server=127.0.0.1:50052
+            - --tls-cert=/etc/shrinkrl/credentials/cert.pem
+            - --tls-key=/etc/shrinkrl/credentials/key.pem
+            - --tls-client-ca=/etc/shrinkrl/credentials/ca.pem
+            - --tls-ca=/etc/shrinkrl/credentials/ca.pem
+            - --auth-token-file=/etc/shrinkrl/credentials/token
+            - --refuse-insecure
           ports:
             - name: learner
               containerPort: 50051
               protocol: TCP
           readinessProbe:
             exec:
-              command: ["shrinkrl", "health", "--timeout=2", "127.0.0.1:50051"]
+              command: ["shrinkrl", "health", "--timeout=2",
+                        "--tls-ca=/etc/shrinkrl/credentials/ca.pem",
+                        "--tls-cert=/etc/shrinkrl/credentials/cert.pem",
+                        "--tls-key=/etc/shrinkrl/credentials/key.pem", "127.0.0.1:50051"]
             periodSeconds: 5
             timeoutSeconds: 5
             failureThreshold: 3
@@ -155,6 +184,9 @@ spec:
           volumeMounts:
             - name: runs
               mountPath: /runs
+            - name: credentials
+              mountPath: /etc/shrinkrl/credentials
+              readOnly: true
   volumeClaimTemplates:
     - metadata:
         name: runs

@@ -1,8 +1,8 @@
 # Services for the learner (50051, for the actors) and the model server
 # (50052), both on the learner StatefulSet's one pod. UNTESTED (no cluster
-# here; see docs/deploy.md "Kubernetes"). ClusterIP only: there is no TLS or
-# authentication yet, so never make these LoadBalancer or NodePort, and
-# apply networkpolicy.yaml.
+# here; see docs/deploy.md "Kubernetes"). Both servers take only mutual TLS
+# with the token (learner.yaml); still keep these ClusterIP and apply
+# networkpolicy.yaml, so that nothing outside the run can even try.
 apiVersion: v1
 kind: Service
 metadata:

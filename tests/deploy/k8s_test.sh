@@ -6,8 +6,10 @@
 # against that binary's --help, ports between containers, readiness probes
 # (`shrinkrl health`) and Services, the actors' --learner, the learner's
 # --model-server, /runs backed by the claim template, the NetworkPolicy's
-# selectors — and runs the learner container's start-up wrapper against a
-# stub learner. It does not apply anything: the recipe stays untested on a
+# selectors, the credentials Secret mounted into every container with the
+# TLS and token flags (and probes) naming its files — runs the recipe's
+# `shrinkrl credentials --host ...` and checks the certificate's names, and
+# runs the learner container's start-up wrapper against a stub learner. It does not apply anything: the recipe stays untested on a
 # real cluster. Needs /usr/bin/python3 with yaml (Debian python3-yaml,
 # `deploy/install-deps.sh test`); no root, a few seconds.
 #
@@ -38,11 +40,11 @@ done
   fail "$bin/shrinkrl health --help failed"
 say "ok: --help of shrinkrl-learner, shrinkrl-model-server, shrinkrl-actor, shrinkrl health"
 
-"$py" - "$src" "$work" <<'PY'
+"$py" - "$src" "$work" "$bin" <<'PY'
 import glob, os, re, subprocess, sys
 import yaml
 
-src, work = sys.argv[1], sys.argv[2]
+src, work, bin_dir = sys.argv[1], sys.argv[2], sys.argv[3]
 k8s = os.path.join(src, "deploy", "k8s")
 
 
@@ -319,6 +321,85 @@ check(isinstance(state, str) and state.startswith("/runs/"),
       "the model server's --state-dir %s is on the claim" % state)
 check(get(sts, "spec.template.spec.securityContext.fsGroup", "StatefulSet") is not None,
       "the pod sets fsGroup (the image's shrinkrl user can write the claim)")
+
+# --- credentials: mutual TLS and the token, from one Secret -------------------
+# The flags that name a credential file, and the file `shrinkrl credentials`
+# writes for each (the Secret's keys, made with kubectl --from-file).
+cred_file = {"--tls-cert": "cert.pem", "--tls-key": "key.pem", "--tls-ca": "ca.pem",
+             "--tls-client-ca": "ca.pem", "--auth-token-file": "token"}
+server_side = ("--tls-cert", "--tls-key", "--tls-client-ca", "--auth-token-file")
+client_side = ("--tls-cert", "--tls-key", "--tls-ca", "--auth-token-file")
+
+
+def secret_mount(binary):
+    c, _, w = containers[binary]
+    volumes = {v.get("name"): v for v in (w["spec"]["template"]["spec"].get("volumes") or [])}
+    found = [(volumes[m.get("name")]["secret"], m) for m in (c.get("volumeMounts") or [])
+             if "secret" in volumes.get(m.get("name"), {})]
+    if len(found) != 1:
+        fail("%s: expected one mounted Secret volume, found %d" % (binary, len(found)))
+    return found[0]
+
+
+secrets = set()
+for binary, want in (("shrinkrl-model-server", server_side),
+                     ("shrinkrl-learner", server_side + ("--tls-ca",)),
+                     ("shrinkrl-actor", client_side)):
+    c, flags, w = containers[binary]
+    secret, mount = secret_mount(binary)
+    secrets.add(secret.get("secretName"))
+    mode = secret.get("defaultMode", 0o644)
+    check(mount.get("readOnly") is True and mode & 0o007 == 0,
+          "%s mounts Secret %s read-only at %s, mode %o (nothing for others)" % (
+              binary, secret.get("secretName"), mount.get("mountPath"), mode))
+    check(get(w, "spec.template.spec.securityContext.fsGroup", binary) is not None,
+          "%s's pod sets fsGroup (the Secret's files are group-readable)" % binary)
+    for flag in want:
+        path = "%s/%s" % (mount.get("mountPath"), cred_file[flag])
+        check(flags.get(flag) == path, "%s %s=%s" % (binary, flag, path),
+              "got %r" % flags.get(flag))
+    if binary != "shrinkrl-actor":
+        check("--refuse-insecure" in flags,
+              "%s --refuse-insecure (never plaintext on 0.0.0.0)" % binary)
+        probe = get(c, "readinessProbe.exec.command", binary)
+        pflags = parse_flags([x for x in probe[2:] if x.startswith("--")], "shrinkrl health",
+                             binary + " readinessProbe")
+        for flag in ("--tls-ca", "--tls-cert", "--tls-key"):
+            path = "%s/%s" % (mount.get("mountPath"), cred_file[flag])
+            check(pflags.get(flag) == path, "%s probe %s=%s (mutual TLS)" % (binary, flag, path),
+                  "got %r" % pflags.get(flag))
+check(len(secrets) == 1 and None not in secrets,
+      "all three containers use the one Secret %s" % sorted(map(str, secrets)))
+secret_name = secrets.pop()
+
+# The recipe's own commands make that Secret: `shrinkrl credentials` with the
+# learner Service's name (the host the actors dial), then kubectl.
+with open(os.path.join(src, "docs", "deploy.md")) as fh:
+    recipe = fh.read().split("## Kubernetes", 1)[-1].split("\n## ", 1)[0]
+made = re.search(r"shrinkrl credentials((?: --host [\w.-]+)+) (\S+)", recipe)
+check(made is not None, "docs/deploy.md's Kubernetes section runs `shrinkrl credentials --host ...`")
+hosts, cred_dir = made.group(1).split()[1::2], made.group(2)
+learner_host = actor_f["--learner"].rsplit(":", 1)[0]
+check(learner_host in hosts, "its --host names include the actors' learner host %s" % learner_host,
+      "got %s" % hosts)
+check(("kubectl create secret generic %s --from-file=%s" % (secret_name, cred_dir)) in recipe,
+      "it creates Secret %s from that folder with kubectl" % secret_name)
+out = os.path.join(work, "credentials")
+r = subprocess.run([os.path.join(bin_dir, "shrinkrl"), "credentials"] +
+                   [w for h in hosts for w in ("--host", h)] + [out],
+                   capture_output=True, text=True, timeout=30)
+check(r.returncode == 0, "`shrinkrl credentials --host %s` runs" % " --host ".join(hosts),
+      r.stdout + r.stderr)
+check(sorted(os.listdir(out)) == sorted(set(cred_file.values())),
+      "it writes exactly the files the flags name: %s" % ", ".join(sorted(set(cred_file.values()))),
+      "got %s" % sorted(os.listdir(out)))
+r = subprocess.run(["openssl", "x509", "-in", os.path.join(out, "cert.pem"), "-noout",
+                    "-ext", "subjectAltName"], capture_output=True, text=True, timeout=30)
+sans = r.stdout
+check(r.returncode == 0 and all(("DNS:" + h) in sans for h in hosts)
+      and "IP Address:127.0.0.1" in sans,
+      "its certificate holds %s and 127.0.0.1 (the probes and the learner's --model-server)" %
+      ", ".join("DNS:" + h for h in hosts), sans.strip() or r.stderr)
 
 # --- NetworkPolicy -------------------------------------------------------------
 where = "NetworkPolicy/" + netpol["metadata"]["name"]

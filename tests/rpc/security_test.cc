@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -217,6 +218,30 @@ TEST_F(SecurityTest, LoopbackCredentialsServeBothSidesAndArePrivate) {
   absl::StatusOr<SecurityFiles> again = WriteLoopbackCredentials(dir);
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_NE(Load(*again).token, security.token);
+}
+
+// `shrinkrl credentials --host NAME` (a Kubernetes Service name): a client
+// that expects that name accepts the certificate, one that expects another
+// does not; a name that is neither an address nor a host name is refused
+// before anything is written.
+TEST_F(SecurityTest, ExtraCredentialNamesAreInTheCertificate) {
+  const std::string dir = certs_.dir() + "/k8s";
+  absl::StatusOr<SecurityFiles> files =
+      WriteLoopbackCredentials(dir, {"shrinkrl-learner", "10.1.2.3"});
+  ASSERT_TRUE(files.ok()) << files.status();
+  HealthServer server(Load(*files));
+  SecurityFiles client = *files;
+  client.tls_server_name = "shrinkrl-learner";
+  EXPECT_TRUE(server.Check(Load(client)).ok());
+  client.tls_server_name = "shrinkrl-model-server";
+  EXPECT_FALSE(server.Check(Load(client)).ok());
+
+  const std::string bad = certs_.dir() + "/bad";
+  absl::StatusOr<SecurityFiles> refused =
+      WriteLoopbackCredentials(bad, {"not a host"});
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(refused.status().message(), HasSubstr("'not a host'"));
+  EXPECT_FALSE(std::filesystem::exists(bad));
 }
 
 TEST(InsecureExposureTest, PlaintextBeyondLoopbackIsNamedWithWhatIsMissing) {
