@@ -1,6 +1,11 @@
 #include "common/crc32c.h"
 
 #include <array>
+#include <cstring>
+
+#if defined(__x86_64__)
+#include <nmmintrin.h>
+#endif
 
 namespace shrinkrl {
 namespace {
@@ -17,13 +22,55 @@ constexpr std::array<uint32_t, 256> MakeTable() {
 
 constexpr std::array<uint32_t, 256> kTable = MakeTable();
 
+// `crc` is the running value (pre- and post-inverted by the callers).
+uint32_t TableUpdate(uint32_t crc, std::string_view data) {
+  for (unsigned char byte : data)
+    crc = kTable[(crc ^ byte) & 0xFF] ^ (crc >> 8);
+  return crc;
+}
+
+#if defined(__x86_64__)
+// The crc32 instruction computes exactly this polynomial (reflected), so
+// the value equals the table's.
+__attribute__((target("sse4.2"))) uint32_t InstructionUpdate(
+    uint32_t crc, std::string_view data) {
+  const char* p = data.data();
+  size_t n = data.size();
+  uint64_t c = crc;
+  for (; n >= 8; n -= 8, p += 8) {
+    uint64_t word;
+    std::memcpy(&word, p, 8);
+    c = _mm_crc32_u64(c, word);
+  }
+  uint32_t c32 = static_cast<uint32_t>(c);
+  for (; n > 0; --n, ++p) {
+    c32 = _mm_crc32_u8(c32, static_cast<unsigned char>(*p));
+  }
+  return c32;
+}
+
+bool HaveInstruction() {
+  static const bool have = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("sse4.2") != 0;
+  }();
+  return have;
+}
+#endif
+
 }  // namespace
 
 uint32_t Crc32c(std::string_view data) {
-  uint32_t crc = 0xFFFFFFFFu;
-  for (unsigned char byte : data)
-    crc = kTable[(crc ^ byte) & 0xFF] ^ (crc >> 8);
-  return crc ^ 0xFFFFFFFFu;
+#if defined(__x86_64__)
+  if (HaveInstruction()) {
+    return InstructionUpdate(0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
+  }
+#endif
+  return TableUpdate(0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
+}
+
+uint32_t Crc32cPortable(std::string_view data) {
+  return TableUpdate(0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
 }
 
 }  // namespace shrinkrl

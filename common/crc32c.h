@@ -1,5 +1,9 @@
 // CRC-32C (Castagnoli), for checksums in on-disk formats. abseil 20220623
-// has none. Pure function, thread-safe.
+// has none. Pure functions, thread-safe.
+//
+// On x86-64 CPUs with SSE4.2 (checked at run time, so the portable build
+// has it too) the CPU's crc32 instruction computes it, 8 bytes at a time;
+// elsewhere a byte-wise table does. Both give the same value.
 #ifndef SHRINKRL_COMMON_CRC32C_H_
 #define SHRINKRL_COMMON_CRC32C_H_
 
@@ -9,6 +13,10 @@
 namespace shrinkrl {
 
 uint32_t Crc32c(std::string_view data);
+
+// The table path alone, whatever the CPU: the reference the tests and the
+// benchmark compare the instruction path with.
+uint32_t Crc32cPortable(std::string_view data);
 
 }  // namespace shrinkrl
 

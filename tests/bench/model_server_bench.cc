@@ -3,7 +3,8 @@
 // 512), and Imagine with the paper's defaults (25 000 steps, horizon 30) on
 // Hopper, with a model trained on random-action data. Imagine's samples/s
 // counts the steps it returned: rollouts that the model ends early
-// (predicted falls) return fewer than 25 000.
+// (predicted falls) return fewer than 25 000. And the checksum of a
+// snapshot of that size.
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "common/crc32c.h"
 #include "common/envs/env.h"
 #include "common/gaussian_policy.h"
 #include "common/gemm.h"
@@ -271,6 +273,29 @@ BENCHMARK(BM_Imagine)
     ->Args({25'000, 0})
     ->Args({25'000, 1})
     ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// The checksum of a PPO-MBS model snapshot's size (30 MB on Hopper: the
+// 50 000-transition replay buffer and the model with its Adam moments),
+// taken once when the snapshot is written and once when it is read:
+// instruction:1 is Crc32c (the crc32 instruction where the CPU has it),
+// instruction:0 the byte-wise table it replaced, in the same run.
+void BM_SnapshotChecksum(benchmark::State& state) {
+  const bool instruction = state.range(0) != 0;
+  std::string bytes(30'000'000, '\0');
+  Rng rng(5);
+  for (char& c : bytes) c = static_cast<char>(rng.Next() & 0xFF);
+  uint32_t crc = 0;
+  for (auto _ : state) {
+    crc ^= instruction ? Crc32c(bytes) : Crc32cPortable(bytes);
+    benchmark::DoNotOptimize(crc);
+  }
+  state.SetBytesProcessed(state.iterations() * bytes.size());
+}
+BENCHMARK(BM_SnapshotChecksum)
+    ->ArgName("instruction")
+    ->Arg(1)
+    ->Arg(0)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace
