@@ -66,7 +66,7 @@ uint32_t Crc32c(std::string_view data) {
     return InstructionUpdate(0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
   }
 #endif
-  return TableUpdate(0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
+  return Crc32cPortable(data);
 }
 
 uint32_t Crc32cPortable(std::string_view data) {
