@@ -61,7 +61,7 @@ absl::Status CheckAddress(const std::string& flag, const std::string& address,
 
 absl::StatusOr<StartedServer> StartServer(
     const std::string& listen, const std::vector<grpc::Service*>& services,
-    const Security& security) {
+    const Security& security, ServerCallMetrics* call_metrics) {
   if (const std::string risk = InsecureExposure(listen, security);
       !risk.empty()) {
     if (security.refuse_insecure) {
@@ -88,6 +88,13 @@ absl::StatusOr<StartedServer> StartServer(
   builder.AddChannelArgument(
       GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, kKeepaliveMs / 2);
   for (grpc::Service* service : services) builder.RegisterService(service);
+  if (call_metrics != nullptr) {
+    std::vector<
+        std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>>
+        creators;
+    creators.push_back(call_metrics->InterceptorFactory());
+    builder.experimental().SetInterceptorCreators(std::move(creators));
+  }
   started.server = builder.BuildAndStart();
   if (started.server == nullptr || started.port == 0) {
     return absl::UnavailableError(

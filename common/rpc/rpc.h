@@ -23,6 +23,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/time.h"
+#include "common/rpc/call_metrics.h"
 #include "common/rpc/security.h"
 
 namespace shrinkrl::rpc {
@@ -43,10 +44,11 @@ struct StartedServer {
 // Starts a server with `services` (and the health service, SERVING) on
 // `listen`; the error says the address could not be bound. A `listen`
 // reachable from other machines without TLS and a token is warned about
-// once (InsecureExposure), or refused with security.refuse_insecure.
+// once (InsecureExposure), or refused with security.refuse_insecure. With
+// `call_metrics`, every call the server handles is timed into it.
 absl::StatusOr<StartedServer> StartServer(
     const std::string& listen, const std::vector<grpc::Service*>& services,
-    const Security& security = {});
+    const Security& security = {}, ServerCallMetrics* call_metrics = nullptr);
 
 // Writes "<port>\n" to `path` atomically, for launchers that asked for port
 // 0 (`--port-file`).

@@ -72,8 +72,9 @@ int Run(LearnerFlags& f) {
                                  .max_policy_lag = config->max_policy_lag,
                                  .min_actors = config->actors,
                                  .auth_token = security->token});
+  rpc::ServerCallMetrics call_metrics;  // Outlives the server.
   absl::StatusOr<rpc::StartedServer> server =
-      rpc::StartServer(f.listen, {&service}, *security);
+      rpc::StartServer(f.listen, {&service}, *security, &call_metrics);
   if (!server.ok()) return fail(server.status());
   const std::string bound =
       absl::StrCat(f.listen.substr(0, f.listen.rfind(':')), ":", server->port);
@@ -97,6 +98,7 @@ int Run(LearnerFlags& f) {
   LiveTrainingStats live;
   AddTrainingMetrics(&registry, &live);
   AddLearnerServiceMetrics(&registry, &service);
+  call_metrics.AddTo(&registry);
   std::unique_ptr<TimedModelClient> timed;
   if (model != nullptr) {
     timed = std::make_unique<TimedModelClient>(model.get());

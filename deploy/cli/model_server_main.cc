@@ -94,6 +94,8 @@ int Run(const Flags& f) {
   rpc::InstallStopHandler();
   metrics::Registry registry;  // --metrics-listen
   AddModelServerMetrics(&registry, core->get());
+  rpc::ServerCallMetrics call_metrics;  // Outlives the server.
+  call_metrics.AddTo(&registry);
   // Declared before the server: the service must outlive it.
   ModelService service(*task, *std::move(core), f.state_dir, security->token);
   // A server restarted in the middle of a run serves its last model again.
@@ -118,7 +120,7 @@ int Run(const Flags& f) {
       StartMetrics(f.metrics_listen, "model-server", &registry);
   if (!metrics_server.ok()) return fail(metrics_server.status(), kExitFailure);
   absl::StatusOr<rpc::StartedServer> server =
-      rpc::StartServer(f.listen, {&service}, *security);
+      rpc::StartServer(f.listen, {&service}, *security, &call_metrics);
   if (!server.ok()) {
     return fail(server.status(), absl::IsFailedPrecondition(server.status())
                                      ? kExitUsage

@@ -74,6 +74,9 @@ wait_for 60 has_file ms.port || fail "the model server wrote no port"
   > learner.log 2>&1 &
 pids+=($!)
 wait_for 60 has_file learner.port || fail "the learner wrote no port"
+# One call the learner's server-side call metrics must count.
+"$bin/shrinkrl" health "127.0.0.1:$(cat learner.port)" > /dev/null ||
+  fail "the learner is not healthy"
 "$bin/shrinkrl-actor" --env hopper --learner "127.0.0.1:$(cat learner.port)" \
   --metrics-listen :0 > actor.log 2>&1 &
 pids+=($!)
@@ -154,6 +157,8 @@ expect 'shrinkrl_learner_eval_return' "v == v"
 expect 'shrinkrl_learner_model_val_loss' "v > 0"
 expect 'shrinkrl_learner_imagined_steps_total' "v > 0"
 expect 'shrinkrl_learner_model_server_call_seconds_count{method="AddIteration"}' "v >= 3"
+expect 'shrinkrl_rpc_server_handled_total{job="shrinkrl-learner",method="/grpc.health.v1.Health/Check",code="OK"}' "v >= 1"
+expect 'shrinkrl_rpc_server_handling_seconds_count{job="shrinkrl-model-server",method="/shrinkrl.proto.ModelServer/AddTransitions"}' "v >= 3"
 expect 'shrinkrl_model_server_replay_size' "v >= 1500"
 expect 'shrinkrl_model_server_has_model' "v == 1"
 expect 'shrinkrl_actor_env_steps_total' "v >= 1500"
