@@ -1,16 +1,19 @@
 // Checkpoint bytes through DecodeCheckpoint (common/checkpoint.h: the
 // envelope) and every loader of what it holds: Learner::LoadFrom, the model
-// server core's FromCheckpoint and `shrinkrl eval`'s policy snapshot
-// (deploy/cli/inputs.h). Bytes that are no envelope are taken as a bare
-// payload, so the loaders are reached without a matching CRC. Each payload
-// is loaded as it is and laid over a valid checkpoint of each kind
-// (entries it names replace the valid ones), which reaches the checks deep
-// inside the blobs and tensors. A load may fail; it must not crash.
+// server core's FromCheckpoint, an in-process run's actor state
+// (ActorCore::LoadFrom under "actor0", then stepped, as a resumed run steps
+// it) and `shrinkrl eval`'s policy snapshot (deploy/cli/inputs.h). Bytes that
+// are no envelope are taken as a bare payload, so the loaders are reached
+// without a matching CRC. Each payload is loaded as it is and laid over a valid
+// checkpoint of each kind (entries it names replace the valid ones), which
+// reaches the checks deep inside the blobs and tensors. A load may fail; it
+// must not crash.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
 
+#include "actor/actor_core.h"
 #include "common/check.h"
 #include "common/checkpoint.h"
 #include "deploy/cli/inputs.h"
@@ -46,11 +49,21 @@ Checkpoint Overlay(const Checkpoint& base, const Checkpoint& patch) {
   return c;
 }
 
+constexpr char kActorPrefix[] = "actor0";  // As learner/in_process.cc.
+
 struct Loaders {
   std::unique_ptr<shrinkrl::Learner> learner;
   std::unique_ptr<shrinkrl::ModelServer> model_server;
-  Checkpoint valid_learner, valid_model_server;
+  shrinkrl::PolicySnapshot policy;
+  Checkpoint valid_learner, valid_model_server, valid_actor;
 };
+
+// A fresh actor per load: a load that fails may leave it half restored,
+// and no run steps an actor whose load failed.
+shrinkrl::ActorCore MakeActor() {
+  return shrinkrl::ActorCore(shrinkrl::fuzz::Task(),
+                             {.num_envs = 2, .chunk_length = 4});
+}
 
 Loaders& Get() {
   static Loaders* const loaders = [] {
@@ -62,6 +75,11 @@ Loaders& Get() {
     l->learner->SaveTo(&l->valid_learner);
     l->model_server = shrinkrl::fuzz::SmallModelServer(/*trained=*/true);
     l->model_server->ToCheckpoint(&l->valid_model_server);
+    l->policy = l->learner->Snapshot();
+    shrinkrl::ActorCore actor = MakeActor();
+    SHRINKRL_CHECK(actor.SetPolicy(l->policy).ok(), "fuzz set-up: policy");
+    actor.Collect(3);  // Open chunks and episode returns in the state.
+    actor.SaveTo(kActorPrefix, &l->valid_actor);
     return l;
   }();
   return *loaders;
@@ -71,6 +89,10 @@ void LoadAll(const Checkpoint& c) {
   Loaders& l = Get();
   (void)l.learner->LoadFrom(c);
   (void)l.model_server->FromCheckpoint(c);
+  shrinkrl::ActorCore actor = MakeActor();
+  if (actor.LoadFrom(kActorPrefix, c).ok() && actor.SetPolicy(l.policy).ok()) {
+    actor.Collect(2);
+  }
   (void)shrinkrl::cli::SnapshotFromCheckpoint(c, shrinkrl::fuzz::Task()->spec(),
                                               "fuzz");
 }
@@ -91,5 +113,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Loaders& l = Get();
   LoadAll(Overlay(l.valid_learner, payload));
   LoadAll(Overlay(l.valid_model_server, payload));
+  LoadAll(Overlay(l.valid_actor, payload));
   return 0;
 }

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <string>
 
+#include "actor/actor_core.h"
 #include "common/checkpoint.h"
 #include "common/file_util.h"
 #include "common/wire.h"
@@ -97,6 +98,13 @@ int main(int argc, char** argv) {
   proto::Checkpoint m;
   fuzz::SmallModelServer(/*trained=*/true)->ToCheckpoint(&m);
   Write("checkpoint", "model_server.ckpt", EncodeCheckpoint(m));
+  // An in-process run's actor state, as checkpoint_fuzz's valid actor.
+  ActorCore actor(fuzz::Task(), {.num_envs = 2, .chunk_length = 4});
+  SHRINKRL_CHECK(actor.SetPolicy((*learner)->Snapshot()).ok(), "actor policy");
+  actor.Collect(3);
+  proto::Checkpoint a;
+  actor.SaveTo("actor0", &a);
+  Write("checkpoint", "actor.ckpt", EncodeCheckpoint(a));
 
   const TrainConfig config;
   Write("resume_config", "config.json", ConfigToJson(config));
