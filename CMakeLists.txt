@@ -73,6 +73,17 @@ find_package(mujoco CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(OpenSSL 3 REQUIRED)  # Certificates checks and throwaway ones.
 
+# Under TSan every executable carries the annotations of Debian's
+# uninstrumented absl::Mutex (see the file), whole: nothing references its
+# definitions, which replace abseil's at run time.
+if(_sanitize STREQUAL "thread")
+  add_library(shrinkrl_tsan_absl_mutex STATIC tests/sanitizers/tsan_absl_mutex.cc)
+  target_link_libraries(shrinkrl_tsan_absl_mutex PRIVATE absl::synchronization)
+  target_compile_options(shrinkrl_tsan_absl_mutex PRIVATE -fsanitize=thread)
+  target_link_libraries(shrinkrl_arch INTERFACE
+                        "$<LINK_LIBRARY:WHOLE_ARCHIVE,shrinkrl_tsan_absl_mutex>")
+endif()
+
 # Where installed binaries find the task model files at run time.
 include(GNUInstallDirs)
 set(SHRINKRL_ASSET_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/shrinkrl/assets")

@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "common/rpc/rpc.h"
+#include "common/rpc/tsan.h"
 #include "common/status_macros.h"
 #include "common/wire.h"
 
@@ -40,6 +41,7 @@ class LearnerService::Subscriber final
   }
 
   void OnWriteDone(bool ok) override {
+    rpc::TakeBack(this);
     absl::MutexLock lock(&mu_);
     writing_ = false;
     queue_.pop_front();
@@ -49,9 +51,13 @@ class LearnerService::Subscriber final
     if (close_after_) CloseLocked(grpc::Status::OK);
   }
 
-  void OnCancel() override { Close(grpc::Status::CANCELLED); }
+  void OnCancel() override {
+    Close(grpc::Status::CANCELLED);
+    rpc::HandOver(this);  // Before OnDone.
+  }
 
   void OnDone() override {
+    rpc::TakeBack(this);
     service_->RemoveSubscriber(this);
     delete this;
   }
@@ -59,6 +65,7 @@ class LearnerService::Subscriber final
  private:
   void WriteNextLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     writing_ = true;
+    rpc::HandOver(this);
     StartWrite(&queue_.front());
   }
   void CloseLocked(const grpc::Status& status)
@@ -69,6 +76,7 @@ class LearnerService::Subscriber final
       return;
     }
     closed_ = true;
+    rpc::HandOver(this);
     Finish(status);
   }
 
@@ -88,10 +96,12 @@ class LearnerService::Pusher final
  public:
   Pusher(LearnerService* service, proto::PushSummary* summary)
       : service_(service), summary_(summary) {
+    rpc::HandOver(this);
     StartRead(&request_);
   }
 
   void OnReadDone(bool ok) override {
+    rpc::TakeBack(this);
     if (!ok) return End(grpc::Status::OK);  // The actor half-closed.
     if (!header_) {
       if (!request_.has_header()) {
@@ -123,16 +133,21 @@ class LearnerService::Pusher final
         summary_->set_stale_chunks(summary_->stale_chunks() + 1);
       }
     }
+    rpc::HandOver(this);
     StartRead(&request_);
   }
 
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    rpc::TakeBack(this);
+    delete this;
+  }
 
  private:
   // Before Finish, so that the actor's next stream, opened once this one's
   // status reached it, finds its subscription free.
   void End(const grpc::Status& status) {
     if (header_) service_->ReleasePush(subscription_);
+    rpc::HandOver(this);
     Finish(status);
   }
   // Ends the stream for what it sent besides chunks (counted).

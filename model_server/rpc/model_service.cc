@@ -11,6 +11,7 @@
 #include "common/check.h"
 #include "common/checkpoint.h"
 #include "common/rpc/rpc.h"
+#include "common/rpc/tsan.h"
 #include "common/status_macros.h"
 #include "common/trajectory.h"
 #include "common/wire.h"
@@ -47,6 +48,7 @@ class ImagineReactor final
   ImagineReactor(ModelService* service, const proto::ImagineRequest& request)
       : service_(service) {
     if (!service->AdmitImagine()) {
+      rpc::HandOver(this);
       Finish(service->Refused(grpc::Status(
           grpc::StatusCode::RESOURCE_EXHAUSTED,
           absl::StrCat("Imagine: ", kMaxImagineCalls,
@@ -57,6 +59,7 @@ class ImagineReactor final
     admitted_ = true;
     absl::StatusOr<ImagineRequest> r = FromWire(service->spec(), request);
     if (!r.ok()) {
+      rpc::HandOver(this);
       Finish(service->Refused(rpc::ToGrpc(r.status())));
       return;
     }
@@ -67,7 +70,9 @@ class ImagineReactor final
   }
 
   void OnWriteDone(bool ok) override {
+    rpc::TakeBack(this);
     if (!ok) {
+      rpc::HandOver(this);
       Finish(grpc::Status(grpc::StatusCode::CANCELLED,
                           "Imagine: the stream broke while writing"));
       return;
@@ -77,10 +82,14 @@ class ImagineReactor final
   // The client cancelled or its deadline passed: the rollouts stop too.
   void OnCancel() override {
     cancelled_flag_.store(true);
-    absl::MutexLock lock(&mu_);
-    cancelled_ = true;
+    {
+      absl::MutexLock lock(&mu_);
+      cancelled_ = true;
+    }
+    rpc::HandOver(this);  // Before OnDone.
   }
   void OnDone() override {
+    rpc::TakeBack(this);
     if (admitted_) service_->ReleaseImagine();
     delete this;
   }
@@ -88,6 +97,7 @@ class ImagineReactor final
  private:
   void OnComputed(absl::StatusOr<std::vector<TrajectoryChunk>> result) {
     if (!result.ok()) {
+      rpc::HandOver(this);
       Finish(service_->Refused(rpc::ToGrpc(result.status())));
       return;
     }
@@ -122,6 +132,7 @@ class ImagineReactor final
       cancelled = cancelled_;
       if (!cancelled && next_ < messages_.size()) next = &messages_[next_++];
     }
+    rpc::HandOver(this);
     if (cancelled) {
       Finish(grpc::Status(grpc::StatusCode::CANCELLED,
                           "Imagine: cancelled by the client"));
