@@ -4,6 +4,7 @@ them alone.
 
     /usr/bin/python3 tests/bench/results.py collect RUNS_DIR [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py table [RESULTS_DIR]
+    /usr/bin/python3 tests/bench/results.py samples [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
 
 `collect` copies metrics.csv, eval.csv, config.json and provenance.json
@@ -14,7 +15,10 @@ metrics.csv reaches config.json's step budget. Unfinished ones are listed
 and left out. `table` prints one Markdown row per (task, config): seeds,
 final return (mean of the last 3 evaluations) and AUC (mean of all
 evaluations), each as mean ± sample std over seeds, then the means over
-seeds of α⁺, ℓ/p and wall time. `figure` writes learning_curves.png
+seeds of α⁺, ℓ/p and wall time. `samples` prints, per task, PPO's mean
+final return over seeds and the first evaluation at which each config's
+seed-mean curve reaches it (the goal "PPO's final return with ≤ 70 % of
+the samples", as a ratio to PPO's own first step). `figure` writes learning_curves.png
 (per task, mean evaluation return against environment steps with a ±1
 sample-std band over seeds, one line per config) and alpha.png (mean α⁺
 per iteration over seeds) into OUT_DIR (default docs/figures/results).
@@ -103,6 +107,37 @@ def table(results_dir):
               f"{fmt_number(mean(wall), 0)} |")
 
 
+def final_returns(runs):
+    return [mean(column(rows(os.path.join(r, "eval.csv")),
+                        "eval_return_mean")[-3:]) for r in runs]
+
+
+def samples(results_dir):
+    entries = list(configs(results_dir))
+    print("| task | config | seeds | PPO's final return | first reached at "
+          "| × PPO's steps |")
+    print("|---|---|---|---|---|---|")
+    for task in sorted({t for t, _, _ in entries}):
+        ppo = [runs for t, c, runs in entries if t == task and c == "ppo"]
+        if not ppo:
+            continue
+        target = mean(final_returns(ppo[0]))
+        first = {}
+        for t, config, runs in entries:
+            if t != task:
+                continue
+            steps, m, _ = across_seeds(runs, "eval.csv", "env_steps",
+                                       "eval_return_mean")
+            first[config] = (next((x for x, y in zip(steps, m) if y >= target),
+                                  None), len(runs))
+        for config, (step, n) in sorted(first.items()):
+            own = first["ppo"][0]
+            ratio = ("—" if step is None or own is None
+                     else f"{step / own:.2f}")
+            print(f"| {task} | {config} | {n} | {target:.0f} | "
+                  f"{'never' if step is None else step} | {ratio} |")
+
+
 def configs(results_dir):
     """(task, config, [run dirs]) for every config folder with seeds."""
     for task in sorted(os.listdir(results_dir)):
@@ -169,6 +204,8 @@ def main(argv):
         collect(argv[2], argv[3] if len(argv) == 4 else "docs/results")
     elif len(argv) >= 2 and argv[1] == "table" and len(argv) in (2, 3):
         table(argv[2] if len(argv) == 3 else "docs/results")
+    elif len(argv) >= 2 and argv[1] == "samples" and len(argv) in (2, 3):
+        samples(argv[2] if len(argv) == 3 else "docs/results")
     elif len(argv) >= 2 and argv[1] == "figure" and len(argv) in (2, 3, 4):
         figure(argv[2] if len(argv) >= 3 else "docs/results",
                argv[3] if len(argv) == 4 else "docs/figures/results")
