@@ -170,6 +170,9 @@ def figure(results_dir, out_dir):
     import matplotlib.pyplot as plt
     entries = list(configs(results_dir))
     tasks = sorted({task for task, _, _ in entries})
+    # One colour per config in every panel.
+    colours = {c: f"C{i}" for i, c in
+               enumerate(sorted({config for _, config, _ in entries}))}
     os.makedirs(out_dir, exist_ok=True)
     for name, filename, y_name, title in (
             ("learning_curves.png", "eval.csv", "eval_return_mean",
@@ -183,11 +186,11 @@ def figure(results_dir, out_dir):
                 if not steps:
                     continue
                 label = f"{config} ({len(runs)} seeds)"
-                ax.plot(steps, m, label=label)
+                ax.plot(steps, m, label=label, color=colours[config])
                 if y_name == "eval_return_mean" and len(runs) > 1:
                     ax.fill_between(steps, [a - b for a, b in zip(m, s)],
                                     [a + b for a, b in zip(m, s)], alpha=0.2,
-                                    linewidth=0)
+                                    linewidth=0, color=colours[config])
             ax.set_title(f"{task}: {title}")
             ax.set_xlabel("environment steps")
             ax.grid(True, alpha=0.3)
