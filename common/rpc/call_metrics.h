@@ -46,9 +46,6 @@ class ServerCallMetrics {
       ABSL_GUARDED_BY(mu_);
 };
 
-// "OK", "CANCELLED", ... as gRPC names the codes.
-std::string CodeName(grpc::StatusCode code);
-
 }  // namespace shrinkrl::rpc
 
 #endif  // SHRINKRL_COMMON_RPC_CALL_METRICS_H_

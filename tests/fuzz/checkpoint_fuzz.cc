@@ -51,19 +51,18 @@ Checkpoint Overlay(const Checkpoint& base, const Checkpoint& patch) {
 
 constexpr char kActorPrefix[] = "actor0";  // As learner/in_process.cc.
 
+// One actor for every input, as one learner and one model server: a load
+// that succeeds restores all of its state whatever came before, and it is
+// stepped only then (a load that fails may leave it half restored, and no
+// run steps an actor whose load failed). Building one per load (MuJoCo's
+// data arenas) cost most of the target's time.
 struct Loaders {
   std::unique_ptr<shrinkrl::Learner> learner;
   std::unique_ptr<shrinkrl::ModelServer> model_server;
+  std::unique_ptr<shrinkrl::ActorCore> actor;
   shrinkrl::PolicySnapshot policy;
   Checkpoint valid_learner, valid_model_server, valid_actor;
 };
-
-// A fresh actor per load: a load that fails may leave it half restored,
-// and no run steps an actor whose load failed.
-shrinkrl::ActorCore MakeActor() {
-  return shrinkrl::ActorCore(shrinkrl::fuzz::Task(),
-                             {.num_envs = 2, .chunk_length = 4});
-}
 
 Loaders& Get() {
   static Loaders* const loaders = [] {
@@ -76,10 +75,12 @@ Loaders& Get() {
     l->model_server = shrinkrl::fuzz::SmallModelServer(/*trained=*/true);
     l->model_server->ToCheckpoint(&l->valid_model_server);
     l->policy = l->learner->Snapshot();
-    shrinkrl::ActorCore actor = MakeActor();
-    SHRINKRL_CHECK(actor.SetPolicy(l->policy).ok(), "fuzz set-up: policy");
-    actor.Collect(3);  // Open chunks and episode returns in the state.
-    actor.SaveTo(kActorPrefix, &l->valid_actor);
+    l->actor = std::make_unique<shrinkrl::ActorCore>(
+        shrinkrl::fuzz::Task(),
+        shrinkrl::ActorOptions{.num_envs = 2, .chunk_length = 4});
+    SHRINKRL_CHECK(l->actor->SetPolicy(l->policy).ok(), "fuzz set-up: policy");
+    l->actor->Collect(3);  // Open chunks and episode returns in the state.
+    l->actor->SaveTo(kActorPrefix, &l->valid_actor);
     return l;
   }();
   return *loaders;
@@ -89,9 +90,9 @@ void LoadAll(const Checkpoint& c) {
   Loaders& l = Get();
   (void)l.learner->LoadFrom(c);
   (void)l.model_server->FromCheckpoint(c);
-  shrinkrl::ActorCore actor = MakeActor();
-  if (actor.LoadFrom(kActorPrefix, c).ok() && actor.SetPolicy(l.policy).ok()) {
-    actor.Collect(2);
+  if (l.actor->LoadFrom(kActorPrefix, c).ok() &&
+      l.actor->SetPolicy(l.policy).ok()) {
+    l.actor->Collect(2);
   }
   (void)shrinkrl::cli::SnapshotFromCheckpoint(c, shrinkrl::fuzz::Task()->spec(),
                                               "fuzz");
