@@ -280,8 +280,9 @@ TEST(SweepTest, SecondSweepOnTheSameOutIsRefusedWhileTheFirstRuns) {
 // The runs hold the lock too: with the sweep killed and its run still
 // alive, a new sweep is refused. The run is the train launcher, stopped so
 // that it cannot wind down first; a shell between the test and the sweep
-// stays in the group, so that the sweep's death does not orphan the group
-// (which would send the stopped launcher SIGHUP).
+// stays in the group (as `sleep`, once the sweep is gone) until the test
+// ends, so that the sweep's death does not orphan the group (which would
+// send the stopped launcher SIGHUP and SIGCONT, and let it stop).
 TEST(SweepTest, RunOfAKilledSweepStillHoldsItsDirectory) {
   const std::string dir = testing::MakeTempDir("sweep_lock");
   WritePlan(dir,
@@ -290,7 +291,7 @@ TEST(SweepTest, RunOfAKilledSweepStillHoldsItsDirectory) {
   const std::string command =
       absl::StrCat("cd '", dir, "' && '", testing::BinaryDir(),
                    "/deploy/shrinkrl' sweep --plan plan > first.log 2>&1; "
-                   "exit $?");
+                   "exec sleep 120");
   const pid_t shell = fork();
   if (shell == 0) {
     setpgid(0, 0);
@@ -323,9 +324,14 @@ TEST(SweepTest, RunOfAKilledSweepStillHoldsItsDirectory) {
   }
   ASSERT_EQ(state(), "T");
   ASSERT_EQ(kill(sweep, SIGKILL), 0);
-  testing::WaitFor(shell);  // The shell exits once the sweep is gone.
+  // The shell reaps the sweep.
+  while (kill(sweep, 0) == 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_NE(kill(sweep, 0), 0) << "the killed sweep is still there";
   const testing::RunResult second = RunShrinkrl("sweep --plan plan", "", dir);
   kill(-shell, SIGKILL);
+  testing::WaitFor(shell);
   EXPECT_EQ(second.exit_code, 2) << second.out;
   EXPECT_THAT(second.err, HasSubstr("is still running on 'runs'"));
   EXPECT_TRUE(AwaitGroupGone(shell));
