@@ -1,8 +1,16 @@
 #include "common/checkpoint.h"
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/wire_format_lite.h>
+
 #include <algorithm>
 #include <filesystem>
+#include <string_view>
+#include <vector>
 
+#include "absl/functional/function_ref.h"
 #include "absl/strings/str_cat.h"
 #include "common/crc32c.h"
 #include "common/file_util.h"
@@ -14,9 +22,53 @@ namespace {
 // The stored checksum is masked (as LevelDB masks its CRCs) so that a file
 // truncated before its payload — empty payload, absent checksum field read
 // as 0 — cannot pass: the masked CRC of "" is not 0.
-uint32_t MaskedCrc(const std::string& bytes) {
-  const uint32_t crc = Crc32c(bytes);
+uint32_t Mask(uint32_t crc) {
   return ((crc >> 15) | (crc << 17)) + 0xa282ead8u;
+}
+
+uint32_t MaskedCrc(const std::string& bytes) { return Mask(Crc32c(bytes)); }
+
+// A ZeroCopyOutputStream over one 1 MiB buffer: each filled part goes to
+// `sink` (false: stop) before the buffer is handed out again, so that a
+// message is serialized in pieces without the whole of it in memory.
+class ChunkStream final : public google::protobuf::io::ZeroCopyOutputStream {
+ public:
+  explicit ChunkStream(absl::FunctionRef<bool(std::string_view)> sink)
+      : buffer_(kSize), sink_(sink) {}
+  bool Next(void** data, int* size) override {
+    if (!Flush()) return false;
+    *data = buffer_.data();
+    *size = kSize;
+    used_ = kSize;
+    return true;
+  }
+  void BackUp(int count) override { used_ -= count; }
+  int64_t ByteCount() const override { return flushed_ + used_; }
+  // Hands the last part to `sink`.
+  bool Flush() {
+    if (used_ == 0) return true;
+    if (!sink_(std::string_view(buffer_.data(), used_))) return false;
+    flushed_ += used_;
+    used_ = 0;
+    return true;
+  }
+
+ private:
+  static constexpr int kSize = 1 << 20;
+  std::vector<char> buffer_;
+  absl::FunctionRef<bool(std::string_view)> sink_;
+  int used_ = 0;
+  int64_t flushed_ = 0;
+};
+
+// Serializes `message` to `sink` in pieces; false when the sink stopped
+// or the message did not serialize to `size` bytes.
+bool SerializeInPieces(const google::protobuf::MessageLite& message,
+                       size_t size,
+                       absl::FunctionRef<bool(std::string_view)> sink) {
+  ChunkStream stream(sink);
+  if (!message.SerializeToZeroCopyStream(&stream)) return false;
+  return stream.Flush() && static_cast<size_t>(stream.ByteCount()) == size;
 }
 
 }  // namespace
@@ -56,9 +108,51 @@ absl::StatusOr<proto::Checkpoint> DecodeCheckpoint(const std::string& bytes,
   return checkpoint;
 }
 
+// The same bytes as EncodeCheckpoint, without the two copies of the
+// payload it assembles (a PPO-MBS snapshot of Hopper is 30 MB, written
+// every iteration): the payload is serialized twice in pieces, once for
+// its checksum and once into the file. CheckpointFile's fields are written
+// in field-number order, so the payload comes last, after its tag and
+// length.
 absl::Status WriteCheckpoint(const std::string& path,
                              const proto::Checkpoint& checkpoint) {
-  return WriteFileAtomically(path, EncodeCheckpoint(checkpoint));
+  const size_t size = checkpoint.ByteSizeLong();
+  uint32_t crc = 0;
+  if (!SerializeInPieces(checkpoint, size, [&](std::string_view piece) {
+        crc = Crc32cExtend(crc, piece);
+        return true;
+      })) {
+    return absl::InternalError(
+        absl::StrCat("cannot serialize the checkpoint for '", path, "'"));
+  }
+  proto::CheckpointFile head;
+  head.set_magic(kCheckpointMagic);
+  head.set_format_version(kCheckpointFormatVersion);
+  head.set_crc32c(Mask(crc));
+  std::string prefix = head.SerializeAsString();
+  if (size > 0) {  // An empty bytes field is not written.
+    google::protobuf::io::StringOutputStream out(&prefix);
+    google::protobuf::io::CodedOutputStream coded(&out);
+    coded.WriteTag(google::protobuf::internal::WireFormatLite::MakeTag(
+        proto::CheckpointFile::kPayloadFieldNumber,
+        google::protobuf::internal::WireFormatLite::WIRETYPE_LENGTH_DELIMITED));
+    coded.WriteVarint64(size);
+  }
+  return WriteFileAtomicallyWith(path, [&](int fd, const std::string& file) {
+    RETURN_IF_ERROR(WriteAll(fd, prefix, file));
+    absl::Status written = absl::OkStatus();
+    if (!SerializeInPieces(checkpoint, size,
+                           [&](std::string_view piece) {
+                             written = WriteAll(fd, piece, file);
+                             return written.ok();
+                           }) &&
+        written.ok()) {
+      written = absl::InternalError(
+          absl::StrCat("the checkpoint for '", path,
+                       "' serialized differently the second time"));
+    }
+    return written;
+  });
 }
 
 absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path) {

@@ -60,13 +60,15 @@ bool HaveInstruction() {
 
 }  // namespace
 
-uint32_t Crc32c(std::string_view data) {
+uint32_t Crc32c(std::string_view data) { return Crc32cExtend(0, data); }
+
+uint32_t Crc32cExtend(uint32_t crc, std::string_view data) {
 #if defined(__x86_64__)
   if (HaveInstruction()) {
-    return InstructionUpdate(0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
+    return InstructionUpdate(crc ^ 0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
   }
 #endif
-  return Crc32cPortable(data);
+  return TableUpdate(crc ^ 0xFFFFFFFFu, data) ^ 0xFFFFFFFFu;
 }
 
 uint32_t Crc32cPortable(std::string_view data) {

@@ -14,6 +14,11 @@ namespace shrinkrl {
 
 uint32_t Crc32c(std::string_view data);
 
+// The CRC-32C of a's bytes followed by `data`, given crc = Crc32c(a):
+// Crc32cExtend(Crc32c(a), b) == Crc32c(a + b), and Crc32cExtend(0, b) ==
+// Crc32c(b).
+uint32_t Crc32cExtend(uint32_t crc, std::string_view data);
+
 // The table path alone, whatever the CPU: the reference the tests and the
 // benchmark compare the instruction path with.
 uint32_t Crc32cPortable(std::string_view data);

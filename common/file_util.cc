@@ -22,25 +22,31 @@ absl::Status ErrnoError(const std::string& what, const std::string& path) {
                        : absl::InternalError(message);
 }
 
-absl::Status WriteAll(int fd, const std::string& contents,
-                      const std::string& path) {
+}  // namespace
+
+absl::Status WriteAll(int fd, std::string_view data, const std::string& file) {
   size_t done = 0;
-  while (done < contents.size()) {
-    const ssize_t n =
-        ::write(fd, contents.data() + done, contents.size() - done);
+  while (done < data.size()) {
+    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      return ErrnoError("cannot write", path);
+      return ErrnoError("cannot write", file);
     }
     done += static_cast<size_t>(n);
   }
   return absl::OkStatus();
 }
 
-}  // namespace
-
 absl::Status WriteFileAtomically(const std::string& path,
                                  const std::string& contents) {
+  return WriteFileAtomicallyWith(path, [&](int fd, const std::string& file) {
+    return WriteAll(fd, contents, file);
+  });
+}
+
+absl::Status WriteFileAtomicallyWith(
+    const std::string& path,
+    absl::FunctionRef<absl::Status(int fd, const std::string& file)> write) {
   const std::filesystem::path target(path);
   const std::string dir =
       target.has_parent_path() ? target.parent_path().string() : ".";
@@ -48,7 +54,7 @@ absl::Status WriteFileAtomically(const std::string& path,
       absl::StrCat(dir, "/.", target.filename().string(), ".tmp.XXXXXX");
   const int fd = ::mkstemp(tmp.data());
   if (fd < 0) return ErrnoError("cannot create a temporary file in", dir);
-  absl::Status status = WriteAll(fd, contents, tmp);
+  absl::Status status = write(fd, tmp);
   if (status.ok() && ::fsync(fd) != 0) status = ErrnoError("cannot fsync", tmp);
   if (::close(fd) != 0 && status.ok()) status = ErrnoError("cannot close", tmp);
   if (status.ok() && ::rename(tmp.c_str(), path.c_str()) != 0) {

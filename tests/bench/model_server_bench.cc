@@ -3,8 +3,8 @@
 // 512), and Imagine with the paper's defaults (25 000 steps, horizon 30) on
 // Hopper, with a model trained on random-action data. Imagine's samples/s
 // counts the steps it returned: rollouts that the model ends early
-// (predicted falls) return fewer than 25 000. And the checksum of a
-// snapshot of that size.
+// (predicted falls) return fewer than 25 000. And the checksum and the
+// write of a snapshot of that size.
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -16,8 +16,10 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "common/checkpoint.h"
 #include "common/crc32c.h"
 #include "common/envs/env.h"
+#include "common/file_util.h"
 #include "common/gaussian_policy.h"
 #include "common/gemm.h"
 #include "common/normalizer.h"
@@ -296,6 +298,43 @@ BENCHMARK(BM_SnapshotChecksum)
     ->ArgName("instruction")
     ->Arg(1)
     ->Arg(0)
+    ->Unit(benchmark::kMillisecond);
+
+// Writing a PPO-MBS model snapshot of Hopper (a model server holding
+// 50 000 random-action transitions) the way every iteration does, with
+// fsync, to a temporary folder: streamed:1 is WriteCheckpoint (the payload
+// serialized in pieces), streamed:0 the code it replaced (the file's bytes
+// assembled in memory by EncodeCheckpoint, then written), in the same run.
+void BM_WriteSnapshot(benchmark::State& state) {
+  const bool streamed = state.range(0) != 0;
+  auto server = ModelServer::Create(Hopper(), ModelServerOptions());
+  SHRINKRL_CHECK(server.ok(), "cannot create the model server");
+  for (const TrajectoryChunk& c : RandomChunks(50'000, 6)) {
+    SHRINKRL_CHECK((*server)->AddTransitions(c).ok(), "bad chunk");
+  }
+  proto::Checkpoint snapshot;
+  (*server)->ToCheckpoint(&snapshot);
+  std::string dir = (std::filesystem::temp_directory_path() /
+                     "shrinkrl-bench-snapshot.XXXXXX")
+                        .string();
+  SHRINKRL_CHECK(mkdtemp(dir.data()) != nullptr, "cannot make a folder");
+  const std::string path = dir + "/model-000001.ckpt";
+  for (auto _ : state) {
+    const absl::Status written =
+        streamed ? WriteCheckpoint(path, snapshot)
+                 : WriteFileAtomically(path, EncodeCheckpoint(snapshot));
+    SHRINKRL_CHECK(written.ok(), "cannot write the snapshot");
+  }
+  const int64_t bytes = std::filesystem::file_size(path);
+  state.SetBytesProcessed(state.iterations() * bytes);
+  state.counters["MB"] = bytes / 1e6;
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_WriteSnapshot)
+    ->ArgName("streamed")
+    ->Arg(1)
+    ->Arg(0)
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -39,6 +39,27 @@ TEST(CheckpointTest, RoundTripIsBitExact) {
   EXPECT_EQ(static_cast<float>((*w)[1]), -2.5e-7f);
 }
 
+// WriteCheckpoint streams the payload in pieces; the file holds exactly
+// EncodeCheckpoint's bytes, for a payload of several pieces and for an
+// empty one.
+TEST(CheckpointTest, WrittenFileHoldsTheEncodedBytes) {
+  const std::string dir = testing::MakeTempDir("ckpt");
+  proto::Checkpoint large = Example();
+  std::vector<float> values(700'000);  // 2.8 MB, three 1 MiB pieces.
+  for (size_t i = 0; i < values.size(); ++i) values[i] = 0.25f * i;
+  internal::PutTensor<float>("replay", {values.data(), values.size()}, &large);
+  for (const proto::Checkpoint& c : {large, proto::Checkpoint()}) {
+    const std::string path = dir + "/c.ckpt";
+    ASSERT_TRUE(WriteCheckpoint(path, c).ok());
+    absl::StatusOr<std::string> bytes = ReadFile(path);
+    ASSERT_TRUE(bytes.ok()) << bytes.status();
+    EXPECT_EQ(*bytes, EncodeCheckpoint(c)) << c.ByteSizeLong() << " bytes";
+    absl::StatusOr<proto::Checkpoint> back = ReadCheckpoint(path);
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_EQ(back->SerializeAsString(), c.SerializeAsString());
+  }
+}
+
 TEST(CheckpointTest, FlippedByteIsRejectedNamingTheFile) {
   const std::string path = testing::MakeTempDir("ckpt") + "/b.ckpt";
   std::string bytes = EncodeCheckpoint(Example());

@@ -41,5 +41,20 @@ TEST(Crc32cTest, EqualsTheTableAtEveryLengthAndOffset) {
   }
 }
 
+// Extending a checksum piece by piece gives the checksum of the whole, at
+// every split point.
+TEST(Crc32cTest, ExtendingPieceByPieceEqualsTheWhole) {
+  Rng rng(12);
+  std::string bytes(300, '\0');
+  for (char& c : bytes) c = static_cast<char>(rng.Next() & 0xFF);
+  const std::string_view all(bytes);
+  EXPECT_EQ(Crc32cExtend(0, all), Crc32c(all));
+  for (size_t split = 0; split <= all.size(); ++split) {
+    EXPECT_EQ(Crc32cExtend(Crc32c(all.substr(0, split)), all.substr(split)),
+              Crc32c(all))
+        << "split at " << split;
+  }
+}
+
 }  // namespace
 }  // namespace shrinkrl
