@@ -45,7 +45,7 @@ TEST(CheckpointTest, RoundTripIsBitExact) {
 TEST(CheckpointTest, WrittenFileHoldsTheEncodedBytes) {
   const std::string dir = testing::MakeTempDir("ckpt");
   proto::Checkpoint large = Example();
-  std::vector<float> values(700'000);  // 2.8 MB, three 1 MiB pieces.
+  std::vector<float> values(700'000);  // 5.6 MB as doubles: six pieces.
   for (size_t i = 0; i < values.size(); ++i) values[i] = 0.25f * i;
   internal::PutTensor<float>("replay", {values.data(), values.size()}, &large);
   for (const proto::Checkpoint& c : {large, proto::Checkpoint()}) {
