@@ -29,11 +29,12 @@ uint32_t Mask(uint32_t crc) {
 uint32_t MaskedCrc(const std::string& bytes) { return Mask(Crc32c(bytes)); }
 
 // A ZeroCopyOutputStream over one 1 MiB buffer: each filled part goes to
-// `sink` (false: stop) before the buffer is handed out again, so that a
-// message is serialized in pieces without the whole of it in memory.
+// `sink` before the buffer is handed out again, so that a message is
+// serialized in pieces without the whole of it in memory. The first error
+// of `sink` stops it and is kept in `status`.
 class ChunkStream final : public google::protobuf::io::ZeroCopyOutputStream {
  public:
-  explicit ChunkStream(absl::FunctionRef<bool(std::string_view)> sink)
+  explicit ChunkStream(absl::FunctionRef<absl::Status(std::string_view)> sink)
       : buffer_(kSize), sink_(sink) {}
   bool Next(void** data, int* size) override {
     if (!Flush()) return false;
@@ -47,28 +48,38 @@ class ChunkStream final : public google::protobuf::io::ZeroCopyOutputStream {
   // Hands the last part to `sink`.
   bool Flush() {
     if (used_ == 0) return true;
-    if (!sink_(std::string_view(buffer_.data(), used_))) return false;
+    status = sink_(std::string_view(buffer_.data(), used_));
+    if (!status.ok()) return false;
     flushed_ += used_;
     used_ = 0;
     return true;
   }
+  absl::Status status;
 
  private:
   static constexpr int kSize = 1 << 20;
   std::vector<char> buffer_;
-  absl::FunctionRef<bool(std::string_view)> sink_;
+  absl::FunctionRef<absl::Status(std::string_view)> sink_;
   int used_ = 0;
   int64_t flushed_ = 0;
 };
 
-// Serializes `message` to `sink` in pieces; false when the sink stopped
-// or the message did not serialize to `size` bytes.
-bool SerializeInPieces(const google::protobuf::MessageLite& message,
-                       size_t size,
-                       absl::FunctionRef<bool(std::string_view)> sink) {
+// Serializes `checkpoint`, of `size` bytes, to `sink` in pieces; the
+// sink's error, or INTERNAL naming `path` when it did not serialize to
+// `size` bytes.
+absl::Status SerializeInPieces(
+    const proto::Checkpoint& checkpoint, size_t size, const std::string& path,
+    absl::FunctionRef<absl::Status(std::string_view)> sink) {
   ChunkStream stream(sink);
-  if (!message.SerializeToZeroCopyStream(&stream)) return false;
-  return stream.Flush() && static_cast<size_t>(stream.ByteCount()) == size;
+  const bool serialized =
+      checkpoint.SerializeToZeroCopyStream(&stream) && stream.Flush();
+  RETURN_IF_ERROR(stream.status);
+  if (!serialized || static_cast<size_t>(stream.ByteCount()) != size) {
+    return absl::InternalError(absl::StrCat("the checkpoint for '", path,
+                                            "' did not serialize to ", size,
+                                            " bytes"));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -118,13 +129,11 @@ absl::Status WriteCheckpoint(const std::string& path,
                              const proto::Checkpoint& checkpoint) {
   const size_t size = checkpoint.ByteSizeLong();
   uint32_t crc = 0;
-  if (!SerializeInPieces(checkpoint, size, [&](std::string_view piece) {
+  RETURN_IF_ERROR(
+      SerializeInPieces(checkpoint, size, path, [&](std::string_view piece) {
         crc = Crc32cExtend(crc, piece);
-        return true;
-      })) {
-    return absl::InternalError(
-        absl::StrCat("cannot serialize the checkpoint for '", path, "'"));
-  }
+        return absl::OkStatus();
+      }));
   proto::CheckpointFile head;
   head.set_magic(kCheckpointMagic);
   head.set_format_version(kCheckpointFormatVersion);
@@ -140,18 +149,9 @@ absl::Status WriteCheckpoint(const std::string& path,
   }
   return WriteFileAtomicallyWith(path, [&](int fd, const std::string& file) {
     RETURN_IF_ERROR(WriteAll(fd, prefix, file));
-    absl::Status written = absl::OkStatus();
-    if (!SerializeInPieces(checkpoint, size,
-                           [&](std::string_view piece) {
-                             written = WriteAll(fd, piece, file);
-                             return written.ok();
-                           }) &&
-        written.ok()) {
-      written = absl::InternalError(
-          absl::StrCat("the checkpoint for '", path,
-                       "' serialized differently the second time"));
-    }
-    return written;
+    return SerializeInPieces(
+        checkpoint, size, path,
+        [&](std::string_view piece) { return WriteAll(fd, piece, file); });
   });
 }
 
