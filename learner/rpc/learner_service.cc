@@ -1,16 +1,13 @@
 #include "learner/rpc/learner_service.h"
 
-#include <algorithm>
 #include <deque>
 #include <optional>
 #include <utility>
 
-#include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "common/rpc/rpc.h"
 #include "common/rpc/tsan.h"
 #include "common/status_macros.h"
-#include "common/wire.h"
 
 namespace shrinkrl {
 
@@ -26,12 +23,13 @@ class LearnerService::Subscriber final
     }
   }
 
-  // Queues an update; `last` ends the stream (OK) once it is written.
-  void Send(proto::PolicyUpdate update, bool last = false) {
+  // Queues an update; one that says the run is finished ends the stream
+  // (OK) once it is written.
+  void Send(proto::PolicyUpdate update) {
     absl::MutexLock lock(&mu_);
     if (closed_) return;
+    close_after_ = close_after_ || update.finished();
     queue_.push_back(std::move(update));
-    close_after_ = close_after_ || last;
     if (!writing_) WriteNextLocked();
   }
 
@@ -164,10 +162,7 @@ LearnerService::LearnerService(std::shared_ptr<const LoadedTask> task,
                                LearnerServiceOptions options)
     : task_(std::move(task)),
       options_(std::move(options)),
-      max_open_steps_(options_.max_open_steps > 0
-                          ? options_.max_open_steps
-                          : 4 * int64_t{options_.batch_steps} +
-                                kMaxChunkSteps) {}
+      book_(task_, options_) {}
 
 LearnerService::~LearnerService() { Stop(); }
 
@@ -202,66 +197,25 @@ grpc::ServerUnaryReactor* LearnerService::Status(
 
 LearnerService::Counters LearnerService::counters() const {
   Counters c;
-  proto::LearnerStatus* r = &c.status;
   {
     absl::MutexLock lock(&mu_);
-    c.rejected_by_reason = rejected_by_reason_;
-    c.stale_by_reason = stale_by_reason_;
-    r->set_run_id(options_.run_id);
-    r->set_env_id(task_->spec().id);
-    r->set_version(published_ ? policy_.version() : -1);
-    r->set_iteration(iterations_);
-    r->set_env_steps(env_steps_);
-    r->set_batch_steps(open_steps_);
-    r->set_accepted_chunks(accepted_);
-    r->set_rejected_chunks(rejected_);
-    r->set_stale_chunks(stale_chunks_);
-    r->set_stale_steps(stale_steps_);
-    r->set_actors(static_cast<int>(subscribers_.size()));
-    for (const auto& [id, steps] : steps_by_actor_) {
-      (*r->mutable_steps_by_actor())[id] = steps;
-    }
-    r->set_finished(finished_);
+    c = book_.counters();
   }
-  r->set_refused_calls(refused_calls_.load());
+  c.status.set_refused_calls(refused_calls_.load());
   return c;
 }
 
 absl::Status LearnerService::AddSubscriber(Subscriber* s,
                                            const proto::SubscribeRequest& r) {
-  const TaskSpec& spec = task_->spec();
-  if (r.env_id() != spec.id || r.spec_hash() != task_->spec_hash()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Subscribe: this learner trains '", spec.id, "' (spec hash ",
-        task_->spec_hash(), "); the actor runs '", rpc::PeerText(r.env_id()),
-        "' (", r.spec_hash(), "): give both the same --env and build"));
-  }
   absl::MutexLock lock(&mu_);
-  int id = r.actor_id();
-  if (id < 0) {
-    id = 0;
-    while (known_ids_.contains(id)) ++id;
-  }
-  for (const auto& [other, other_id] : subscribers_) {
-    if (other_id == id) {
-      return absl::AlreadyExistsError(absl::StrCat(
-          "Subscribe: actor id ", id,
-          " is already subscribed; give each actor its own --actor-id"));
-    }
-  }
-  known_ids_.insert(id);
+  ASSIGN_OR_RETURN(const int id, book_.Subscribe(r));
   subscribers_[s] = id;
-  subscription_of_[id] = ++last_subscription_;
-  last_chunk_[id] = absl::Now();
   cv_.SignalAll();
   rpc::Log("actor %d subscribed (%s); %d connected", id,
            rpc::PeerText(r.description()),
            static_cast<int>(subscribers_.size()));
-  if (finished_) {
-    s->Send(MakeUpdate(id, 0), /*last=*/true);
-  } else if (published_) {
-    const bool unbounded = options_.max_policy_lag > 0 && granting_;
-    s->Send(MakeUpdate(id, unbounded ? -1 : 0));
+  if (std::optional<proto::PolicyUpdate> first = book_.FirstUpdate(id)) {
+    s->Send(*std::move(first));
   }
   return absl::OkStatus();
 }
@@ -274,298 +228,69 @@ void LearnerService::RemoveSubscriber(Subscriber* s) {
   rpc::Log("actor %d left; %d connected", id,
            static_cast<int>(subscribers_.size()) - 1);
   subscribers_.erase(it);
-  subscription_of_.erase(id);  // Its push stream's chunks are stale now.
-  // Its grant dies with its stream: nothing is owed by a stream that no
-  // longer exists, so the steps it lacked are granted afresh (to the others,
-  // or to the actor itself when it subscribes again, even with the same id).
-  if (auto g = grants_.find(id); g != grants_.end()) {
-    g->second.granted = g->second.received;
-  }
+  book_.Unsubscribe(id);
   cv_.SignalAll();
+}
+
+void LearnerService::SendLocked(
+    const std::vector<proto::PolicyUpdate>& updates) {
+  for (const proto::PolicyUpdate& u : updates) {
+    for (const auto& [s, id] : subscribers_) {
+      if (id == u.actor_id()) s->Send(u);
+    }
+  }
 }
 
 absl::StatusOr<int64_t> LearnerService::BindPush(
     const proto::StreamHeader& header) {
   absl::MutexLock lock(&mu_);
-  const int id = header.actor_id();
-  auto it = subscription_of_.find(id);
-  if (it == subscription_of_.end()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "StreamHeader: actor id ", id,
-        " is not subscribed; Subscribe first, then push its chunks"));
-  }
-  if (!pushing_.insert(it->second).second) {
-    return absl::AlreadyExistsError(
-        absl::StrCat("StreamHeader: actor id ", id,
-                     " already has a push stream open; one per subscription"));
-  }
-  return it->second;
+  return book_.BindPush(header);
 }
 
 void LearnerService::ReleasePush(int64_t subscription) {
   absl::MutexLock lock(&mu_);
-  pushing_.erase(subscription);
-}
-
-absl::Status CheckStreamHeader(const LoadedTask& task,
-                               const proto::StreamHeader& header) {
-  const TaskSpec& spec = task.spec();
-  if (header.env_id() != spec.id || header.spec_hash() != task.spec_hash()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "StreamHeader: this learner trains '", spec.id, "' (spec hash ",
-        task.spec_hash(), "), the stream is for '",
-        rpc::PeerText(header.env_id()), "' (", header.spec_hash(), ")"));
-  }
-  if (header.actor_id() < 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("StreamHeader: actor_id ", header.actor_id(),
-                     " is not an id (subscribe first to be assigned one)"));
-  }
-  return absl::OkStatus();
-}
-
-absl::StatusOr<TrajectoryChunk> CheckChunk(const LoadedTask& task,
-                                           const proto::StreamHeader& header,
-                                           const proto::TrajectoryChunk& wire) {
-  const TaskSpec& spec = task.spec();
-  TrajectoryChunk chunk = FromProto(wire);
-  RETURN_IF_ERROR(ValidateChunk(chunk, spec.model_state_dim(), spec.act_dim));
-  if (chunk.env_id != spec.id) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("chunk env_id '", rpc::PeerText(chunk.env_id),
-                     "', expected '", spec.id, "'"));
-  }
-  if (chunk.length() > kMaxChunkSteps) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "chunk of ", chunk.length(), " steps; at most ", kMaxChunkSteps));
-  }
-  if (chunk.actor_id != header.actor_id()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("chunk actor_id ", chunk.actor_id,
-                     " differs from the stream header's ", header.actor_id()));
-  }
-  return chunk;
+  book_.ReleasePush(subscription);
 }
 
 absl::StatusOr<bool> LearnerService::Offer(const proto::StreamHeader& header,
                                            int64_t subscription,
                                            const proto::TrajectoryChunk& wire) {
   absl::StatusOr<TrajectoryChunk> checked = CheckChunk(*task_, header, wire);
-  absl::Status valid = checked.status();
-  TrajectoryChunk chunk = valid.ok() ? *std::move(checked) : TrajectoryChunk();
   absl::MutexLock lock(&mu_);
-  const int64_t version = published_ ? policy_.version() : -1;
-  if (valid.ok() && chunk.policy_version > version) {
-    valid = absl::InvalidArgumentError(
-        absl::StrCat("chunk policy_version ", chunk.policy_version,
-                     " was never published (the newest is ", version, ")"));
-  }
-  if (!valid.ok()) {
-    ++rejected_;
-    ++rejected_by_reason_["invalid"];
-    if (said_rejected_.insert(header.actor_id()).second) {
-      rpc::Log("rejected a chunk of actor %d: %s", header.actor_id(),
-               valid.message());
-    }
-    return absl::InvalidArgumentError(
-        absl::StrCat("rejected chunk: ", valid.message()));
-  }
-  // The subscription this stream belongs to has ended: its grant was
-  // handed on, so the chunk is dropped (counted once) and the stream ends.
-  if (auto it = subscription_of_.find(chunk.actor_id);
-      it == subscription_of_.end() || it->second != subscription) {
-    CountStale("unsubscribed", chunk.length());
-    return absl::FailedPreconditionError(absl::StrCat(
-        "the subscription of actor ", chunk.actor_id,
-        " this push stream belongs to has ended; subscribe again"));
-  }
-  last_chunk_[chunk.actor_id] = absl::Now();
-  // A stream from before a learner restart, a version the batch does not
-  // admit, or (no lag) a chunk of a version whose batch has closed:
-  // counted once, as stale, and dropped.
-  if (header.run_id() != options_.run_id ||
-      chunk.policy_version < version - options_.max_policy_lag ||
-      (options_.max_policy_lag == 0 && !collecting_)) {
-    CountStale(header.run_id() != options_.run_id ? "restarted"
-               : chunk.policy_version < version - options_.max_policy_lag
-                   ? "too_old"
-                   : "batch_closed",
-               chunk.length());
-    return false;
-  }
-  if (open_steps_ + chunk.length() > max_open_steps_) {
-    ++rejected_;
-    ++rejected_by_reason_["batch_full"];
-    if (said_rejected_.insert(header.actor_id()).second) {
-      rpc::Log("refused a chunk of actor %d: the open batch is full (%d steps)",
-               header.actor_id(), open_steps_);
-    }
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "the open batch already holds ", open_steps_, " steps; a chunk of ",
-        chunk.length(), " would pass its bound of ", max_open_steps_,
-        " steps; send again later"));
-  }
-  ++accepted_;
-  if (chunk.policy_version == version) {
-    grants_[chunk.actor_id].received += chunk.length();
-  }
-  open_steps_ += chunk.length();
-  open_.push_back(std::move(chunk));
-  cv_.SignalAll();
-  return true;
-}
-
-void LearnerService::CountStale(const char* reason, int64_t steps) {
-  ++stale_by_reason_[reason];
-  ++stale_chunks_;
-  stale_steps_ += steps;
-  stale_since_batch_ += steps;
-}
-
-proto::PolicyUpdate LearnerService::MakeUpdate(int actor_id,
-                                               int64_t grant) const {
-  proto::PolicyUpdate u;
-  u.set_run_id(options_.run_id);
-  u.set_actor_id(actor_id);
-  *u.mutable_policy() = policy_;
-  u.set_grant_steps(grant);
-  u.set_finished(finished_);
-  return u;
-}
-
-int64_t LearnerService::Outstanding() const {
-  int64_t outstanding = 0;
-  for (const auto& [s, id] : subscribers_) {
-    auto it = grants_.find(id);
-    if (it != grants_.end()) {
-      outstanding +=
-          std::max<int64_t>(0, it->second.granted - it->second.received);
-    }
-  }
-  return outstanding;
-}
-
-void LearnerService::Rebalance() {
-  if (!granting_ || options_.max_policy_lag > 0 || subscribers_.empty()) return;
-  const int64_t deficit = options_.batch_steps - open_steps_ - Outstanding();
-  if (deficit <= 0) return;
-  const int64_t n = static_cast<int64_t>(subscribers_.size());
-  const int64_t each = (deficit + n - 1) / n;
-  for (const auto& [s, id] : subscribers_) {
-    grants_[id].granted += each;
-    s->Send(MakeUpdate(id, each));
-  }
-}
-
-bool LearnerService::BatchComplete() const {
-  if (open_steps_ < options_.batch_steps) return false;
-  return options_.max_policy_lag > 0 || Outstanding() == 0;
-}
-
-void LearnerService::LogSilentActors() {
-  const absl::Time now = absl::Now();
-  for (const auto& [s, id] : subscribers_) {
-    auto it = grants_.find(id);
-    const bool owes =
-        options_.max_policy_lag > 0 ||
-        (it != grants_.end() && it->second.received < it->second.granted);
-    if (owes && now - last_chunk_[id] > options_.silent_after &&
-        said_silent_.insert(id).second) {
-      rpc::Log("actor %d owes steps but sent nothing for %s", id,
-               absl::FormatDuration(now - last_chunk_[id]));
-    }
-  }
+  absl::StatusOr<bool> admitted =
+      book_.Offer(header, subscription, std::move(checked));
+  if (admitted.ok() && *admitted) cv_.SignalAll();
+  return admitted;
 }
 
 absl::StatusOr<CollectedBatch> LearnerService::Collect(
     const PolicySnapshot& snapshot) {
   absl::MutexLock lock(&mu_);
-  ToProto(snapshot, &policy_);
-  published_ = true;
-  collecting_ = true;
-  grants_.clear();
-  said_silent_.clear();
-  // Chunks left from older versions: those the lag still admits stay.
-  std::vector<TrajectoryChunk> kept;
-  open_steps_ = 0;
-  for (TrajectoryChunk& c : open_) {
-    if (c.policy_version >= snapshot.version - options_.max_policy_lag) {
-      open_steps_ += c.length();
-      kept.push_back(std::move(c));
-    } else {
-      CountStale("superseded", c.length());
-    }
-  }
-  open_ = std::move(kept);
-  const bool unbounded = options_.max_policy_lag > 0;
+  book_.Open(snapshot);
   absl::Time said = absl::Now();
-  while (!granting_) {
-    if (static_cast<int>(subscribers_.size()) >= options_.min_actors) {
-      granting_ = true;
-      break;
-    }
+  while (!book_.StartGranting()) {
     if (rpc::StopRequested()) return absl::CancelledError("stop requested");
     if (absl::Now() - said > absl::Seconds(10)) {
-      rpc::Log("waiting for actors: %d of %d connected",
-               static_cast<int>(subscribers_.size()), options_.min_actors);
+      rpc::Log("waiting for actors: %d of %d connected", book_.actors(),
+               options_.min_actors);
       said = absl::Now();
     }
     cv_.WaitWithTimeout(&mu_, absl::Milliseconds(100));
   }
-  for (const auto& [s, id] : subscribers_) {
-    s->Send(MakeUpdate(id, unbounded ? -1 : 0));
-  }
-  Rebalance();
-  while (!BatchComplete()) {
+  SendLocked(book_.PolicyForAll());
+  SendLocked(book_.Rebalance());
+  while (!book_.Complete()) {
     if (rpc::StopRequested()) return absl::CancelledError("stop requested");
     cv_.WaitWithTimeout(&mu_, absl::Milliseconds(100));
-    Rebalance();
-    LogSilentActors();
+    SendLocked(book_.Rebalance());
+    book_.LogSilentActors();
   }
-  collecting_ = false;
-  CollectedBatch batch;
-  batch.chunks = std::move(open_);
-  open_.clear();
-  open_steps_ = 0;
-  std::stable_sort(batch.chunks.begin(), batch.chunks.end(),
-                   [](const TrajectoryChunk& a, const TrajectoryChunk& b) {
-                     return a.actor_id < b.actor_id;
-                   });
-  double lag_sum = 0.0;
-  int64_t steps = 0;
-  for (const TrajectoryChunk& c : batch.chunks) {
-    const int lag = static_cast<int>(snapshot.version - c.policy_version);
-    lag_sum += static_cast<double>(lag) * c.length();
-    batch.max_lag = std::max(batch.max_lag, lag);
-    steps += c.length();
-    steps_by_actor_[c.actor_id] += c.length();
-  }
-  batch.mean_lag = steps > 0 ? lag_sum / steps : 0.0;
-  if (absl::Now() - last_batch_log_ > absl::Seconds(10)) {
-    std::map<int, int64_t> by_actor;
-    for (const TrajectoryChunk& c : batch.chunks) {
-      by_actor[c.actor_id] += c.length();
-    }
-    std::string split;
-    for (const auto& [id, n] : by_actor)
-      absl::StrAppend(&split, " ", id, "=", n);
-    rpc::Log("batch of version %d: %d steps from actors%s", snapshot.version,
-             steps, split);
-    last_batch_log_ = absl::Now();
-  }
-  batch.stale_steps = stale_since_batch_;
-  stale_since_batch_ = 0;
-  ++iterations_;
-  env_steps_ += steps;
-  return batch;
+  return book_.Close(snapshot.version);
 }
 
 void LearnerService::Finish() {
   absl::MutexLock lock(&mu_);
-  finished_ = true;
-  for (const auto& [s, id] : subscribers_) {
-    s->Send(MakeUpdate(id, 0), /*last=*/true);
-  }
+  SendLocked(book_.Finish());
   const absl::Time until = absl::Now() + absl::Seconds(5);
   while (!subscribers_.empty() && absl::Now() < until) {
     cv_.WaitWithTimeout(&mu_, absl::Milliseconds(50));
@@ -574,13 +299,7 @@ void LearnerService::Finish() {
 
 std::string LearnerService::Summary() const {
   absl::MutexLock lock(&mu_);
-  std::string text = absl::StrCat("chunks accepted ", accepted_, " rejected ",
-                                  rejected_, " stale ", stale_chunks_, " (",
-                                  stale_steps_, " steps); steps by actor");
-  for (const auto& [id, steps] : steps_by_actor_) {
-    absl::StrAppend(&text, " ", id, "=", steps);
-  }
-  return text;
+  return book_.Summary();
 }
 
 void LearnerService::Stop() {

@@ -1,5 +1,5 @@
 // A PushTrajectories message from the wire through the learner's checks
-// (learner/rpc/learner_service.h): a header as the first message of a
+// (learner/rpc/batch_book.h): a header as the first message of a
 // stream, or a chunk of a stream whose header was valid. What the checks
 // admit must be a chunk the learner can index safely.
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <cstdint>
 
 #include "common/check.h"
-#include "learner/rpc/learner_service.h"
+#include "learner/rpc/batch_book.h"
 #include "proto/learner.pb.h"
 #include "tests/fuzz/fuzz_util.h"
 
