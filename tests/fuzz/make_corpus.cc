@@ -45,6 +45,30 @@ proto::ImagineRequest Imagine(int num_steps, int horizon) {
   return r;
 }
 
+// The bytes FuzzedDataProvider reads as the given values, in the order a
+// target consumes them: ConsumeIntegralInRange(min, max) reads one byte
+// for a range (max - min) below 2^8, two for one below 2^16 (the first
+// read the high one), none for an empty range; ConsumeBool one byte. The
+// provider reads from the end of the data, so the bytes are reversed.
+class ProviderBytes {
+ public:
+  ProviderBytes& One(int offset) {
+    read_.push_back(static_cast<char>(offset));
+    return *this;
+  }
+  ProviderBytes& Two(int offset) {
+    read_.push_back(static_cast<char>(offset >> 8));
+    read_.push_back(static_cast<char>(offset & 0xff));
+    return *this;
+  }
+  std::string Bytes() const {
+    return std::string(read_.rbegin(), read_.rend());
+  }
+
+ private:
+  std::string read_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -111,6 +135,31 @@ int main(int argc, char** argv) {
   TrainConfig longer = config;
   longer.steps = 2'000'000;
   Write("resume_config", "longer.json", ConfigToJson(longer));
+
+  // batch_book_fuzz's calls (its switch): 0 subscribe (id + 1, env ok),
+  // 1 unsubscribe, 2 bind, 4 offer (serial, id, on a bound stream?, which,
+  // run ok, steps - 1, versions back + 1, invalid), 5 open, 6 rebalance,
+  // 7 close. Two actors fill one batch of 200:
+  ProviderBytes one_batch;
+  one_batch.One(0).Two(199).One(2).Two(0);  // lag 0, B 200, 2 actors
+  one_batch.One(0).One(1).One(1).One(0).One(2).One(1);
+  one_batch.One(2).One(0).One(2).One(1).One(5).One(6);
+  for (int stream : {0, 1}) {
+    one_batch.One(4).One(0).One(0).One(1).One(stream).One(1).Two(99).One(1).One(
+        1);
+  }
+  one_batch.One(7);
+  Write("batch_book", "one_batch", one_batch.Bytes());
+  // Lag 1: an actor with an assigned id pushes, a second one joins, the
+  // next version keeps the chunk, the first actor leaves and its stream's
+  // next chunk is stale.
+  ProviderBytes lag;
+  lag.One(1).Two(49).One(1).Two(300);  // lag 1, B 50, 1 actor, bound 300
+  lag.One(0).One(0).One(1).One(2).One(0).One(5);
+  lag.One(4).One(0).One(0).One(1).One(1).Two(79).One(1).One(1);
+  lag.One(0).One(2).One(1).One(5).One(1).One(0);
+  lag.One(4).One(0).One(0).One(1).One(1).Two(9).One(2).One(1).One(7);
+  Write("batch_book", "lag_and_leave", lag.Bytes());
 
   Write("replay_action", "hopper", std::string("\x02") + "0.1,-0.2, 0.3");
   Write("replay_action", "one", std::string("\x00", 1) + "1e-3");
