@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/functional/function_ref.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "common/crc32c.h"
 #include "common/file_util.h"
@@ -192,9 +193,18 @@ std::vector<std::string> CheckpointFiles(const std::string& checkpoints,
 }
 
 void PruneCheckpoints(const std::string& checkpoints, const std::string& kind,
-                      size_t keep) {
+                      size_t keep, int64_t keep_every) {
   const std::vector<std::string> files = CheckpointFiles(checkpoints, kind);
   for (size_t i = keep; i < files.size(); ++i) {
+    // <kind>-<iteration>.ckpt
+    const std::string name = std::filesystem::path(files[i]).stem().string();
+    int64_t iteration = 0;
+    if (keep_every > 0 &&
+        absl::SimpleAtoi(absl::string_view(name).substr(kind.size() + 1),
+                         &iteration) &&
+        iteration % keep_every == 0) {
+      continue;
+    }
     std::error_code ec;
     std::filesystem::remove(files[i], ec);
   }

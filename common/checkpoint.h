@@ -6,6 +6,8 @@
 #ifndef SHRINKRL_COMMON_CHECKPOINT_H_
 #define SHRINKRL_COMMON_CHECKPOINT_H_
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -32,9 +34,11 @@ absl::StatusOr<proto::Checkpoint> ReadCheckpoint(const std::string& path);
 // `checkpoints`, newest first.
 std::vector<std::string> CheckpointFiles(const std::string& checkpoints,
                                          const std::string& kind);
-// Removes all but the newest `keep` of those files.
+// Removes all but the newest `keep` of those files, and, with keep_every > 0,
+// those of an iteration that is a multiple of keep_every
+// (--keep-checkpoint-every: checkpoints for `shrinkrl gradient-study`).
 void PruneCheckpoints(const std::string& checkpoints, const std::string& kind,
-                      size_t keep);
+                      size_t keep, int64_t keep_every = 0);
 // Removes the temporary files that writes of <kind>-*.ckpt left when their
 // process died mid-write (WriteFileAtomically's ".<name>.tmp.XXXXXX") and
 // returns their names. Only for a process's own kind, at its start: another

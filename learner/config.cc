@@ -133,6 +133,12 @@ absl::Status ValidateConfig(const TrainConfig& c) {
     return Bad("--checkpoint-every",
                absl::StrCat("must be at least 1, got ", c.checkpoint_every));
   }
+  if (c.keep_checkpoint_every < 0) {
+    return Bad("--keep-checkpoint-every",
+               absl::StrCat("must be at least 0 (0: keep only the newest "
+                            "three), got ",
+                            c.keep_checkpoint_every));
+  }
   if (c.max_grad_norm < 0)
     return Bad("--max-grad-norm", "must be >= 0 (0 = off)");
   if (c.entropy_coef < 0) return Bad("--entropy-coef", "must be >= 0");

@@ -88,6 +88,10 @@ struct TrainConfig {
 
   // Checkpoint every this many iterations (and after the last).
   int checkpoint_every = 1;
+  // Besides the newest three, keep the checkpoints (and PPO-MBS model
+  // snapshots) of every iteration that is a multiple of this; 0: none.
+  // Not in config.json: it decides which files stay, not what is computed.
+  int keep_checkpoint_every = 0;
 
   // Evaluation.
   int64_t eval_every_steps = 50'000;

@@ -68,8 +68,11 @@ class LocalActors final : public BatchSource {
 // in checkpoints/model-<iteration>.ckpt beside the main file.
 class LocalModel final : public ModelClient {
  public:
-  LocalModel(std::unique_ptr<ModelServer> server, std::string dir)
-      : server_(std::move(server)), dir_(std::move(dir)) {}
+  LocalModel(std::unique_ptr<ModelServer> server, std::string dir,
+             int64_t keep_every)
+      : server_(std::move(server)),
+        dir_(std::move(dir)),
+        keep_every_(keep_every) {}
 
   absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
       const ImagineRequest& request) override {
@@ -93,7 +96,7 @@ class LocalModel final : public ModelClient {
     server_->ToCheckpoint(&m);
     RETURN_IF_ERROR(
         WriteCheckpoint(CheckpointPath(dir_, "model", iteration), m));
-    PruneCheckpoints(dir_ + "/checkpoints", "model", 3);
+    PruneCheckpoints(dir_ + "/checkpoints", "model", 3, keep_every_);
     return absl::OkStatus();
   }
 
@@ -107,6 +110,7 @@ class LocalModel final : public ModelClient {
  private:
   std::unique_ptr<ModelServer> server_;
   const std::string dir_;
+  const int64_t keep_every_;
 };
 
 }  // namespace
@@ -135,8 +139,8 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
     options.seed = ModelServerSeed(config.seed);
     ASSIGN_OR_RETURN(std::unique_ptr<ModelServer> server,
                      ModelServer::Create(task, options));
-    model =
-        std::make_unique<LocalModel>(std::move(server), RunDirectory(config));
+    model = std::make_unique<LocalModel>(
+        std::move(server), RunDirectory(config), config.keep_checkpoint_every);
   }
   return RunTraining(config, task, *actors, model.get(), progress);
 }

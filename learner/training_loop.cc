@@ -535,7 +535,8 @@ absl::Status RunTraining(const TrainConfig& config,
       c.set_env_steps(run.env_steps);
       RETURN_IF_ERROR(
           WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
-      PruneCheckpoints(dir + "/checkpoints", "ckpt", kKeep);
+      PruneCheckpoints(dir + "/checkpoints", "ckpt", kKeep,
+                       config.keep_checkpoint_every);
     }
 
     if (progress != nullptr) {

@@ -9,7 +9,8 @@
 //   update (Learner); evaluate, log, checkpoint.
 //
 // It owns the run directory: config.json, provenance.json, metrics.csv,
-// inner.csv, eval.csv and checkpoints/ (the newest three are kept).
+// inner.csv, eval.csv and checkpoints/ (the newest three are kept, and
+// those of config.keep_checkpoint_every).
 #ifndef SHRINKRL_LEARNER_TRAINING_LOOP_H_
 #define SHRINKRL_LEARNER_TRAINING_LOOP_H_
 

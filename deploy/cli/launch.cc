@@ -398,6 +398,10 @@ absl::Status LaunchLocal(const TrainConfig& config,
         "--state-dir", dir + "/checkpoints",
         "--seed",      absl::StrCat(config.seed)};
     if (config.sync_model) args.push_back("--sync-model");
+    if (config.keep_checkpoint_every > 0) {
+      args.insert(args.end(), {"--keep-checkpoint-every",
+                               absl::StrCat(config.keep_checkpoint_every)});
+    }
     for (std::string& flag : metrics_flags(1)) args.push_back(flag);
     args.insert(args.end(), server_flags.begin(), server_flags.end());
     RETURN_IF_ERROR(

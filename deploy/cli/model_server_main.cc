@@ -35,6 +35,7 @@ struct Flags {
   std::string state_dir = "model-server-state";
   uint64_t seed = 0;
   bool sync_model = false;
+  int64_t keep_checkpoint_every = 0;
   rpc::SecurityFiles security;
   std::string metrics_listen;
 };
@@ -97,7 +98,8 @@ int Run(const Flags& f) {
   rpc::ServerCallMetrics call_metrics;  // Outlives the server.
   call_metrics.AddTo(&registry);
   // Declared before the server: the service must outlive it.
-  ModelService service(*task, *std::move(core), f.state_dir, security->token);
+  ModelService service(*task, *std::move(core), f.state_dir, security->token,
+                       f.keep_checkpoint_every);
   // A server restarted in the middle of a run serves its last model again.
   absl::StatusOr<std::string> restored = service.RestoreNewest();
   if (!restored.ok()) return fail(restored.status(), kExitUsage);
@@ -179,6 +181,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--sync-model", flags.sync_model,
                "Train inside AddTransitions (deterministic runs)");
+  app.add_option("--keep-checkpoint-every", flags.keep_checkpoint_every,
+                 "Besides the newest three, keep the snapshots of every "
+                 "N-th iteration (as `shrinkrl train`'s flag); 0 = none")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   shrinkrl::cli::AddSecurityFlags(&app, &flags.security, true, false);
   shrinkrl::cli::AddMetricsFlag(&app, &flags.metrics_listen);
   if (const std::optional<int> code =

@@ -206,6 +206,10 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   cmd->add_option("--checkpoint-every", c.checkpoint_every,
                   "Checkpoint every N iterations (and after the last)")
       ->capture_default_str();
+  cmd->add_option("--keep-checkpoint-every", c.keep_checkpoint_every,
+                  "Besides the newest three, keep the checkpoints of every "
+                  "N-th iteration (for gradient-study); 0 = none")
+      ->capture_default_str();
   cmd->add_option("--reset-noise", c.reset_noise,
                   "Scale of the reset distribution")
       ->capture_default_str();

@@ -172,11 +172,13 @@ absl::StatusOr<ImagineRequest> FromWire(const TaskSpec& spec,
 
 ModelService::ModelService(std::shared_ptr<const LoadedTask> task,
                            std::unique_ptr<ModelServer> core,
-                           std::string state_dir, std::string auth_token)
+                           std::string state_dir, std::string auth_token,
+                           int64_t keep_every)
     : task_(std::move(task)),
       core_(std::move(core)),
       state_dir_(std::move(state_dir)),
-      auth_token_(std::move(auth_token)) {
+      auth_token_(std::move(auth_token)),
+      keep_every_(keep_every) {
   SHRINKRL_CHECK(task_ != nullptr && core_ != nullptr,
                  "ModelService needs a task and a core");
 }
@@ -468,7 +470,7 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
   checkpoint.set_iteration(iteration);
   const std::string id = absl::StrFormat("model-%06d", iteration);
   RETURN_IF_ERROR(WriteCheckpoint(SnapshotPath(id), checkpoint));
-  PruneCheckpoints(state_dir_, "model", 3);
+  PruneCheckpoints(state_dir_, "model", 3, keep_every_);
   reply->set_id(id);
   rpc::Log("snapshot %s written to %s", id, SnapshotPath(id));
   return absl::OkStatus();

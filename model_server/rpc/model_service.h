@@ -70,11 +70,13 @@ absl::StatusOr<ImagineRequest> FromWire(const TaskSpec& spec,
 
 class ModelService final : public proto::ModelServer::CallbackService {
  public:
-  // `core` serves `task`; snapshots go to `state_dir` (which must exist).
-  // Every RPC must carry `auth_token` (rpc::Authorize); empty: none needed.
+  // `core` serves `task`; snapshots go to `state_dir` (which must exist),
+  // which keeps the newest three and, with keep_every > 0, those of every
+  // iteration that is a multiple of keep_every. Every RPC must carry
+  // `auth_token` (rpc::Authorize); empty: none needed.
   ModelService(std::shared_ptr<const LoadedTask> task,
                std::unique_ptr<ModelServer> core, std::string state_dir,
-               std::string auth_token = "");
+               std::string auth_token = "", int64_t keep_every = 0);
   ~ModelService() override;
   ModelService(const ModelService&) = delete;
   ModelService& operator=(const ModelService&) = delete;
@@ -143,6 +145,7 @@ class ModelService final : public proto::ModelServer::CallbackService {
   const std::unique_ptr<ModelServer> core_;
   const std::string state_dir_;
   const std::string auth_token_;
+  const int64_t keep_every_;
 
   // The learner's iteration sequence: its last iteration as this process
   // knows it, from AddTransitions, Snapshot or Restore; the next

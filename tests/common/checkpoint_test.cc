@@ -1,6 +1,7 @@
 #include "common/checkpoint.h"
 
 #include <Eigen/Dense>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -13,6 +14,14 @@
 
 namespace shrinkrl {
 namespace {
+
+// <dir>/<kind>-<iteration, 6 digits>.ckpt, as the run directory names them.
+std::string CheckpointFile(const std::string& dir, const std::string& kind,
+                           int iteration) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%s-%06d.ckpt", kind.c_str(), iteration);
+  return dir + "/" + name;
+}
 
 proto::Checkpoint Example() {
   proto::Checkpoint c;
@@ -120,6 +129,23 @@ TEST(CheckpointTest, UnfinishedWritesOfOneKindAreRemoved) {
     EXPECT_TRUE(std::filesystem::exists(dir + "/" + kept)) << kept;
   }
   EXPECT_TRUE(RemoveUnfinishedWrites(dir, "ckpt").empty());
+}
+
+TEST(CheckpointTest, PruningKeepsTheNewestAndEveryNthIterationOfItsKind) {
+  const std::string dir = testing::MakeTempDir("ckpt");
+  for (int i = 0; i <= 10; ++i) {
+    std::ofstream(CheckpointFile(dir, "ckpt", i)) << "x";
+  }
+  std::ofstream(CheckpointFile(dir, "model", 1)) << "x";
+  PruneCheckpoints(dir, "ckpt", 3, /*keep_every=*/4);
+  EXPECT_EQ(CheckpointFiles(dir, "ckpt"),
+            (std::vector<std::string>{
+                CheckpointFile(dir, "ckpt", 10), CheckpointFile(dir, "ckpt", 9),
+                CheckpointFile(dir, "ckpt", 8), CheckpointFile(dir, "ckpt", 4),
+                CheckpointFile(dir, "ckpt", 0)}));
+  EXPECT_EQ(CheckpointFiles(dir, "model").size(), 1u) << "another kind";
+  PruneCheckpoints(dir, "ckpt", 3);
+  EXPECT_EQ(CheckpointFiles(dir, "ckpt").size(), 3u);
 }
 
 }  // namespace

@@ -202,6 +202,43 @@ TEST(DistributedRunTest, SecureRunMatchesTheInProcessRun) {
   EXPECT_FALSE(ReadTextFile(run + "/tls/token").empty());
 }
 
+// --keep-checkpoint-every 2 on a 7-iteration PPO-MBS run: the learner's
+// checkpoints and the model server's snapshots of iterations 0, 2 and 4
+// stay beside the newest three (4, 5, 6), in one process and with the
+// model server a process of its own (the launcher passes the flag on).
+class KeepCheckpointsTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(KeepCheckpointsTest, KeepsEveryNthIterationOfLearnerAndModelServer) {
+  const std::string dir = testing::MakeTempDir("keep_checkpoints");
+  const testing::RunResult run = RunShrinkrl(
+      absl::StrCat("train ", kSmall, " --algo ppo-mbs --steps 3500 ",
+                   "--keep-checkpoint-every 2 --name k ", GetParam()),
+      "", dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err << run.out;
+  std::vector<std::string> files;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(dir + "/runs/k/checkpoints")) {
+    if (entry.path().extension() == ".ckpt") {
+      files.push_back(entry.path().filename().string());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  EXPECT_THAT(files,
+              ::testing::ElementsAre("ckpt-000000.ckpt", "ckpt-000002.ckpt",
+                                     "ckpt-000004.ckpt", "ckpt-000005.ckpt",
+                                     "ckpt-000006.ckpt", "model-000000.ckpt",
+                                     "model-000002.ckpt", "model-000004.ckpt",
+                                     "model-000005.ckpt", "model-000006.ckpt"));
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, KeepCheckpointsTest,
+                         ::testing::Values("--in-process", "--sync-model"),
+                         [](const auto& info) {
+                           return std::string(info.param) == "--in-process"
+                                      ? "InProcess"
+                                      : "Distributed";
+                         });
+
 // --sync-model: in background mode the newest snapshot may hold the state
 // from before a training still in flight, which the restored server
 // re-runs while the resumed iteration falls back (model_server_test.cc).
