@@ -76,11 +76,18 @@ def collect(runs_dir, results_dir):
         print(f"{name} -> {dest}")
 
 
-def fmt(values, digits=0):
+def digits_for(value):
+    """Decimals for about 3 significant digits of a return (Reacher's are
+    near -5, Hopper's in the thousands)."""
+    return 0 if abs(value) >= 100 else 1 if abs(value) >= 10 else 2
+
+
+def fmt(values):
     m, s = mean(values), std(values)
     if m != m:
         return "—"
-    return f"{m:.{digits}f}" + ("" if s != s else f" ± {s:.{digits}f}")
+    d = digits_for(m)
+    return f"{m:.{d}f}" + ("" if s != s else f" ± {s:.{d}f}")
 
 
 def table(results_dir):
@@ -134,7 +141,8 @@ def samples(results_dir):
             own = first["ppo"][0]
             ratio = ("—" if step is None or own is None
                      else f"{step / own:.2f}")
-            print(f"| {task} | {config} | {n} | {target:.0f} | "
+            print(f"| {task} | {config} | {n} | "
+                  f"{target:.{digits_for(target)}f} | "
                   f"{'never' if step is None else step} | {ratio} |")
 
 
