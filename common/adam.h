@@ -1,6 +1,10 @@
 // Adam with bias correction and optional global-norm gradient clipping.
-// Moments are kept in double; parameters may be float or double. Owns only
-// its moment estimates; not thread-safe.
+// Moments are kept in the template's scalar: double for the learner (`Adam`),
+// float for the dynamics model (`BasicAdam<float>`, as PyTorch keeps them),
+// where the moments of its 274 k parameters are memory traffic in every
+// training step. Parameters may be float or double; checkpoints hold the
+// moments as doubles either way. Owns only its moment estimates; not
+// thread-safe.
 #ifndef SHRINKRL_COMMON_ADAM_H_
 #define SHRINKRL_COMMON_ADAM_H_
 
@@ -21,9 +25,12 @@ struct AdamOptions {
   double max_grad_norm = 0.0;
 };
 
-class Adam {
+template <typename Moment>
+class BasicAdam {
  public:
-  Adam(int dim, AdamOptions options);
+  using MomentVector = Eigen::Matrix<Moment, Eigen::Dynamic, 1>;
+
+  BasicAdam(int dim, AdamOptions options);
 
   int dim() const { return static_cast<int>(m_.size()); }
   int64_t steps() const { return t_; }
@@ -49,9 +56,11 @@ class Adam {
 
   AdamOptions options_;
   int64_t t_ = 0;
-  Eigen::VectorXd m_;
-  Eigen::VectorXd v_;
+  MomentVector m_;
+  MomentVector v_;
 };
+
+using Adam = BasicAdam<double>;
 
 }  // namespace shrinkrl
 

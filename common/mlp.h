@@ -183,7 +183,9 @@ class Mlp {
     if (hidden_ == Activation::kTanh) {
       delta->array() *= (Scalar(1) - h.array().square());
     } else {
-      delta->array() *= (h.array() > Scalar(0)).template cast<Scalar>();
+      // A select, not a product with the cast mask: Eigen vectorizes it.
+      delta->array() =
+          (h.array() > Scalar(0)).select(delta->array(), Scalar(0));
     }
   }
 

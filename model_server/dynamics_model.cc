@@ -90,7 +90,7 @@ void DynamicsModel<Scalar>::Reset(
   const DoubleMatrix deltas = next_states - states;
   MeanStd(deltas, kTargetStdFloor, &target_mean_, &target_std_);
   net_.OrthogonalInit(rng, std::sqrt(2.0), 1.0);
-  adam_ = Adam(net_.num_params(), adam_.options());
+  adam_ = BasicAdam<Scalar>(net_.num_params(), adam_.options());
 }
 
 template <typename Scalar>
@@ -191,7 +191,7 @@ double DynamicsModel<Scalar>::TrainStep(const Eigen::Ref<const Matrix>& inputs,
   if constexpr (std::is_same_v<Scalar, float>) {
     adam_.Step(net_.params(), ws->grad);
   } else {
-    adam_.Step<Scalar>(net_.params(), ws->grad);
+    adam_.template Step<Scalar>(net_.params(), ws->grad);
   }
   return loss;
 }
@@ -286,7 +286,7 @@ absl::Status DynamicsModel<Scalar>::FromCheckpoint(
     return absl::NotFoundError(
         absl::StrCat("checkpoint has no Adam state '", prefix, "adam'"));
   }
-  Adam adam(net_.num_params(), adam_.options());
+  BasicAdam<Scalar> adam(net_.num_params(), adam_.options());
   RETURN_IF_ERROR(adam.FromProto(*adam_state));
   for (double s : in_std) {
     if (!(s > 0.0)) {

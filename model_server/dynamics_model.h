@@ -102,7 +102,7 @@ class DynamicsModel {
 
   Mlp<Scalar>& net() { return net_; }
   const Mlp<Scalar>& net() const { return net_; }
-  const Adam& adam() const { return adam_; }
+  const BasicAdam<Scalar>& adam() const { return adam_; }
   const Eigen::VectorXd& input_mean() const { return input_mean_; }
   const Eigen::VectorXd& input_std() const { return input_std_; }
   const Eigen::VectorXd& target_mean() const { return target_mean_; }
@@ -120,7 +120,7 @@ class DynamicsModel {
   int act_dim_;
   std::vector<int> input_state_indices_;
   Mlp<Scalar> net_;
-  Adam adam_;
+  BasicAdam<Scalar> adam_;  // Moments in Scalar, as PyTorch keeps them.
   Eigen::VectorXd input_mean_, input_std_;
   Eigen::VectorXd target_mean_, target_std_;
 };

@@ -58,5 +58,37 @@ TEST(AdamTest, StateOfAnotherSizeIsRejected) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// The dynamics model's Adam keeps its moments in float: over many steps it
+// follows the double-precision one to float rounding.
+TEST(AdamTest, FloatMomentsFollowDoubleMoments) {
+  constexpr int kDim = 3000;  // Several of the step's blocks and a tail.
+  BasicAdam<float> single(kDim, {.learning_rate = 1e-2});
+  Adam twice(kDim, {.learning_rate = 1e-2});
+  Eigen::VectorXf x = Eigen::VectorXf::LinSpaced(kDim, -1.0f, 1.0f);
+  Eigen::VectorXd y = x.cast<double>();
+  for (int t = 0; t < 50; ++t) {
+    // The gradient of sum(0.5 x^2 + sin(7 x)) at each one's parameters.
+    const Eigen::VectorXf g =
+        (x.array() + 7.0f * (7.0f * x.array()).cos()).matrix();
+    single.Step(x, g);
+    twice.Step<double>(y, g.cast<double>());
+  }
+  EXPECT_LT((x.cast<double>() - y).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_GT((x.cast<double>() - y).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(AdamTest, FloatMomentsRoundTripThroughTheirCheckpoint) {
+  BasicAdam<float> a(1500, {}), b(1500, {});
+  Eigen::VectorXf x = Eigen::VectorXf::Ones(1500), y;
+  const Eigen::VectorXf g = Eigen::VectorXf::LinSpaced(1500, -1.0f, 2.0f);
+  a.Step(x, g);
+  ASSERT_TRUE(b.FromProto(a.ToProto("w")).ok());
+  y = x;
+  a.Step(x, g);
+  b.Step(y, g);
+  EXPECT_EQ(x, y);
+  EXPECT_EQ(b.steps(), 2);
+}
+
 }  // namespace
 }  // namespace shrinkrl
