@@ -26,6 +26,7 @@
 namespace shrinkrl {
 namespace {
 
+using ::testing::Contains;
 using ::testing::HasSubstr;
 using testing::ReadCsv;
 using testing::ReadTextFile;
@@ -357,29 +358,50 @@ TEST(SweepTest, BadPlanLineIsRefusedNamingTheLineAndWhatWasExpected) {
   }
 }
 
-// The learning-curve plan stays in step with its generator and with the
-// train flags: every one of its 180 lines is a run the sweep accepts.
-TEST(SweepTest, PaperPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
+// A plan in tests/bench/sweeps stays in step with its generator and with
+// the train flags: every line is a run the sweep accepts. Returns the dry
+// run's lines.
+std::vector<std::string> CheckGeneratedPlan(const std::string& plan_name,
+                                            const std::string& generator) {
   const std::string sweeps = testing::TestDataDir() + "/../bench/sweeps";
-  const std::string plan = ReadTextFile(sweeps + "/paper.plan");
+  const std::string plan = ReadTextFile(sweeps + "/" + plan_name);
   std::string generated;
   std::FILE* pipe = popen(
-      absl::StrCat("bash '", sweeps, "/make_paper_plan.sh'").c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
+      absl::StrCat("bash '", sweeps, "/", generator, "'").c_str(), "r");
+  EXPECT_NE(pipe, nullptr);
+  if (pipe == nullptr) return {};
   char buffer[4096];
   for (size_t n; (n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0;) {
     generated.append(buffer, n);
   }
   EXPECT_EQ(pclose(pipe), 0);
-  EXPECT_EQ(generated, plan) << "run make_paper_plan.sh > paper.plan";
+  EXPECT_EQ(generated, plan) << "run " << generator << " > " << plan_name;
   const testing::RunResult dry = RunShrinkrl(
-      absl::StrCat("sweep --dry-run --plan '", sweeps, "/paper.plan'"));
-  ASSERT_EQ(dry.exit_code, 0) << dry.err;
+      absl::StrCat("sweep --dry-run --plan '", sweeps, "/", plan_name, "'"));
+  EXPECT_EQ(dry.exit_code, 0) << dry.err;
+  return absl::StrSplit(dry.out, '\n', absl::SkipEmpty());
+}
+
+// The learning-curve plan: 180 runs on six tasks.
+TEST(SweepTest, PaperPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
   const std::vector<std::string> lines =
-      absl::StrSplit(dry.out, '\n', absl::SkipEmpty());
+      CheckGeneratedPlan("paper.plan", "make_paper_plan.sh");
   EXPECT_EQ(lines.size(), 180u);
-  EXPECT_THAT(dry.out, HasSubstr("pusher-ppo-mbs-calibrated-s4: fresh (new): "
-                                 "shrinkrl train --in-process --env pusher"));
+  EXPECT_THAT(lines, Contains(HasSubstr(
+                         "pusher-ppo-mbs-calibrated-s4: fresh (new): "
+                         "shrinkrl train --in-process --env pusher")));
+}
+
+// The Hopper ablations: 66 runs, the last flag of each its ablation.
+TEST(SweepTest, AblationPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
+  const std::vector<std::string> lines =
+      CheckGeneratedPlan("ablations.plan", "make_ablation_plan.sh");
+  EXPECT_EQ(lines.size(), 66u);
+  EXPECT_THAT(lines,
+              Contains(HasSubstr("hopper-ppo-mbs-start-buffer-s2: fresh "
+                                 "(new): shrinkrl train --in-process --env "
+                                 "hopper --steps 1000000 --seed 2 --algo "
+                                 "ppo-mbs --mbs-start-states buffer")));
 }
 
 }  // namespace
