@@ -286,8 +286,12 @@ TEST(SweepTest, SecondSweepOnTheSameOutIsRefusedWhileTheFirstRuns) {
 // send the stopped launcher SIGHUP and SIGCONT, and let it stop).
 TEST(SweepTest, RunOfAKilledSweepStillHoldsItsDirectory) {
   const std::string dir = testing::MakeTempDir("sweep_lock");
+  // Far more iterations than the test takes to stop the run: a run that
+  // could finish in the moments between its first metrics row and the
+  // SIGSTOP (20 iterations could, on a loaded machine) would leave nothing
+  // to stop.
   WritePlan(dir,
-            "d --env hopper --steps 10000 --batch-steps 500 --inner-iters 2 "
+            "d --env hopper --steps 400000 --batch-steps 500 --inner-iters 2 "
             "--eval-steps 0\n");
   const std::string command =
       absl::StrCat("cd '", dir, "' && '", testing::BinaryDir(),
@@ -366,8 +370,8 @@ std::vector<std::string> CheckGeneratedPlan(const std::string& plan_name,
   const std::string sweeps = testing::TestDataDir() + "/../bench/sweeps";
   const std::string plan = ReadTextFile(sweeps + "/" + plan_name);
   std::string generated;
-  std::FILE* pipe = popen(
-      absl::StrCat("bash '", sweeps, "/", generator, "'").c_str(), "r");
+  std::FILE* pipe =
+      popen(absl::StrCat("bash '", sweeps, "/", generator, "'").c_str(), "r");
   EXPECT_NE(pipe, nullptr);
   if (pipe == nullptr) return {};
   char buffer[4096];
@@ -387,9 +391,9 @@ TEST(SweepTest, PaperPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
   const std::vector<std::string> lines =
       CheckGeneratedPlan("paper.plan", "make_paper_plan.sh");
   EXPECT_EQ(lines.size(), 180u);
-  EXPECT_THAT(lines, Contains(HasSubstr(
-                         "pusher-ppo-mbs-calibrated-s4: fresh (new): "
-                         "shrinkrl train --in-process --env pusher")));
+  EXPECT_THAT(lines,
+              Contains(HasSubstr("pusher-ppo-mbs-calibrated-s4: fresh (new): "
+                                 "shrinkrl train --in-process --env pusher")));
 }
 
 // The Hopper ablations: 66 runs, the last flag of each its ablation.
