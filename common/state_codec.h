@@ -15,15 +15,26 @@
 
 namespace shrinkrl::internal {
 
+// Appends a tensor `name` of `size` entries, still empty, with room for
+// them reserved: the caller appends exactly `size` values (e.g. with
+// AddNAlreadyReserved), so that large state is written into the checkpoint
+// without a copy of it in between.
+inline google::protobuf::RepeatedField<double>* AddTensor(
+    const std::string& name, int64_t size, proto::Checkpoint* checkpoint) {
+  proto::Tensor* tensor = checkpoint->add_tensors();
+  tensor->set_name(name);
+  tensor->add_shape(size);
+  tensor->mutable_values()->Reserve(static_cast<int>(size));
+  return tensor->mutable_values();
+}
+
 // Appends a tensor `name` holding `values`.
 template <typename T>
 void PutTensor(const std::string& name, std::span<const T> values,
                proto::Checkpoint* checkpoint) {
-  proto::Tensor* tensor = checkpoint->add_tensors();
-  tensor->set_name(name);
-  tensor->add_shape(static_cast<int64_t>(values.size()));
-  tensor->mutable_values()->Reserve(static_cast<int>(values.size()));
-  for (const T& v : values) tensor->add_values(static_cast<double>(v));
+  google::protobuf::RepeatedField<double>* out =
+      AddTensor(name, static_cast<int64_t>(values.size()), checkpoint);
+  for (const T& v : values) out->AddAlreadyReserved(static_cast<double>(v));
 }
 
 // The values of tensor `name`, which must have exactly `size` entries.

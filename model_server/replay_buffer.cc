@@ -104,25 +104,29 @@ void ReplayBuffer::Gather(const std::vector<int>& slots,
 
 void ReplayBuffer::ToCheckpoint(const std::string& prefix,
                                 proto::Checkpoint* checkpoint) const {
-  std::vector<double> states, next_states, actions, steps, flags;
-  states.reserve(static_cast<size_t>(size_) * state_dim_);
-  next_states.reserve(states.capacity());
-  actions.reserve(static_cast<size_t>(size_) * act_dim_);
+  // Straight into the checkpoint's tensors, oldest first: on Humanoid the
+  // buffer is 300 MB, and a copy of it on the way doubled a snapshot's
+  // memory.
+  const int64_t n = size_;
+  auto* states =
+      internal::AddTensor(prefix + "states", n * state_dim_, checkpoint);
+  auto* next_states =
+      internal::AddTensor(prefix + "next_states", n * state_dim_, checkpoint);
+  auto* actions =
+      internal::AddTensor(prefix + "actions", n * act_dim_, checkpoint);
+  auto* steps = internal::AddTensor(prefix + "episode_steps", n, checkpoint);
+  auto* flags = internal::AddTensor(prefix + "flags", n, checkpoint);
   for (int i = 0; i < size_; ++i) {
     const int slot = SlotOf(i);
-    states.insert(states.end(), state(slot), state(slot) + state_dim_);
-    next_states.insert(next_states.end(), next_state(slot),
-                       next_state(slot) + state_dim_);
-    actions.insert(actions.end(), action(slot), action(slot) + act_dim_);
-    steps.push_back(episode_steps_[slot]);
+    std::copy_n(state(slot), state_dim_,
+                states->AddNAlreadyReserved(state_dim_));
+    std::copy_n(next_state(slot), state_dim_,
+                next_states->AddNAlreadyReserved(state_dim_));
+    std::copy_n(action(slot), act_dim_, actions->AddNAlreadyReserved(act_dim_));
+    steps->AddAlreadyReserved(episode_steps_[slot]);
     // Bit 0: terminated at s'; bit 1: validation split.
-    flags.push_back(terminated_[slot] | (validation_[slot] << 1));
+    flags->AddAlreadyReserved(terminated_[slot] | (validation_[slot] << 1));
   }
-  internal::PutTensor<double>(prefix + "states", states, checkpoint);
-  internal::PutTensor<double>(prefix + "next_states", next_states, checkpoint);
-  internal::PutTensor<double>(prefix + "actions", actions, checkpoint);
-  internal::PutTensor<double>(prefix + "episode_steps", steps, checkpoint);
-  internal::PutTensor<double>(prefix + "flags", flags, checkpoint);
   const int64_t header[] = {state_dim_, act_dim_, capacity_, size_,
                             total_added_};
   (*checkpoint->mutable_blobs())[prefix + "header"] =
