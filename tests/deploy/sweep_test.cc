@@ -396,11 +396,11 @@ TEST(SweepTest, PaperPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
                                  "shrinkrl train --in-process --env pusher")));
 }
 
-// The Hopper ablations: 66 runs, the last flag of each its ablation.
+// The Hopper ablations: 75 runs, the last flag of each its ablation.
 TEST(SweepTest, AblationPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
   const std::vector<std::string> lines =
       CheckGeneratedPlan("ablations.plan", "make_ablation_plan.sh");
-  EXPECT_EQ(lines.size(), 66u);
+  EXPECT_EQ(lines.size(), 75u);
   EXPECT_THAT(lines,
               Contains(HasSubstr("hopper-ppo-mbs-start-buffer-s2: fresh "
                                  "(new): shrinkrl train --in-process --env "
