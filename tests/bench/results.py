@@ -18,10 +18,11 @@ evaluations), each as mean ± sample std over seeds, then the means over
 seeds of α⁺, ℓ/p and wall time. `samples` prints, per task, PPO's mean
 final return over seeds and the first evaluation at which each config's
 seed-mean curve reaches it (the goal "PPO's final return with ≤ 70 % of
-the samples", as a ratio to PPO's own first step). `figure` writes learning_curves.png
-(per task, mean evaluation return against environment steps with a ±1
-sample-std band over seeds, one line per config) and alpha.png (mean α⁺
-per iteration over seeds) into OUT_DIR (default docs/figures/results).
+the samples", as a ratio to PPO's own first step). `figure` writes
+learning_curves.png (one panel per task, three a row: mean evaluation
+return against environment steps with a ±1 sample-std band over seeds,
+one line per config) and alpha.png (mean α⁺ per iteration over seeds)
+into OUT_DIR (default docs/figures/results).
 """
 import csv
 import json
@@ -186,9 +187,14 @@ def figure(results_dir, out_dir):
             ("learning_curves.png", "eval.csv", "eval_return_mean",
              "evaluation return"),
             ("alpha.png", "metrics.csv", "alpha", "α⁺ (mean over seeds)")):
-        fig, axes = plt.subplots(1, len(tasks), squeeze=False,
-                                 figsize=(6 * len(tasks), 4.5))
-        for ax, task in zip(axes[0], tasks):
+        # At most three panels a row, so that six tasks stay readable.
+        cols = min(3, len(tasks))
+        grid_rows = math.ceil(len(tasks) / cols)
+        fig, axes = plt.subplots(grid_rows, cols, squeeze=False,
+                                 figsize=(6 * cols, 4.5 * grid_rows))
+        for ax in axes.flat[len(tasks):]:
+            ax.set_visible(False)
+        for ax, task in zip(axes.flat, tasks):
             for _, config, runs in (e for e in entries if e[0] == task):
                 steps, m, s = across_seeds(runs, filename, "env_steps", y_name)
                 if not steps:
