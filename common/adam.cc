@@ -80,9 +80,7 @@ proto::AdamState BasicAdam<Moment>::ToProto(const std::string& name) const {
         std::tuple{state.mutable_v(), &v_, "/v"}}) {
     tensor->set_name(name + suffix);
     tensor->add_shape(values->size());
-    const Eigen::VectorXd as_double = values->template cast<double>();
-    tensor->mutable_values()->Assign(as_double.data(),
-                                     as_double.data() + as_double.size());
+    tensor->mutable_values()->Assign(values->begin(), values->end());
   }
   return state;
 }
