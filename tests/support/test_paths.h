@@ -11,7 +11,9 @@ namespace shrinkrl::testing {
 std::string TestDataDir();
 // The CMake build directory (binaries are under it).
 std::string BinaryDir();
-// A fresh, empty directory under the test's temporary directory.
+// A fresh, empty directory under the test's temporary directory, removed
+// with everything in it when the test process exits, unless a test failed
+// or SHRINKRL_KEEP_TEST_DIRS is set (then each kept one is named on stderr).
 std::string MakeTempDir(const std::string& prefix);
 
 }  // namespace shrinkrl::testing
