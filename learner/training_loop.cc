@@ -63,17 +63,18 @@ double Seconds(Clock::time_point since) {
 
 const std::vector<std::string>& MetricsColumns() {
   static const auto* columns = new std::vector<std::string>{
-      "iteration",       "env_steps",       "wall_s",
-      "train_return",    "train_episodes",  "alpha",
-      "ell_over_p",      "ell_null_over_p", "js_c",
-      "p_tilde",         "alpha0",          "alpha_low_frac",
-      "alpha_high_frac", "rel_change",      "target_dist",
-      "imag_steps",      "fallback",        "model_val_loss",
-      "approx_kl",       "clip_frac",       "ratio_dev_first",
-      "policy_loss",     "value_loss",      "entropy",
-      "steps_per_s",     "collect_s",       "update_s",
-      "imagine_s",       "model_wait_s",    "stale_steps",
-      "policy_lag_mean", "policy_lag_max",  "update_skipped"};
+      "iteration",       "env_steps",        "wall_s",
+      "train_return",    "train_episodes",   "alpha",
+      "ell_over_p",      "ell_null_over_p",  "js_c",
+      "p_tilde",         "alpha0",           "alpha_low_frac",
+      "alpha_high_frac", "rel_change",       "target_dist",
+      "imag_steps",      "fallback",         "model_val_loss",
+      "approx_kl",       "clip_frac",        "ratio_dev_first",
+      "policy_loss",     "value_loss",       "entropy",
+      "steps_per_s",     "collect_s",        "update_s",
+      "imagine_s",       "model_wait_s",     "stale_steps",
+      "policy_lag_mean", "policy_lag_max",   "update_skipped",
+      "eval_s",          "prev_checkpoint_s"};
   return *columns;
 }
 
@@ -289,6 +290,9 @@ absl::Status RunTraining(const TrainConfig& config,
   int64_t model_transitions = 0;  // The model server's last report.
   double alpha0_sum = 0.0;
   int alpha0_count = 0;
+  // Seconds of the last iteration's checkpoint, written after its row: in
+  // the next row (prev_checkpoint_s); negative when there was none.
+  double prev_checkpoint_s = -1.0;
   const Clock::time_point start = Clock::now();
   const int64_t first_steps = run.env_steps;
   for (; run.env_steps < config.steps; ++run.iteration) {
@@ -406,6 +410,28 @@ absl::Status RunTraining(const TrainConfig& config,
       alpha0_sum += *stats.alpha0;
       ++alpha0_count;
     }
+    const bool last = run.env_steps >= config.steps;
+    std::string eval_text;
+    std::optional<double> eval_return;  // For `live`.
+    const Clock::time_point t_eval = Clock::now();
+    if (config.eval_steps > 0 && (run.env_steps >= run.next_eval || last)) {
+      while (run.next_eval <= run.env_steps) {
+        run.next_eval += config.eval_every_steps;
+      }
+      const uint64_t eval_seed =
+          Rng(config.seed).Fork(1'000'000 + iteration).Next();
+      ASSIGN_OR_RETURN(const EvalResult eval,
+                       EvaluatePolicy(task, learner->Snapshot(),
+                                      config.eval_steps, eval_seed));
+      RETURN_IF_ERROR(evals->Append(
+          {absl::StrCat(iteration), absl::StrCat(run.env_steps),
+           CsvNumber(run.wall_offset_s + Seconds(start)),
+           CsvNumber(eval.return_mean), CsvNumber(eval.return_std),
+           absl::StrCat(eval.episodes)}));
+      eval_text = absl::StrFormat(" eval %.1f", eval.return_mean);
+      eval_return = eval.return_mean;
+    }
+    const double eval_s = eval_return ? Seconds(t_eval) : 0.0;
     const double wall = run.wall_offset_s + Seconds(start);
 
     RETURN_IF_ERROR(metrics->Append(
@@ -441,7 +467,9 @@ absl::Status RunTraining(const TrainConfig& config,
          absl::StrCat(collected.stale_steps),
          CsvNumber(collected.mean_lag),
          absl::StrCat(collected.max_lag),
-         stats.skipped ? "1" : "0"}));
+         stats.skipped ? "1" : "0",
+         CsvNumber(eval_s),
+         prev_checkpoint_s >= 0.0 ? CsvNumber(prev_checkpoint_s) : ""}));
     if (stats.skipped && progress != nullptr) {
       std::fprintf(progress,
                    "iteration %lld: the update made the policy non-finite; "
@@ -464,26 +492,6 @@ absl::Status RunTraining(const TrainConfig& config,
            js(&ShrinkStep::distance), CsvNumber(st.approx_kl),
            CsvNumber(st.clip_frac), CsvNumber(st.policy_loss),
            CsvNumber(st.value_loss)}));
-    }
-    const bool last = run.env_steps >= config.steps;
-    std::string eval_text;
-    std::optional<double> eval_return;  // For `live`.
-    if (config.eval_steps > 0 && (run.env_steps >= run.next_eval || last)) {
-      while (run.next_eval <= run.env_steps) {
-        run.next_eval += config.eval_every_steps;
-      }
-      const uint64_t eval_seed =
-          Rng(config.seed).Fork(1'000'000 + iteration).Next();
-      ASSIGN_OR_RETURN(const EvalResult eval,
-                       EvaluatePolicy(task, learner->Snapshot(),
-                                      config.eval_steps, eval_seed));
-      RETURN_IF_ERROR(evals->Append(
-          {absl::StrCat(iteration), absl::StrCat(run.env_steps),
-           CsvNumber(run.wall_offset_s + Seconds(start)),
-           CsvNumber(eval.return_mean), CsvNumber(eval.return_std),
-           absl::StrCat(eval.episodes)}));
-      eval_text = absl::StrFormat(" eval %.1f", eval.return_mean);
-      eval_return = eval.return_mean;
     }
     if (live != nullptr) {
       live->Publish(
@@ -508,7 +516,9 @@ absl::Status RunTraining(const TrainConfig& config,
 
     // Checkpoint: the model server's state first, then the main file,
     // which commits the iteration; the newest kKeep of each are kept.
+    prev_checkpoint_s = -1.0;
     if (last || (iteration + 1) % config.checkpoint_every == 0) {
+      const Clock::time_point t_checkpoint = Clock::now();
       constexpr size_t kKeep = 3;
       proto::Checkpoint c;
       if (model != nullptr) {
@@ -537,6 +547,7 @@ absl::Status RunTraining(const TrainConfig& config,
           WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
       PruneCheckpoints(dir + "/checkpoints", "ckpt", kKeep,
                        config.keep_checkpoint_every);
+      prev_checkpoint_s = Seconds(t_checkpoint);
     }
 
     if (progress != nullptr) {

@@ -1,6 +1,7 @@
 """Markdown table of finished runs: final return (mean of the last 3
-evaluations), AUC (mean evaluation return), wall time, the time split and
-the mean James-Stein diagnostics. Used for docs/training.md.
+evaluations), AUC (mean evaluation return), wall time, the time split
+(runs from before eval_s and prev_checkpoint_s were logged show 0 for
+them) and the mean James-Stein diagnostics. Used for docs/training.md.
 
     /usr/bin/python3 tests/bench/summarize_runs.py RUN_DIR [RUN_DIR...]
 """
@@ -29,7 +30,8 @@ def summarize(run):
     returns = column(evals, "eval_return_mean")
     wall = float(metrics[-1]["wall_s"])
     split = {k: sum(column(metrics, k)) for k in
-             ("collect_s", "update_s", "imagine_s", "model_wait_s")}
+             ("collect_s", "update_s", "imagine_s", "model_wait_s", "eval_s",
+              "prev_checkpoint_s")}
     fallbacks = sum(int(r["fallback"]) for r in metrics)
     return [
         os.path.basename(run.rstrip("/")),
@@ -48,7 +50,7 @@ def summarize(run):
 
 def main(runs):
     header = ["run", "env steps", "final return", "AUC", "wall s",
-              "collect / update / imagine / model s", "mean α⁺",
+              "collect / update / imagine / model / eval / checkpoint s", "mean α⁺",
               "mean ℓ/p", "mean ℓ̂_null/p", "α₀", "fallbacks"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))

@@ -41,6 +41,27 @@ TEST(TrainTest, InProcessRunWritesTheRunDirectory) {
   EXPECT_EQ(evals.size(), 3u);  // Header + evaluations at 800 and 1200 steps.
 }
 
+// Iterations 1 and 2 evaluate (at 800 and 1 200 steps); every iteration
+// checkpoints, and each row holds the checkpoint of the row before.
+TEST(TrainTest, MetricsTimeTheEvaluationAndThePreviousCheckpoint) {
+  const std::string dir = testing::MakeTempDir("train");
+  ASSERT_EQ(RunShrinkrl(kSmallRun, "", dir).exit_code, 0);
+  const testing::CsvRows rows = testing::ReadCsv(dir + "/runs/r/metrics.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  const auto seconds = [&](int row, const char* column) {
+    double s = -1.0;
+    EXPECT_TRUE(absl::SimpleAtod(rows[row].at(column), &s))
+        << column << " of row " << row << ": " << rows[row].at(column);
+    return s;
+  };
+  EXPECT_EQ(seconds(0, "eval_s"), 0.0);
+  EXPECT_GT(seconds(1, "eval_s"), 0.0);
+  EXPECT_GT(seconds(2, "eval_s"), 0.0);
+  EXPECT_EQ(rows[0].at("prev_checkpoint_s"), "");
+  EXPECT_GT(seconds(1, "prev_checkpoint_s"), 0.0);
+  EXPECT_GT(seconds(2, "prev_checkpoint_s"), 0.0);
+}
+
 TEST(TrainTest, SameSeedGivesIdenticalMetricsApartFromWallClock) {
   const std::string a = testing::MakeTempDir("train_a");
   const std::string b = testing::MakeTempDir("train_b");
