@@ -104,6 +104,16 @@ absl::Status BasicAdam<Moment>::FromProto(const proto::AdamState& state) {
   return absl::OkStatus();
 }
 
+template <typename Moment>
+bool BasicAdam<Moment>::SameState(const BasicAdam& other) const {
+  const AdamOptions& a = options_;
+  const AdamOptions& b = other.options_;
+  return a.learning_rate == b.learning_rate && a.beta1 == b.beta1 &&
+         a.beta2 == b.beta2 && a.epsilon == b.epsilon &&
+         a.max_grad_norm == b.max_grad_norm && t_ == other.t_ &&
+         m_.size() == other.m_.size() && m_ == other.m_ && v_ == other.v_;
+}
+
 template class BasicAdam<double>;
 template class BasicAdam<float>;
 template void BasicAdam<double>::Step<float>(Eigen::Ref<Eigen::VectorXf>,

@@ -49,6 +49,8 @@ class BasicAdam {
 
   proto::AdamState ToProto(const std::string& name) const;
   absl::Status FromProto(const proto::AdamState& state);
+  // The same options, step count and moments, bit for bit.
+  bool SameState(const BasicAdam& other) const;
 
  private:
   template <typename Param, typename Grad>

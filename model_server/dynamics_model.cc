@@ -244,6 +244,21 @@ void DynamicsModel<Scalar>::ToCheckpoint(const std::string& prefix,
 }
 
 template <typename Scalar>
+bool DynamicsModel<Scalar>::SameState(const DynamicsModel& other) const {
+  const auto same = [](const auto& a, const auto& b) {
+    return a.size() == b.size() && a == b;
+  };
+  return state_dim_ == other.state_dim_ && act_dim_ == other.act_dim_ &&
+         input_state_indices_ == other.input_state_indices_ &&
+         net_.sizes() == other.net_.sizes() &&
+         same(net_.params(), other.net_.params()) &&
+         same(input_mean_, other.input_mean_) &&
+         same(input_std_, other.input_std_) &&
+         same(target_mean_, other.target_mean_) &&
+         same(target_std_, other.target_std_) && adam_.SameState(other.adam_);
+}
+
+template <typename Scalar>
 absl::Status DynamicsModel<Scalar>::FromCheckpoint(
     const std::string& prefix, const proto::Checkpoint& checkpoint) {
   const std::vector<int>& want = net_.sizes();

@@ -114,6 +114,9 @@ class DynamicsModel {
                     proto::Checkpoint* checkpoint) const;
   absl::Status FromCheckpoint(const std::string& prefix,
                               const proto::Checkpoint& checkpoint);
+  // The same shapes, parameters, statistics and Adam state, bit for bit:
+  // what ToCheckpoint writes of the two would be the same.
+  bool SameState(const DynamicsModel& other) const;
 
  private:
   int state_dim_;

@@ -221,7 +221,11 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
           absl::StrCat(iteration);
     }
     if (before != nullptr) {
-      *before = in_flight_ ? in_flight_before_ : state;
+      // A background training about to start keeps `state` below.
+      const bool kept = scheduled && !options_.sync_model;
+      *before = in_flight_ ? in_flight_before_
+                : kept     ? state
+                           : std::move(state);
       before_iteration_ = iteration;
       before_pending_ =
           before->blobs().at(std::string(kPrefix) + "pending_iteration");
@@ -468,7 +472,13 @@ void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint,
   if (training_model_ != nullptr) {
     training_model_->ToCheckpoint(p + "train_model/", checkpoint);
   }
-  if (served_ != nullptr) {
+  // The served model is a copy of the training model from the end of the
+  // last training until the next one starts: saved once, not twice (on
+  // Hopper each copy is 6.6 MB of every iteration's snapshot).
+  if (served_ != nullptr && training_model_ != nullptr &&
+      served_->SameState(*training_model_)) {
+    blobs[p + "served_is_train_model"] = "1";
+  } else if (served_ != nullptr) {
     served_->ToCheckpoint(p + "served_model/", checkpoint);
   }
 }
@@ -515,7 +525,15 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
     RETURN_IF_ERROR(
         training_model->FromCheckpoint(p + "train_model/", checkpoint));
   }
-  if (counters[4] != 0) {
+  if (counters[4] != 0 &&
+      checkpoint.blobs().contains(p + "served_is_train_model")) {
+    if (training_model == nullptr) {
+      return absl::InvalidArgumentError(
+          "model server checkpoint serves a copy of its training model but "
+          "holds none");
+    }
+    served = std::make_shared<const Model>(*training_model);
+  } else if (counters[4] != 0) {
     std::unique_ptr<Model> m = make_model();
     RETURN_IF_ERROR(m->FromCheckpoint(p + "served_model/", checkpoint));
     served = std::move(m);

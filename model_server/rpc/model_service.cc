@@ -458,9 +458,12 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
     absl::MutexLock lock(&before_mu_);
     if (before_ != nullptr && before_iteration_ == iteration &&
         core_->Status().last_iteration == iteration) {
-      checkpoint = *before_;
-      // Completed with the buffer as it is, unless it changed since (then
-      // the whole state after the training is saved below).
+      // Taken, not copied (13 MB on Hopper): a second snapshot of this
+      // iteration saves the state as it is then, below. Completed with the
+      // buffer as it is, unless it changed since (then the whole state
+      // after the training is saved below).
+      checkpoint = std::move(*before_);
+      before_.reset();
       if (!core_->CompleteState(&checkpoint).ok()) checkpoint.Clear();
     }
   }

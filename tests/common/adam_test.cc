@@ -90,5 +90,19 @@ TEST(AdamTest, FloatMomentsRoundTripThroughTheirCheckpoint) {
   EXPECT_EQ(b.steps(), 2);
 }
 
+TEST(AdamTest, SameStateMeansTheSameStepsAndMoments) {
+  BasicAdam<float> a(8, {}), b(8, {}), c(8, {}), other_size(9, {});
+  Eigen::VectorXf x = Eigen::VectorXf::Ones(8), y = x;
+  const Eigen::VectorXf g = Eigen::VectorXf::LinSpaced(8, -1.0f, 2.0f);
+  EXPECT_TRUE(a.SameState(b));
+  EXPECT_FALSE(a.SameState(other_size));
+  a.Step(x, g);
+  EXPECT_FALSE(a.SameState(b));  // One step taken, one not.
+  b.Step(y, g);
+  EXPECT_TRUE(a.SameState(b));
+  c.Step(y, Eigen::VectorXf(2.0f * g));  // The same step count, other moments.
+  EXPECT_FALSE(a.SameState(c));
+}
+
 }  // namespace
 }  // namespace shrinkrl

@@ -14,6 +14,7 @@
 #include "absl/strings/match.h"
 #include "common/checkpoint.h"
 #include "common/gaussian_policy.h"
+#include "common/state_codec.h"
 #include "google/protobuf/util/message_differencer.h"
 #include "tests/model_server/test_data.h"
 
@@ -90,10 +91,24 @@ std::vector<double> Tensor(const proto::Checkpoint& c, const std::string& n) {
   return {};
 }
 
+// The served model's tensor `n`: its own, or the training model's where
+// the checkpoint says the served model is a copy of that one.
+std::vector<double> ServedTensor(const proto::Checkpoint& c,
+                                 const std::string& n) {
+  const bool copy = c.blobs().contains("model_server/served_is_train_model");
+  return Tensor(c, std::string("model_server/") +
+                       (copy ? "train_model/" : "served_model/") + n);
+}
+
 std::vector<double> ServedTensor(ModelServer& server, const std::string& n) {
   proto::Checkpoint c;
   server.ToCheckpoint(&c);
-  return Tensor(c, "model_server/served_model/" + n);
+  return ServedTensor(c, n);
+}
+
+bool HasTensor(const proto::Checkpoint& c, const std::string& n) {
+  return std::any_of(c.tensors().begin(), c.tensors().end(),
+                     [&](const proto::Tensor& t) { return t.name() == n; });
 }
 
 void ExpectSameChunks(const std::vector<TrajectoryChunk>& a,
@@ -509,15 +524,50 @@ TEST_F(ModelServerTest, CheckpointRoundTripContinuesIdentically) {
   proto::Checkpoint ca, cb;
   original->ToCheckpoint(&ca);
   resumed->ToCheckpoint(&cb);
-  for (const char* name :
-       {"model_server/served_model/params", "model_server/train_model/params",
-        "model_server/buffer/states", "model_server/buffer/flags"}) {
+  EXPECT_EQ(ServedTensor(ca, "params"), ServedTensor(cb, "params"));
+  for (const char* name : {"model_server/train_model/params",
+                           "model_server/buffer/states",
+                           "model_server/buffer/flags"}) {
     EXPECT_EQ(Tensor(ca, name), Tensor(cb, name)) << name;
   }
   EXPECT_EQ(ca.adam(0).m().values().size(), cb.adam(0).m().values().size());
   EXPECT_TRUE(std::equal(ca.adam(0).v().values().begin(),
                          ca.adam(0).v().values().end(),
                          cb.adam(0).v().values().begin()));
+}
+
+// After a training the served model is a copy of the training model: a
+// checkpoint holds it once, and restores both.
+TEST_F(ModelServerTest, CheckpointHoldsTheServedCopyOfTheTrainingModelOnce) {
+  auto original = MakeServer(hopper_, SmallOptions(12));
+  AddAll(*original, data_);
+  ASSERT_TRUE(original->OnPolicyIteration(0).ok());  // Trains.
+  proto::Checkpoint saved;
+  original->ToCheckpoint(&saved);
+  EXPECT_TRUE(saved.blobs().contains("model_server/served_is_train_model"));
+  EXPECT_FALSE(HasTensor(saved, "model_server/served_model/params"));
+  EXPECT_EQ(saved.adam_size(), 1);
+
+  auto resumed = MakeServer(hopper_, SmallOptions(99));
+  ASSERT_TRUE(resumed->FromCheckpoint(saved).ok());
+  const TestPolicy p = MakePolicy(hopper_->spec(), data_);
+  auto a = original->Imagine(Request(p, 300, 10, 4));
+  auto b = resumed->Imagine(Request(p, 300, 10, 4));
+  ASSERT_TRUE(a.ok() && b.ok());
+  ExpectSameChunks(*a, *b);
+
+  // The mark without a training model to copy names what is wrong.
+  proto::Checkpoint broken = saved;
+  const std::vector<int64_t> counters =
+      *internal::GetWords(broken, "model_server/counters", 8);
+  std::vector<int64_t> no_training = counters;
+  no_training[3] = 0;
+  (*broken.mutable_blobs())["model_server/counters"] =
+      internal::EncodeWords(no_training);
+  const absl::Status status = resumed->FromCheckpoint(broken);
+  EXPECT_TRUE(absl::IsInvalidArgument(status)) << status;
+  EXPECT_THAT(std::string(status.message()),
+              ::testing::HasSubstr("copy of its training model"));
 }
 
 // A training that has finished when the state before it is completed
