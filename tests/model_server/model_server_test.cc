@@ -525,9 +525,9 @@ TEST_F(ModelServerTest, CheckpointRoundTripContinuesIdentically) {
   original->ToCheckpoint(&ca);
   resumed->ToCheckpoint(&cb);
   EXPECT_EQ(ServedTensor(ca, "params"), ServedTensor(cb, "params"));
-  for (const char* name : {"model_server/train_model/params",
-                           "model_server/buffer/states",
-                           "model_server/buffer/flags"}) {
+  for (const char* name :
+       {"model_server/train_model/params", "model_server/buffer/states",
+        "model_server/buffer/flags"}) {
     EXPECT_EQ(Tensor(ca, name), Tensor(cb, name)) << name;
   }
   EXPECT_EQ(ca.adam(0).m().values().size(), cb.adam(0).m().values().size());
