@@ -558,9 +558,8 @@ TEST_F(ModelServerTest, CheckpointHoldsTheServedCopyOfTheTrainingModelOnce) {
 
   // The mark without a training model to copy names what is wrong.
   proto::Checkpoint broken = saved;
-  const std::vector<int64_t> counters =
+  std::vector<int64_t> no_training =
       *internal::GetWords(broken, "model_server/counters", 8);
-  std::vector<int64_t> no_training = counters;
   no_training[3] = 0;
   (*broken.mutable_blobs())["model_server/counters"] =
       internal::EncodeWords(no_training);
