@@ -10,6 +10,7 @@
 #include "learner/run_dir.h"
 #include "learner/training_loop.h"
 #include "model_server/model_server.h"
+#include "model_server/model_state_files.h"
 
 namespace shrinkrl {
 namespace {
@@ -68,11 +69,9 @@ class LocalActors final : public BatchSource {
 // in checkpoints/model-<iteration>.ckpt beside the main file.
 class LocalModel final : public ModelClient {
  public:
-  LocalModel(std::unique_ptr<ModelServer> server, std::string dir,
+  LocalModel(std::unique_ptr<ModelServer> server, const std::string& dir,
              int64_t keep_every)
-      : server_(std::move(server)),
-        dir_(std::move(dir)),
-        keep_every_(keep_every) {}
+      : server_(std::move(server)), files_(dir + "/checkpoints", keep_every) {}
 
   absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
       const ImagineRequest& request) override {
@@ -93,24 +92,21 @@ class LocalModel final : public ModelClient {
 
   absl::Status Save(int64_t iteration, proto::Checkpoint*) override {
     proto::Checkpoint m;
-    server_->ToCheckpoint(&m);
-    RETURN_IF_ERROR(
-        WriteCheckpoint(CheckpointPath(dir_, "model", iteration), m));
-    PruneCheckpoints(dir_ + "/checkpoints", "model", 3, keep_every_);
-    return absl::OkStatus();
+    server_->ToCheckpoint(&m, files_.BufferFrom());
+    return files_.Write(iteration, std::move(m));
   }
 
   absl::Status Restore(const proto::Checkpoint& main) override {
-    ASSIGN_OR_RETURN(
-        const proto::Checkpoint m,
-        ReadCheckpoint(CheckpointPath(dir_, "model", main.iteration())));
-    return server_->FromCheckpoint(m);
+    ASSIGN_OR_RETURN(const proto::Checkpoint m,
+                     ModelStateFiles::Read(files_.PathOf(main.iteration())));
+    RETURN_IF_ERROR(server_->FromCheckpoint(m));
+    files_.Restored(m);
+    return absl::OkStatus();
   }
 
  private:
   std::unique_ptr<ModelServer> server_;
-  const std::string dir_;
-  const int64_t keep_every_;
+  ModelStateFiles files_;  // checkpoints/model-*.ckpt and their segments.
 };
 
 }  // namespace

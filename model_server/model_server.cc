@@ -252,7 +252,8 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
   return absl::OkStatus();
 }
 
-absl::Status ModelServer::CompleteState(proto::Checkpoint* before) const {
+absl::Status ModelServer::CompleteState(proto::Checkpoint* before,
+                                        int64_t buffer_from) const {
   const std::string p = kPrefix;
   absl::MutexLock lock(&mu_);
   const auto pending = before->blobs().find(p + "pending_iteration");
@@ -265,12 +266,12 @@ absl::Status ModelServer::CompleteState(proto::Checkpoint* before) const {
         "state's iteration (or it is not the newest OnPolicyIteration's)");
   }
   if (in_flight_) {
-    buffer_.ToCheckpoint(p + "buffer/", before);
+    buffer_.ToCheckpoint(p + "buffer/", before, buffer_from);
   } else {
     // The training it would re-run has finished: the state as it is now
     // is the same state, and restores without training again.
     before->Clear();
-    WriteStateLocked(before);
+    WriteStateLocked(before, /*with_buffer=*/true, buffer_from);
   }
   return absl::OkStatus();
 }
@@ -443,22 +444,24 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
   return chunks;
 }
 
-void ModelServer::ToCheckpoint(proto::Checkpoint* checkpoint) {
+void ModelServer::ToCheckpoint(proto::Checkpoint* checkpoint,
+                               int64_t buffer_from) {
   absl::MutexLock control(&control_mu_);
   JoinTrainer();
   absl::MutexLock lock(&mu_);
-  WriteStateLocked(checkpoint);
+  WriteStateLocked(checkpoint, /*with_buffer=*/true, buffer_from);
 }
 
 void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint,
-                                   bool with_buffer) const {
+                                   bool with_buffer,
+                                   int64_t buffer_from) const {
   const TaskSpec& spec = task_->spec();
   checkpoint->set_kind(kKind);
   checkpoint->set_iteration(last_iteration_);
   auto& blobs = *checkpoint->mutable_blobs();
   const std::string p = kPrefix;
   blobs[p + "task"] = spec.id;
-  if (with_buffer) buffer_.ToCheckpoint(p + "buffer/", checkpoint);
+  if (with_buffer) buffer_.ToCheckpoint(p + "buffer/", checkpoint, buffer_from);
   blobs[p + "rng"] = rng_.Serialize();
   const int64_t counters[] = {last_iteration_,     model_version_,
                               trainings_skipped_,  training_model_ != nullptr,

@@ -131,7 +131,9 @@ class ModelServer {
   // FAILED_PRECONDITION (and `before` unchanged) unless the buffer is still
   // as it was then: no transition added, no other iteration and no restore
   // since.
-  absl::Status CompleteState(proto::Checkpoint* before) const
+  // `buffer_from` as in ToCheckpoint.
+  absl::Status CompleteState(proto::Checkpoint* before,
+                             int64_t buffer_from = 0) const
       ABSL_LOCKS_EXCLUDED(mu_);
   // Blocks until no training is in flight.
   void WaitForTraining() ABSL_LOCKS_EXCLUDED(control_mu_);
@@ -157,8 +159,10 @@ class ModelServer {
 
   // The whole state (buffer and split, training and served models with
   // Adam moments and statistics, RNG, schedule counters) after waiting for
-  // a training in flight, so a restored server continues exactly.
-  void ToCheckpoint(proto::Checkpoint* checkpoint)
+  // a training in flight, so a restored server continues exactly. With
+  // `buffer_from`, only the buffer's transitions from that global index on
+  // (ReplayBuffer::ToCheckpoint): what ModelStateFiles has not yet written.
+  void ToCheckpoint(proto::Checkpoint* checkpoint, int64_t buffer_from = 0)
       ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
   // Replaces the state by a checkpoint of a server of the same task and
   // model shape; on any error (another task, shapes, missing or corrupt
@@ -193,8 +197,8 @@ class ModelServer {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void RunJob(TrainingJob job) ABSL_LOCKS_EXCLUDED(mu_);
   void JoinTrainer() ABSL_EXCLUSIVE_LOCKS_REQUIRED(control_mu_);
-  void WriteStateLocked(proto::Checkpoint* checkpoint,
-                        bool with_buffer = true) const
+  void WriteStateLocked(proto::Checkpoint* checkpoint, bool with_buffer = true,
+                        int64_t buffer_from = 0) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const std::shared_ptr<const LoadedTask> task_;

@@ -103,11 +103,14 @@ void ReplayBuffer::Gather(const std::vector<int>& slots,
 }
 
 void ReplayBuffer::ToCheckpoint(const std::string& prefix,
-                                proto::Checkpoint* checkpoint) const {
+                                proto::Checkpoint* checkpoint,
+                                int64_t from) const {
   // Straight into the checkpoint's tensors, oldest first: on Humanoid the
   // buffer is 300 MB, and a copy of it on the way doubled a snapshot's
   // memory.
-  const int64_t n = size_;
+  const int skip =
+      static_cast<int>(std::clamp<int64_t>(from - first_index(), 0, size_));
+  const int64_t n = size_ - skip;
   auto* states =
       internal::AddTensor(prefix + "states", n * state_dim_, checkpoint);
   auto* next_states =
@@ -116,7 +119,7 @@ void ReplayBuffer::ToCheckpoint(const std::string& prefix,
       internal::AddTensor(prefix + "actions", n * act_dim_, checkpoint);
   auto* steps = internal::AddTensor(prefix + "episode_steps", n, checkpoint);
   auto* flags = internal::AddTensor(prefix + "flags", n, checkpoint);
-  for (int i = 0; i < size_; ++i) {
+  for (int i = skip; i < size_; ++i) {
     const int slot = SlotOf(i);
     std::copy_n(state(slot), state_dim_,
                 states->AddNAlreadyReserved(state_dim_));
@@ -132,6 +135,11 @@ void ReplayBuffer::ToCheckpoint(const std::string& prefix,
   (*checkpoint->mutable_blobs())[prefix + "header"] =
       internal::EncodeWords(header);
   (*checkpoint->mutable_blobs())[prefix + "split_rng"] = split_rng_.Serialize();
+  if (skip > 0) {
+    const int64_t tensors_from[] = {first_index() + skip};
+    (*checkpoint->mutable_blobs())[prefix + "tensors_from"] =
+        internal::EncodeWords(tensors_from);
+  }
 }
 
 absl::Status ReplayBuffer::FromCheckpoint(const std::string& prefix,
@@ -150,6 +158,12 @@ absl::Status ReplayBuffer::FromCheckpoint(const std::string& prefix,
     return absl::InvalidArgumentError(absl::StrCat(
         "checkpointed replay buffer has size ", n, " and total count ",
         header[4], " (capacity ", capacity_, ")"));
+  }
+  if (checkpoint.blobs().contains(prefix + "tensors_from")) {
+    return absl::InvalidArgumentError(
+        "checkpointed replay buffer holds only its newest transitions; the "
+        "older ones are in segment files beside the checkpoint (read it with "
+        "ModelStateFiles::Read)");
   }
   ASSIGN_OR_RETURN(
       auto states,

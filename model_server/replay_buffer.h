@@ -71,10 +71,17 @@ class ReplayBuffer {
   void Gather(const std::vector<int>& slots, RowMatrix<double>* states,
               RowMatrix<double>* actions, RowMatrix<double>* next_states) const;
 
+  // Global index (in total_added() numbering) of the oldest transition held.
+  int64_t first_index() const { return total_added_ - size_; }
+
   // Writes the buffer (transitions oldest first, split, RNG, counters) into
-  // `checkpoint` under names starting with `prefix`.
-  void ToCheckpoint(const std::string& prefix,
-                    proto::Checkpoint* checkpoint) const;
+  // `checkpoint` under names starting with `prefix`. With `from` above
+  // first_index(), the tensors hold only the transitions from global index
+  // `from` on, and the blob "tensors_from" says so: the older ones are
+  // already in files (model_server/model_state_files.h), which put them
+  // back before FromCheckpoint.
+  void ToCheckpoint(const std::string& prefix, proto::Checkpoint* checkpoint,
+                    int64_t from = 0) const;
   // Restores what ToCheckpoint wrote; errors (missing entries, dimensions
   // or capacity of another buffer) leave this buffer unchanged.
   absl::Status FromCheckpoint(const std::string& prefix,

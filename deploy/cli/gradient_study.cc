@@ -36,6 +36,7 @@
 #include "learner/learner.h"
 #include "learner/run_dir.h"
 #include "model_server/model_server.h"
+#include "model_server/model_state_files.h"
 
 namespace shrinkrl::cli {
 namespace {
@@ -121,7 +122,7 @@ absl::StatusOr<std::unique_ptr<ModelServer>> FrozenModel(
   if (config.algo != Algo::kPpoMbs || !std::filesystem::exists(file, ec)) {
     return nullptr;
   }
-  ASSIGN_OR_RETURN(const proto::Checkpoint state, ReadCheckpoint(file));
+  ASSIGN_OR_RETURN(const proto::Checkpoint state, ModelStateFiles::Read(file));
   ModelServerOptions server_options;
   server_options.sync_model = true;
   server_options.seed = ModelServerSeed(config.seed);

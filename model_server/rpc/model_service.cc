@@ -178,7 +178,7 @@ ModelService::ModelService(std::shared_ptr<const LoadedTask> task,
       core_(std::move(core)),
       state_dir_(std::move(state_dir)),
       auth_token_(std::move(auth_token)),
-      keep_every_(keep_every) {
+      files_(state_dir_, keep_every) {
   SHRINKRL_CHECK(task_ != nullptr && core_ != nullptr,
                  "ModelService needs a task and a core");
 }
@@ -236,7 +236,7 @@ absl::StatusOr<std::string> ModelService::RestoreNewest() {
   for (const std::string& path : CheckpointFiles(state_dir_, "model")) {
     const std::string id = std::filesystem::path(path).stem().string();
     if (!IsSnapshotId(id)) continue;
-    absl::StatusOr<proto::Checkpoint> checkpoint = ReadCheckpoint(path);
+    absl::StatusOr<proto::Checkpoint> checkpoint = ModelStateFiles::Read(path);
     if (!checkpoint.ok()) {
       rpc::Log("skipped %s: %s", path, checkpoint.status().message());
       continue;
@@ -247,6 +247,7 @@ absl::StatusOr<std::string> ModelService::RestoreNewest() {
                        path, " is not this server's (", s.message(),
                        "); give this task an empty --state-dir"));
     }
+    files_.Restored(*checkpoint);
     absl::MutexLock sequence(&sequence_mu_);
     restored_at_start_ = id;
     return id;
@@ -464,16 +465,18 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
       // after the training is saved below).
       checkpoint = std::move(*before_);
       before_.reset();
-      if (!core_->CompleteState(&checkpoint).ok()) checkpoint.Clear();
+      if (!core_->CompleteState(&checkpoint, files_.BufferFrom()).ok()) {
+        checkpoint.Clear();
+      }
     }
   }
   if (checkpoint.kind().empty()) {
-    core_->ToCheckpoint(&checkpoint);  // Waits for a training in flight.
+    // Waits for a training in flight.
+    core_->ToCheckpoint(&checkpoint, files_.BufferFrom());
   }
   checkpoint.set_iteration(iteration);
   const std::string id = absl::StrFormat("model-%06d", iteration);
-  RETURN_IF_ERROR(WriteCheckpoint(SnapshotPath(id), checkpoint));
-  PruneCheckpoints(state_dir_, "model", 3, keep_every_);
+  RETURN_IF_ERROR(files_.Write(iteration, std::move(checkpoint)));
   reply->set_id(id);
   rpc::Log("snapshot %s written to %s", id, SnapshotPath(id));
   return absl::OkStatus();
@@ -509,8 +512,10 @@ absl::Status ModelService::DoRestore(const proto::RestoreRequest& request) {
         absl::StrCat("Restore: no snapshot '", id, "' in the state directory '",
                      state_dir_, "' (the newest three are kept)"));
   }
-  ASSIGN_OR_RETURN(const proto::Checkpoint checkpoint, ReadCheckpoint(path));
+  ASSIGN_OR_RETURN(const proto::Checkpoint checkpoint,
+                   ModelStateFiles::Read(path));
   RETURN_IF_ERROR(core_->Restore(checkpoint));
+  files_.Restored(checkpoint);
   {
     absl::MutexLock sequence(&sequence_mu_);
     // The next iteration follows the snapshot's (its id's: a snapshot a

@@ -31,6 +31,7 @@
 #include "common/envs/env.h"
 #include "common/trajectory.h"
 #include "model_server/model_server.h"
+#include "model_server/model_state_files.h"
 #include "proto/model_server.grpc.pb.h"
 
 namespace shrinkrl {
@@ -145,7 +146,7 @@ class ModelService final : public proto::ModelServer::CallbackService {
   const std::unique_ptr<ModelServer> core_;
   const std::string state_dir_;
   const std::string auth_token_;
-  const int64_t keep_every_;
+  ModelStateFiles files_;  // The snapshots in state_dir_.
 
   // The learner's iteration sequence: its last iteration as this process
   // knows it, from AddTransitions, Snapshot or Restore; the next

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,7 @@
 #include "learner/rpc/remote_model.h"
 #include "model_server/dynamics_model.h"
 #include "model_server/model_server.h"
+#include "model_server/model_state_files.h"
 #include "model_server/rpc/model_service.h"
 #include "tests/bench/bench_hopper.h"
 
@@ -332,6 +334,70 @@ void BM_WriteSnapshot(benchmark::State& state) {
 }
 BENCHMARK(BM_WriteSnapshot)
     ->ArgName("streamed")
+    ->Arg(1)
+    ->Arg(0)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// One iteration's snapshot of the replay buffer once it is full (50 000
+// Hopper transitions, 5 000 new each iteration, no model yet): segmented:1
+// writes the new transitions as a segment and a checkpoint naming the
+// others (ModelStateFiles), segmented:0 the whole buffer into the
+// checkpoint, as before segments; both with fsync, in the same run.
+void BM_SnapshotIteration(benchmark::State& state) {
+  const bool segmented = state.range(0) != 0;
+  auto server = ModelServer::Create(Hopper(), ModelServerOptions());
+  SHRINKRL_CHECK(server.ok(), "cannot create the model server");
+  const std::vector<TrajectoryChunk> iteration = RandomChunks(5000, 7);
+  for (const TrajectoryChunk& c : RandomChunks(50'000, 6)) {
+    SHRINKRL_CHECK((*server)->AddTransitions(c).ok(), "bad chunk");
+  }
+  std::string dir = (std::filesystem::temp_directory_path() /
+                     "shrinkrl-bench-segments.XXXXXX")
+                        .string();
+  SHRINKRL_CHECK(mkdtemp(dir.data()) != nullptr, "cannot make a folder");
+  ModelStateFiles files(dir, 0);
+  // Iteration 0 writes the whole buffer either way.
+  proto::Checkpoint first;
+  (*server)->ToCheckpoint(&first);
+  SHRINKRL_CHECK(files.Write(0, std::move(first)).ok(), "cannot write");
+  int64_t i = 1, bytes = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    for (const TrajectoryChunk& c : iteration) {
+      SHRINKRL_CHECK((*server)->AddTransitions(c).ok(), "bad chunk");
+    }
+    std::set<std::string> before;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+      before.insert(e.path().filename().string());
+    }
+    state.ResumeTiming();
+    proto::Checkpoint snapshot;
+    absl::Status written;
+    if (segmented) {
+      (*server)->ToCheckpoint(&snapshot, files.BufferFrom());
+      written = files.Write(i, std::move(snapshot));
+    } else {
+      (*server)->ToCheckpoint(&snapshot);
+      written = WriteCheckpoint(files.PathOf(i), snapshot);
+      PruneCheckpoints(dir, "model", 3);
+    }
+    SHRINKRL_CHECK(written.ok(), "cannot write the snapshot");
+    state.PauseTiming();
+    bytes = 0;  // The files this iteration wrote.
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+      if (!before.contains(e.path().filename().string())) {
+        bytes += e.file_size();
+      }
+    }
+    ++i;
+    state.ResumeTiming();
+  }
+  state.counters["MB_written"] = bytes / 1e6;
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_SnapshotIteration)
+    ->ArgName("segmented")
     ->Arg(1)
     ->Arg(0)
     ->UseRealTime()

@@ -218,8 +218,9 @@ TEST_P(KeepCheckpointsTest, KeepsEveryNthIterationOfLearnerAndModelServer) {
   std::vector<std::string> files;
   for (const auto& entry :
        std::filesystem::directory_iterator(dir + "/runs/k/checkpoints")) {
-    if (entry.path().extension() == ".ckpt") {
-      files.push_back(entry.path().filename().string());
+    const std::string name = entry.path().filename().string();
+    if (!name.starts_with("buffer-") && name.ends_with(".ckpt")) {
+      files.push_back(name);  // Not the replay buffer's segment files.
     }
   }
   std::sort(files.begin(), files.end());

@@ -1,0 +1,307 @@
+#include "model_server/model_state_files.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+#include <span>
+#include <string_view>
+#include <utility>
+
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/string_view.h"
+#include "common/checkpoint.h"
+#include "common/crc32c.h"
+#include "common/state_codec.h"
+#include "common/status_macros.h"
+
+namespace shrinkrl {
+namespace {
+
+constexpr char kBuffer[] = "model_server/buffer/";
+constexpr char kSegmentKind[] = "model_server_buffer_segment";
+// More than this many segments and the next one holds the whole buffer, so
+// that a restore reads a bounded number of files.
+constexpr size_t kMaxSegments = 16;
+
+// The buffer's per-transition tensors and how many values each transition
+// has in it.
+struct Column {
+  const char* name;
+  bool per_state;  // state_dim values; otherwise act_dim, or 1.
+  bool per_action;
+};
+constexpr Column kColumns[] = {{"states", true, false},
+                               {"next_states", true, false},
+                               {"actions", false, true},
+                               {"episode_steps", false, false},
+                               {"flags", false, false}};
+
+int64_t Width(const Column& c, int64_t state_dim, int64_t act_dim) {
+  return c.per_state ? state_dim : c.per_action ? act_dim : 1;
+}
+
+// buffer-<first, 12 digits>-<count>-<crc, 8 hex digits>.ckpt, and nothing
+// else: a checkpoint names files only in its own folder.
+bool IsSegmentName(absl::string_view name) {
+  const std::vector<absl::string_view> parts = absl::StrSplit(name, '-');
+  if (parts.size() != 4 || parts[0] != "buffer" || parts[1].size() != 12 ||
+      !absl::EndsWith(parts[3], ".ckpt") || parts[3].size() != 8 + 5) {
+    return false;
+  }
+  auto all = [](absl::string_view s, auto pred) {
+    return !s.empty() && std::all_of(s.begin(), s.end(), pred);
+  };
+  auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  auto hex = [&](char c) { return digit(c) || (c >= 'a' && c <= 'f'); };
+  return all(parts[1], digit) && all(parts[2], digit) &&
+         all(parts[3].substr(0, 8), hex);
+}
+
+// One line per segment: "<name> <first> <count>".
+std::string EncodeSegments(const std::vector<ModelStateFiles::Segment>& list) {
+  std::string out;
+  for (const ModelStateFiles::Segment& s : list) {
+    absl::StrAppend(&out, s.name, " ", s.first, " ", s.count, "\n");
+  }
+  return out;
+}
+
+absl::StatusOr<std::vector<ModelStateFiles::Segment>> DecodeSegments(
+    absl::string_view text, const std::string& source) {
+  std::vector<ModelStateFiles::Segment> list;
+  for (absl::string_view line : absl::StrSplit(text, '\n', absl::SkipEmpty())) {
+    const std::vector<absl::string_view> f = absl::StrSplit(line, ' ');
+    ModelStateFiles::Segment s;
+    if (f.size() != 3 || !IsSegmentName(f[0]) ||
+        !absl::SimpleAtoi(f[1], &s.first) ||
+        !absl::SimpleAtoi(f[2], &s.count) || s.first < 0 || s.count <= 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "checkpoint '", source, "' has a malformed buffer segment entry '",
+          line, "'; expected 'buffer-<first>-<count>-<crc>.ckpt FIRST COUNT'"));
+    }
+    s.name = std::string(f[0]);
+    list.push_back(std::move(s));
+  }
+  return list;
+}
+
+std::vector<std::string> NamesOf(
+    const std::vector<ModelStateFiles::Segment>& l) {
+  std::vector<std::string> names;
+  for (const ModelStateFiles::Segment& s : l) names.push_back(s.name);
+  return names;
+}
+
+// {state_dim, act_dim, size, total added} of the buffer in `checkpoint`.
+absl::StatusOr<std::vector<int64_t>> BufferHeader(
+    const proto::Checkpoint& checkpoint) {
+  ASSIGN_OR_RETURN(
+      std::vector<int64_t> h,
+      internal::GetWords(checkpoint, std::string(kBuffer) + "header", 5));
+  return std::vector<int64_t>{h[0], h[1], h[3], h[4]};
+}
+
+}  // namespace
+
+ModelStateFiles::ModelStateFiles(std::string dir, int64_t keep_every)
+    : dir_(std::move(dir)), keep_every_(keep_every) {}
+
+std::string ModelStateFiles::PathOf(int64_t iteration) const {
+  return (std::filesystem::path(dir_) /
+          absl::StrFormat("model-%06d.ckpt", iteration))
+      .string();
+}
+
+int64_t ModelStateFiles::BufferFrom() const {
+  absl::MutexLock lock(&mu_);
+  if (last_.empty() || last_.size() >= kMaxSegments) return 0;
+  return last_.back().first + last_.back().count;
+}
+
+absl::Status ModelStateFiles::Write(int64_t iteration,
+                                    proto::Checkpoint checkpoint) {
+  absl::MutexLock lock(&mu_);
+  const std::string p = kBuffer;
+  auto& blobs = *checkpoint.mutable_blobs();
+  std::vector<Segment> segments;
+  const bool has_buffer = blobs.contains(p + "header");
+  if (has_buffer) {
+    ASSIGN_OR_RETURN(const std::vector<int64_t> h, BufferHeader(checkpoint));
+    const int64_t state_dim = h[0], act_dim = h[1], total = h[3];
+    const int64_t first = total - h[2];
+    int64_t from = first;
+    if (const auto it = blobs.find(p + "tensors_from"); it != blobs.end()) {
+      ASSIGN_OR_RETURN(const std::vector<int64_t> w,
+                       internal::GetWords(checkpoint, it->first, 1));
+      from = w[0];
+      blobs.erase(it);
+    }
+    // The segments already written that hold [first, from).
+    int64_t covered = first;
+    for (const Segment& s : last_) {
+      if (s.first + s.count <= first || covered >= from) continue;
+      if (s.first > covered || s.first + s.count > from) break;
+      segments.push_back(s);
+      covered = s.first + s.count;
+    }
+    if (covered != from) {
+      return absl::InternalError(
+          absl::StrCat("model snapshot ", iteration,
+                       " holds the replay buffer from "
+                       "transition ",
+                       from, ", but the segments written hold it from ", first,
+                       " only up to ", covered));
+    }
+    // The checkpoint's buffer tensors, moved (not copied) into the segment.
+    proto::Checkpoint segment;
+    segment.set_kind(kSegmentKind);
+    auto* tensors = checkpoint.mutable_tensors();
+    for (const Column& c : kColumns) {
+      for (int i = 0; i < tensors->size(); ++i) {
+        if (tensors->Get(i).name() != p + c.name) continue;
+        tensors->SwapElements(i, tensors->size() - 1);
+        segment.mutable_tensors()->AddAllocated(tensors->ReleaseLast());
+        segment.mutable_tensors()->rbegin()->set_name(c.name);
+        break;
+      }
+    }
+    if (from < total) {
+      const int64_t count = total - from;
+      const int64_t range[] = {state_dim, act_dim, from, count};
+      (*segment.mutable_blobs())["range"] = internal::EncodeWords(range);
+      uint32_t crc = 0;
+      for (const proto::Tensor& t : segment.tensors()) {
+        crc = Crc32cExtend(
+            crc,
+            std::string_view(reinterpret_cast<const char*>(t.values().data()),
+                             t.values().size() * sizeof(double)));
+      }
+      Segment s{absl::StrFormat("buffer-%012d-%d-%08x.ckpt", from, count, crc),
+                from, count};
+      const std::string path = (std::filesystem::path(dir_) / s.name).string();
+      std::error_code ec;
+      if (!std::filesystem::exists(path, ec)) {
+        RETURN_IF_ERROR(WriteCheckpoint(path, segment));
+      }
+      segments.push_back(std::move(s));
+    }
+    blobs[p + "segments"] = EncodeSegments(segments);
+  }
+  const std::string path = PathOf(iteration);
+  RETURN_IF_ERROR(WriteCheckpoint(path, checkpoint));
+  if (has_buffer) last_ = segments;
+  named_[path] = NamesOf(segments);
+  PruneLocked();
+  return absl::OkStatus();
+}
+
+void ModelStateFiles::PruneLocked() {
+  PruneCheckpoints(dir_, "model", 3, keep_every_);
+  std::set<std::string> named;
+  std::map<std::string, std::vector<std::string>> seen;
+  for (const std::string& path : CheckpointFiles(dir_, "model")) {
+    auto it = named_.find(path);
+    if (it == named_.end()) {
+      // Written before this process started: read once. A file that cannot
+      // be read cannot be restored, and keeps nothing.
+      std::vector<std::string> names;
+      if (absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(path); c.ok()) {
+        const auto b = c->blobs().find(std::string(kBuffer) + "segments");
+        if (b != c->blobs().end()) {
+          if (auto list = DecodeSegments(b->second, path); list.ok()) {
+            names = NamesOf(*list);
+          }
+        }
+      }
+      it = named_.emplace(path, std::move(names)).first;
+    }
+    named.insert(it->second.begin(), it->second.end());
+    seen.insert(*it);
+  }
+  named_ = std::move(seen);
+  for (const std::string& path : CheckpointFiles(dir_, "buffer")) {
+    if (!named.contains(std::filesystem::path(path).filename().string())) {
+      std::error_code ec;
+      std::filesystem::remove(path, ec);
+    }
+  }
+  // Only this object writes segments here, and none is being written now.
+  RemoveUnfinishedWrites(dir_, "buffer");
+}
+
+absl::StatusOr<proto::Checkpoint> ModelStateFiles::Read(
+    const std::string& path) {
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  ASSIGN_OR_RETURN(proto::Checkpoint checkpoint, ReadCheckpoint(path));
+  const std::string p = kBuffer;
+  const auto listed = checkpoint.blobs().find(p + "segments");
+  if (listed == checkpoint.blobs().end()) return checkpoint;  // Inline.
+  ASSIGN_OR_RETURN(const std::vector<Segment> segments,
+                   DecodeSegments(listed->second, path));
+  ASSIGN_OR_RETURN(const std::vector<int64_t> h, BufferHeader(checkpoint));
+  const int64_t state_dim = h[0], act_dim = h[1], size = h[2], total = h[3];
+  if (state_dim <= 0 || act_dim <= 0 || size < 0 || total < size) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "checkpoint '", path, "' has a malformed replay buffer header"));
+  }
+  std::vector<google::protobuf::RepeatedField<double>*> out;
+  for (const Column& c : kColumns) {
+    out.push_back(internal::AddTensor(
+        p + c.name, size * Width(c, state_dim, act_dim), &checkpoint));
+  }
+  int64_t next = total - size;  // The next transition to read.
+  for (const Segment& s : segments) {
+    if (s.first + s.count <= next) continue;
+    auto error = [&](absl::string_view what) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("checkpoint '", path, "' names buffer segment '", s.name,
+                       "' beside it: ", what));
+    };
+    if (s.first > next || s.first + s.count > total) {
+      return error(absl::StrCat("it holds transitions ", s.first, "..",
+                                s.first + s.count - 1, "; the next needed is ",
+                                next, " of ", total));
+    }
+    absl::StatusOr<proto::Checkpoint> segment =
+        ReadCheckpoint((dir / s.name).string());
+    if (!segment.ok()) return error(segment.status().message());
+    absl::StatusOr<std::vector<int64_t>> range =
+        internal::GetWords(*segment, "range", 4);
+    if (segment->kind() != kSegmentKind || !range.ok() ||
+        *range != std::vector<int64_t>{state_dim, act_dim, s.first, s.count}) {
+      return error("its contents are not the transitions the entry names");
+    }
+    const int64_t skip = next - s.first;
+    for (size_t k = 0; k < std::size(kColumns); ++k) {
+      const int64_t w = Width(kColumns[k], state_dim, act_dim);
+      absl::StatusOr<std::span<const double>> values =
+          internal::GetTensor(*segment, kColumns[k].name, s.count * w);
+      if (!values.ok()) return error(values.status().message());
+      out[k]->Add(values->begin() + skip * w, values->end());
+    }
+    next = s.first + s.count;
+  }
+  if (next != total) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "checkpoint '", path, "': its buffer segments end at transition ", next,
+        " of ", total));
+  }
+  return checkpoint;
+}
+
+void ModelStateFiles::Restored(const proto::Checkpoint& checkpoint) {
+  absl::MutexLock lock(&mu_);
+  last_.clear();
+  const auto listed =
+      checkpoint.blobs().find(std::string(kBuffer) + "segments");
+  if (listed == checkpoint.blobs().end()) return;
+  if (auto list = DecodeSegments(listed->second, ""); list.ok()) {
+    last_ = *std::move(list);
+  }
+}
+
+}  // namespace shrinkrl
