@@ -1,6 +1,7 @@
 #include "learner/in_process.h"
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -102,6 +103,10 @@ class LocalModel final : public ModelClient {
     RETURN_IF_ERROR(server_->FromCheckpoint(m));
     files_.Restored(m);
     return absl::OkStatus();
+  }
+
+  std::vector<std::string> CheckpointKinds() const override {
+    return {"model", "buffer"};
   }
 
  private:

@@ -224,12 +224,20 @@ absl::Status RunTraining(const TrainConfig& config,
   const std::string dir = RunDirectory(config);
   RETURN_IF_ERROR(PrepareRunDirectory(dir, config.resume));
   // A learner killed while writing a checkpoint leaves its temporary file.
-  for (const std::string& f :
-       RemoveUnfinishedWrites(dir + "/checkpoints", "ckpt")) {
-    if (progress != nullptr) {
-      std::fprintf(progress,
-                   "removed %s/checkpoints/%s (an unfinished write)\n",
-                   dir.c_str(), f.c_str());
+  std::vector<std::string> kinds = {"ckpt"};
+  if (model != nullptr) {
+    for (std::string& kind : model->CheckpointKinds()) {
+      kinds.push_back(std::move(kind));
+    }
+  }
+  for (const std::string& kind : kinds) {
+    for (const std::string& f :
+         RemoveUnfinishedWrites(dir + "/checkpoints", kind)) {
+      if (progress != nullptr) {
+        std::fprintf(progress,
+                     "removed %s/checkpoints/%s (an unfinished write)\n",
+                     dir.c_str(), f.c_str());
+      }
     }
   }
   if (config.resume) {

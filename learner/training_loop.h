@@ -82,6 +82,9 @@ class ModelClient {
   virtual absl::Status Save(int64_t iteration, proto::Checkpoint* main) = 0;
   // Restores what Save recorded in `main`.
   virtual absl::Status Restore(const proto::Checkpoint& main) = 0;
+  // The kinds of file Save writes into the run's checkpoints folder, if
+  // any: their unfinished writes are removed at start with the learner's.
+  virtual std::vector<std::string> CheckpointKinds() const { return {}; }
 };
 
 class LiveTrainingStats;  // learner/live_stats.h

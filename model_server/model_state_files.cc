@@ -229,8 +229,6 @@ void ModelStateFiles::PruneLocked() {
       std::filesystem::remove(path, ec);
     }
   }
-  // Only this object writes segments here, and none is being written now.
-  RemoveUnfinishedWrites(dir_, "buffer");
 }
 
 absl::StatusOr<proto::Checkpoint> ModelStateFiles::Read(

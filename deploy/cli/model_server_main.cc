@@ -80,8 +80,11 @@ int Run(const Flags& f) {
   if (absl::Status s = PrepareStateDir(f.state_dir); !s.ok()) {
     return fail(s, kExitUsage);
   }
-  for (const std::string& file : RemoveUnfinishedWrites(f.state_dir, "model")) {
-    rpc::Log("removed %s/%s (an unfinished snapshot write)", f.state_dir, file);
+  for (const char* kind : {"model", "buffer"}) {  // Snapshots, segments.
+    for (const std::string& file : RemoveUnfinishedWrites(f.state_dir, kind)) {
+      rpc::Log("removed %s/%s (an unfinished snapshot write)", f.state_dir,
+               file);
+    }
   }
   ModelServerOptions options;
   options.sync_model = f.sync_model;

@@ -186,8 +186,8 @@ int NewestCheckpoint(const std::string& checkpoints) {
 // --resume removes the orphan, names it, and continues from that one.
 TEST(ResumeFlagsTest, KillInsideACheckpointWriteKeepsThePreviousOne) {
   const std::string dir = testing::MakeTempDir("resume_write_kill");
-  // PPO-MBS's in-process checkpoints hold the replay buffer and the
-  // models: megabytes, synced to disk, so the window is wide.
+  // PPO-MBS's in-process model checkpoints hold the dynamics models:
+  // megabytes, synced to disk, so the window is wide.
   const std::string args =
       "train --in-process --env hopper --algo ppo-mbs --batch-steps 500 "
       "--inner-iters 2 --eval-steps 0 --mbs-horizon 10 "
@@ -218,7 +218,10 @@ TEST(ResumeFlagsTest, KillInsideACheckpointWriteKeepsThePreviousOne) {
       for (ssize_t at = 0; at < n;) {
         const auto* event = reinterpret_cast<const inotify_event*>(buffer + at);
         const std::string name = event->len > 0 ? event->name : "";
-        if (name.starts_with(".ckpt-") && absl::StrContains(name, ".tmp.")) {
+        // The model state's write comes first each iteration, then the
+        // learner's (a killed in-process run leaves either).
+        if ((name.starts_with(".ckpt-") || name.starts_with(".model-")) &&
+            absl::StrContains(name, ".tmp.")) {
           before = NewestCheckpoint(checkpoints);
           kill(pid, SIGKILL);
           writing = name;

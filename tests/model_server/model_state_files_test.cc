@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <set>
 #include <string>
@@ -152,8 +151,6 @@ TEST_F(ModelStateFilesTest, OnlySegmentsAKeptCheckpointNamesAreKept) {
     Add(*server_, 700);
     Snapshot(files, *server_, i);
   }
-  std::ofstream(dir_ + "/.buffer-000000000000-1-00000000.ckpt.tmp.abcdef")
-      << "a write that died";
   Add(*server_, 700);
   Snapshot(files, *server_, 8);
   std::set<std::string> named;
