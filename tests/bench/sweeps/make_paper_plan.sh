@@ -2,7 +2,8 @@
 # Writes paper.plan, the learning-curve sweep of issue 14: on six tasks,
 # 1M steps, seeds 0-4, in-process: PPO, PPO-STS and PPO-MBS with the paper
 # preset, PPO-STS and PPO-MBS with --js-c calibrated, and PPO with the
-# cleanrl preset (180 runs; many machine-hours). Run it with
+# cleanrl preset; and the paper's Appendix B, PPO against PPO-STS on Ant
+# and Humanoid, seeds 0-2 (192 runs; many machine-hours). Run it with
 #
 #   build/deploy/shrinkrl sweep --plan tests/bench/sweeps/paper.plan \
 #       --out runs/paper --jobs 2
@@ -20,5 +21,12 @@ for env in hopper walker2d swimmer reacher pusher halfcheetah; do
     echo "$env-ppo-sts-calibrated-s$seed $common --algo ppo-sts --js-c calibrated"
     echo "$env-ppo-mbs-calibrated-s$seed $common --algo ppo-mbs --js-c calibrated"
     echo "$env-ppo-cleanrl-s$seed $common --algo ppo --preset cleanrl"
+  done
+done
+for env in ant humanoid; do
+  for seed in 0 1 2; do
+    common="--in-process --env $env --steps 1000000 --seed $seed"
+    echo "$env-ppo-s$seed $common --algo ppo"
+    echo "$env-ppo-sts-s$seed $common --algo ppo-sts"
   done
 done
