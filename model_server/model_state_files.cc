@@ -105,6 +105,36 @@ absl::StatusOr<std::vector<int64_t>> BufferHeader(
   return std::vector<int64_t>{h[0], h[1], h[3], h[4]};
 }
 
+// A segment of the checkpoint's buffer tensors, moved (not copied) out of
+// it.
+proto::Checkpoint TakeBufferTensors(proto::Checkpoint* checkpoint) {
+  proto::Checkpoint segment;
+  segment.set_kind(kSegmentKind);
+  auto* tensors = checkpoint->mutable_tensors();
+  for (const Column& c : kColumns) {
+    for (int i = 0; i < tensors->size(); ++i) {
+      if (tensors->Get(i).name() != std::string(kBuffer) + c.name) continue;
+      tensors->SwapElements(i, tensors->size() - 1);
+      segment.mutable_tensors()->AddAllocated(tensors->ReleaseLast());
+      segment.mutable_tensors()->rbegin()->set_name(c.name);
+      break;
+    }
+  }
+  return segment;
+}
+
+// CRC-32C of a segment's values (not of its serialization, which would
+// cost another pass).
+uint32_t ContentCrc(const proto::Checkpoint& segment) {
+  uint32_t crc = 0;
+  for (const proto::Tensor& t : segment.tensors()) {
+    crc = Crc32cExtend(
+        crc, std::string_view(reinterpret_cast<const char*>(t.values().data()),
+                              t.values().size() * sizeof(double)));
+  }
+  return crc;
+}
+
 }  // namespace
 
 ModelStateFiles::ModelStateFiles(std::string dir, int64_t keep_every)
@@ -156,31 +186,13 @@ absl::Status ModelStateFiles::Write(int64_t iteration,
                        from, ", but the segments written hold it from ", first,
                        " only up to ", covered));
     }
-    // The checkpoint's buffer tensors, moved (not copied) into the segment.
-    proto::Checkpoint segment;
-    segment.set_kind(kSegmentKind);
-    auto* tensors = checkpoint.mutable_tensors();
-    for (const Column& c : kColumns) {
-      for (int i = 0; i < tensors->size(); ++i) {
-        if (tensors->Get(i).name() != p + c.name) continue;
-        tensors->SwapElements(i, tensors->size() - 1);
-        segment.mutable_tensors()->AddAllocated(tensors->ReleaseLast());
-        segment.mutable_tensors()->rbegin()->set_name(c.name);
-        break;
-      }
-    }
+    proto::Checkpoint segment = TakeBufferTensors(&checkpoint);
     if (from < total) {
       const int64_t count = total - from;
       const int64_t range[] = {state_dim, act_dim, from, count};
       (*segment.mutable_blobs())["range"] = internal::EncodeWords(range);
-      uint32_t crc = 0;
-      for (const proto::Tensor& t : segment.tensors()) {
-        crc = Crc32cExtend(
-            crc,
-            std::string_view(reinterpret_cast<const char*>(t.values().data()),
-                             t.values().size() * sizeof(double)));
-      }
-      Segment s{absl::StrFormat("buffer-%012d-%d-%08x.ckpt", from, count, crc),
+      Segment s{absl::StrFormat("buffer-%012d-%d-%08x.ckpt", from, count,
+                                ContentCrc(segment)),
                 from, count};
       const std::string path = (std::filesystem::path(dir_) / s.name).string();
       std::error_code ec;
