@@ -89,6 +89,17 @@ absl::StatusOr<std::vector<ModelStateFiles::Segment>> DecodeSegments(
   return list;
 }
 
+// The segments `checkpoint` names (none when its buffer is inline).
+absl::StatusOr<std::vector<ModelStateFiles::Segment>> SegmentsOf(
+    const proto::Checkpoint& checkpoint, const std::string& source) {
+  const auto listed =
+      checkpoint.blobs().find(std::string(kBuffer) + "segments");
+  if (listed == checkpoint.blobs().end()) {
+    return std::vector<ModelStateFiles::Segment>();
+  }
+  return DecodeSegments(listed->second, source);
+}
+
 std::vector<std::string> NamesOf(
     const std::vector<ModelStateFiles::Segment>& l) {
   std::vector<std::string> names;
@@ -179,12 +190,10 @@ absl::Status ModelStateFiles::Write(int64_t iteration,
       covered = s.first + s.count;
     }
     if (covered != from) {
-      return absl::InternalError(
-          absl::StrCat("model snapshot ", iteration,
-                       " holds the replay buffer from "
-                       "transition ",
-                       from, ", but the segments written hold it from ", first,
-                       " only up to ", covered));
+      return absl::InternalError(absl::StrCat(
+          "model snapshot ", iteration, " holds the replay buffer from ", from,
+          ", but the segments written hold it from ", first, " only up to ",
+          covered));
     }
     proto::Checkpoint segment = TakeBufferTensors(&checkpoint);
     if (from < total) {
@@ -222,12 +231,7 @@ void ModelStateFiles::PruneLocked() {
       // be read cannot be restored, and keeps nothing.
       std::vector<std::string> names;
       if (absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(path); c.ok()) {
-        const auto b = c->blobs().find(std::string(kBuffer) + "segments");
-        if (b != c->blobs().end()) {
-          if (auto list = DecodeSegments(b->second, path); list.ok()) {
-            names = NamesOf(*list);
-          }
-        }
+        if (auto list = SegmentsOf(*c, path); list.ok()) names = NamesOf(*list);
       }
       it = named_.emplace(path, std::move(names)).first;
     }
@@ -248,10 +252,11 @@ absl::StatusOr<proto::Checkpoint> ModelStateFiles::Read(
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
   ASSIGN_OR_RETURN(proto::Checkpoint checkpoint, ReadCheckpoint(path));
   const std::string p = kBuffer;
-  const auto listed = checkpoint.blobs().find(p + "segments");
-  if (listed == checkpoint.blobs().end()) return checkpoint;  // Inline.
+  if (!checkpoint.blobs().contains(p + "segments")) {
+    return checkpoint;  // The buffer is inline.
+  }
   ASSIGN_OR_RETURN(const std::vector<Segment> segments,
-                   DecodeSegments(listed->second, path));
+                   SegmentsOf(checkpoint, path));
   ASSIGN_OR_RETURN(const std::vector<int64_t> h, BufferHeader(checkpoint));
   const int64_t state_dim = h[0], act_dim = h[1], size = h[2], total = h[3];
   if (state_dim <= 0 || act_dim <= 0 || size < 0 || total < size) {
@@ -305,13 +310,8 @@ absl::StatusOr<proto::Checkpoint> ModelStateFiles::Read(
 
 void ModelStateFiles::Restored(const proto::Checkpoint& checkpoint) {
   absl::MutexLock lock(&mu_);
-  last_.clear();
-  const auto listed =
-      checkpoint.blobs().find(std::string(kBuffer) + "segments");
-  if (listed == checkpoint.blobs().end()) return;
-  if (auto list = DecodeSegments(listed->second, ""); list.ok()) {
-    last_ = *std::move(list);
-  }
+  absl::StatusOr<std::vector<Segment>> list = SegmentsOf(checkpoint, "");
+  last_ = list.ok() ? *std::move(list) : std::vector<Segment>();
 }
 
 }  // namespace shrinkrl
