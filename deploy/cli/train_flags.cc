@@ -63,7 +63,8 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   c.adam_eps = preset.adam_eps;
   c.value_clip = preset.value_clip;
   c.reward_clip = preset.reward_clip;
-  c.bootstrap_truncation = preset.bootstrap_truncation;
+  c.bootstrap_truncation = f.truncation.empty() ? preset.bootstrap_truncation
+                                                : f.truncation == "bootstrap";
   c.minibatch_adv_norm = preset.minibatch_adv_norm;
   c.joint_grad_clip = preset.joint_grad_clip;
   c.value_loss_coef = preset.value_loss_coef;
@@ -151,6 +152,10 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   po["--max-grad-norm"] =
       cmd->add_option("--max-grad-norm", c.max_grad_norm,
                       "Global gradient-norm clip, 0 = off (cleanrl 0.5)");
+  cmd->add_option("--truncation", flags->truncation,
+                  "A time-limit cut: bootstrap from V(s') (paper) | "
+                  "terminate, no bootstrap (cleanrl)")
+      ->check(CLI::IsMember({"bootstrap", "terminate"}));
   cmd->add_option("--subbatches", c.subbatches, "K gradient sub-batches for Q")
       ->capture_default_str();
   cmd->add_option("--clip-epsilon", c.clip_epsilon, "PPO clip range")

@@ -21,6 +21,7 @@ struct TrainFlags {
   std::string sts_history = "batch";
   std::string mbs_start_states = "current";
   std::string ppo_form = "clip";
+  std::string truncation;  // Empty: the preset's.
   double fixed_alpha = -1.0;
   bool resume_if_exists = false;
   // Options the preset governs, so an explicit flag wins over the preset.

@@ -386,14 +386,20 @@ std::vector<std::string> CheckGeneratedPlan(const std::string& plan_name,
   return absl::StrSplit(dry.out, '\n', absl::SkipEmpty());
 }
 
-// The learning-curve plan: 180 runs on six tasks, and 12 of Appendix B.
+// The learning-curve plan: 180 runs on six tasks, 10 of the cleanrl preset
+// with bootstrapped time limits, and 12 of Appendix B.
 TEST(SweepTest, PaperPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
   const std::vector<std::string> lines =
       CheckGeneratedPlan("paper.plan", "make_paper_plan.sh");
-  EXPECT_EQ(lines.size(), 192u);
+  EXPECT_EQ(lines.size(), 202u);
   EXPECT_THAT(lines,
               Contains(HasSubstr("pusher-ppo-mbs-calibrated-s4: fresh (new): "
                                  "shrinkrl train --in-process --env pusher")));
+  EXPECT_THAT(lines, Contains(HasSubstr(
+                         "pusher-ppo-cleanrl-bootstrap-s4: fresh (new): "
+                         "shrinkrl train --in-process --env pusher --steps "
+                         "1000000 --seed 4 --algo ppo --preset cleanrl "
+                         "--truncation bootstrap")));
   EXPECT_THAT(lines,
               Contains(HasSubstr("humanoid-ppo-sts-s2: fresh (new): shrinkrl "
                                  "train --in-process --env humanoid")));

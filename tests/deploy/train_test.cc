@@ -205,6 +205,42 @@ TEST(TrainTest, CleanrlPresetResolvesCleanrlsChoices) {
   EXPECT_EQ(testing::ReadCsv(dir + "/runs/c/metrics.csv").size(), 2u);
 }
 
+// --truncation overrides either preset: on Reacher every episode ends at
+// its 50-step limit, so bootstrapping those cuts or treating them as
+// terminal changes the value targets, and with them the first update's
+// value loss; config.json records the choice.
+TEST(TrainTest, TruncationFlagDecidesWhetherTimeLimitCutsBootstrap) {
+  const std::string dir = testing::MakeTempDir("train_truncation");
+  const auto run = [&](const std::string& flags, const std::string& name) {
+    const testing::RunResult r = RunShrinkrl(
+        "train --in-process --env reacher --algo ppo --eval-steps 0 --seed 3 "
+        "--name " +
+            name + " " + flags,
+        "", dir);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const testing::CsvRows rows =
+        testing::ReadCsv(dir + "/runs/" + name + "/metrics.csv");
+    EXPECT_EQ(rows.size(), 1u);
+    return rows.empty() ? std::string() : rows[0].at("value_loss");
+  };
+  const std::string paper = run("--steps 500", "paper");
+  const std::string terminate =
+      run("--steps 500 --truncation terminate", "terminate");
+  const std::string cleanrl = run("--steps 2048 --preset cleanrl", "c");
+  const std::string bootstrap =
+      run("--steps 2048 --preset cleanrl --truncation bootstrap", "cb");
+  EXPECT_NE(paper, terminate);
+  EXPECT_NE(cleanrl, bootstrap);
+  for (auto [name, value] : {std::pair{"paper", "true"},
+                             {"terminate", "false"},
+                             {"c", "false"},
+                             {"cb", "true"}}) {
+    EXPECT_THAT(ReadTextFile(dir + "/runs/" + name + "/config.json"),
+                HasSubstr(std::string("\"bootstrap_truncation\": ") + value))
+        << name;
+  }
+}
+
 // Learning sanity (issue 4): PPO with the paper preset solves
 // InvertedPendulum (evaluation return >= 900) within 100 000 steps; here
 // this takes about 10 s.

@@ -2,8 +2,10 @@
 # Writes paper.plan, the learning-curve sweep of issue 14: on six tasks,
 # 1M steps, seeds 0-4, in-process: PPO, PPO-STS and PPO-MBS with the paper
 # preset, PPO-STS and PPO-MBS with --js-c calibrated, and PPO with the
-# cleanrl preset; and the paper's Appendix B, PPO against PPO-STS on Ant
-# and Humanoid, seeds 0-2 (192 runs; many machine-hours). Run it with
+# cleanrl preset; the cleanrl preset with time-limit cuts bootstrapped on
+# Reacher and Pusher, whose every episode ends at the limit; and the
+# paper's Appendix B, PPO against PPO-STS on Ant and Humanoid, seeds 0-2
+# (202 runs; many machine-hours). Run it with
 #
 #   build/deploy/shrinkrl sweep --plan tests/bench/sweeps/paper.plan \
 #       --out runs/paper --jobs 2
@@ -21,6 +23,12 @@ for env in hopper walker2d swimmer reacher pusher halfcheetah; do
     echo "$env-ppo-sts-calibrated-s$seed $common --algo ppo-sts --js-c calibrated"
     echo "$env-ppo-mbs-calibrated-s$seed $common --algo ppo-mbs --js-c calibrated"
     echo "$env-ppo-cleanrl-s$seed $common --algo ppo --preset cleanrl"
+  done
+done
+for env in reacher pusher; do
+  for seed in 0 1 2 3 4; do
+    common="--in-process --env $env --steps 1000000 --seed $seed"
+    echo "$env-ppo-cleanrl-bootstrap-s$seed $common --algo ppo --preset cleanrl --truncation bootstrap"
   done
 done
 for env in ant humanoid; do
