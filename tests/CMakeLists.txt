@@ -62,6 +62,8 @@ if(SHRINKRL_BUILD_TESTS)
       endif()
     endforeach()
   endforeach()
+  # It asks OpenSSL itself whether its state outlives the exit handlers.
+  target_link_libraries(rpc_security_test PRIVATE OpenSSL::Crypto)
   # What `ctest -L unit` and `ctest -R '^rpc/'` run, for trees (the sanitizer
   # ones) that build only these: cmake --build B --target shrinkrl_unit_rpc_tests
   add_custom_target(shrinkrl_unit_rpc_tests DEPENDS ${_unit_rpc_targets})

@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <openssl/bn.h>
+#include <openssl/crypto.h>
 #include <openssl/err.h>
 #include <openssl/evp.h>
 #include <openssl/pem.h>
@@ -31,6 +32,16 @@ namespace {
 
 constexpr char kAuthHeader[] = "authorization";
 constexpr char kBearer[] = "Bearer ";
+
+// OpenSSL frees its global state (providers, cipher caches, each thread's
+// random generator) in an exit handler unless told otherwise, and exit()
+// does not wait for gRPC's threads, which can still be in a TLS handshake:
+// they could run on freed state, and one that ends afterwards leaks its
+// generator (LeakSanitizer saw that at the end of a SecurityTest). The
+// first initialization decides, so this asks before main, before gRPC or
+// this file use OpenSSL: its state lives until the process ends.
+const bool kOpenSslKeptUntilExit =
+    OPENSSL_init_crypto(OPENSSL_INIT_NO_ATEXIT, nullptr) == 1;
 
 struct BioFree {
   void operator()(BIO* b) const { BIO_free(b); }

@@ -6,6 +6,7 @@
 // each service are in learner_service_test.cc and model_service_test.cc.
 #include "common/rpc/security.h"
 
+#include <openssl/crypto.h>
 #include <sys/stat.h>
 
 #include <cstdlib>
@@ -181,6 +182,27 @@ TEST_F(SecurityTest, TlsClientChecksTheServerName) {
   SecurityFiles files = ClientFiles("ca");
   files.tls_server_name = "somebody-else";
   EXPECT_FALSE(server.Check(Load(files)).ok());
+}
+
+// A process can end while gRPC's threads are still in a TLS handshake:
+// exit() does not wait for them. OpenSSL must not free its state under them
+// in an exit handler: they could run on freed state, and a thread that ends
+// afterwards leaks its random generator (LeakSanitizer saw that at the end
+// of TlsClientChecksTheServerName). A handler registered before the first
+// TLS use runs after any that OpenSSL registers; OpenSSL must be up there.
+TEST_F(SecurityTest, OpenSslOutlivesTheExitHandlers) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");  // A fresh process.
+  EXPECT_EXIT(
+      {
+        std::atexit([] {
+          // It fails once OPENSSL_cleanup has run (OPENSSL_init_crypto(3)).
+          std::_Exit(OPENSSL_init_crypto(0, nullptr) == 1 ? 0 : 3);
+        });
+        HealthServer server(Load(ServerFiles()));
+        if (!server.Check(Load(ClientFiles("ca"))).ok()) std::_Exit(4);
+        std::exit(0);  // With the server's threads still running.
+      },
+      ::testing::ExitedWithCode(0), "");
 }
 
 TEST_F(SecurityTest, MutualTlsRefusesClientsWithoutATrustedCertificate) {
