@@ -67,11 +67,13 @@ int Run(LearnerFlags& f) {
   const std::string run_id = absl::StrCat(
       config->name.empty() ? DefaultRunName(*config) : config->name, "-",
       absl::ToUnixMillis(absl::Now()), "-", getpid());
-  LearnerService service(*task, {.run_id = run_id,
-                                 .batch_steps = config->batch_steps,
-                                 .max_policy_lag = config->max_policy_lag,
-                                 .min_actors = config->actors,
-                                 .auth_token = security->token});
+  LearnerService service(
+      *task, {.run_id = run_id,
+              .batch_steps = config->batch_steps,
+              .max_policy_lag = config->max_policy_lag,
+              .min_actors = config->actors,
+              .grant_timeout = absl::Seconds(f.train.grant_timeout_s),
+              .auth_token = security->token});
   rpc::ServerCallMetrics call_metrics;  // Outlives the server.
   absl::StatusOr<rpc::StartedServer> server =
       rpc::StartServer(f.listen, {&service}, *security, &call_metrics);

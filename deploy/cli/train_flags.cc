@@ -202,6 +202,12 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   cmd->add_option("--max-policy-lag", c.max_policy_lag,
                   "Oldest version admitted")
       ->capture_default_str();
+  cmd->add_option("--grant-timeout", flags->grant_timeout_s,
+                  "Seconds an actor may owe steps and send nothing before "
+                  "the learner grants them to the other actors (0: never; "
+                  "separate processes only)")
+      ->check(CLI::Range(0.0, 86400.0))
+      ->capture_default_str();
   cmd->add_option("--eval-every-steps", c.eval_every_steps,
                   "Evaluation period in env steps")
       ->capture_default_str();

@@ -24,6 +24,9 @@ struct TrainFlags {
   std::string truncation;  // Empty: the preset's.
   double fixed_alpha = -1.0;
   bool resume_if_exists = false;
+  // The learner's, not in config.json: it changes what a batch holds only
+  // when an actor falls silent.
+  double grant_timeout_s = 60.0;
   // Options the preset governs, so an explicit flag wins over the preset.
   std::map<std::string, CLI::Option*> preset_options;
 };

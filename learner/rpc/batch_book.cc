@@ -93,6 +93,7 @@ std::optional<proto::PolicyUpdate> BatchBook::FirstUpdate(int actor_id) const {
 
 void BatchBook::Unsubscribe(int actor_id) {
   if (subscription_of_.erase(actor_id) == 0) return;
+  barred_.erase(actor_id);
   // Its grant dies with its stream: nothing is owed by a stream that no
   // longer exists, so the steps it lacked are granted afresh (to the others,
   // or to the actor itself when it subscribes again, even with the same id).
@@ -153,6 +154,8 @@ absl::StatusOr<bool> BatchBook::Offer(const proto::StreamHeader& header,
         " this push stream belongs to has ended; subscribe again"));
   }
   last_chunk_[chunk.actor_id] = absl::Now();
+  // It pushes again, so it may be granted again; this chunk no grant covers.
+  const bool barred = barred_.erase(chunk.actor_id) > 0;
   // A stream from before a learner restart, a version the batch does not
   // admit, or (no lag) a chunk of a version whose batch has closed:
   // counted once, as stale, and dropped.
@@ -164,6 +167,15 @@ absl::StatusOr<bool> BatchBook::Offer(const proto::StreamHeader& header,
                    ? "too_old"
                    : "batch_closed",
                chunk.length());
+    return false;
+  }
+  // Its grant was taken back and no new one covers the chunk: the steps
+  // were granted to others, so it would only lengthen the batch.
+  if (auto g = grants_.find(chunk.actor_id);
+      chunk.policy_version == version &&
+      (barred || (g != grants_.end() && g->second.revoked &&
+                  g->second.received >= g->second.granted))) {
+    CountStale("grant_revoked", chunk.length());
     return false;
   }
   if (open_steps_ + chunk.length() > max_open_steps_) {
@@ -210,6 +222,7 @@ void BatchBook::Open(const PolicySnapshot& snapshot) {
   collecting_ = true;
   grants_.clear();
   said_silent_.clear();
+  said_waiting_ = false;
   // Chunks left from older versions: those the lag still admits stay.
   std::vector<TrajectoryChunk> kept;
   open_steps_ = 0;
@@ -249,20 +262,62 @@ int64_t BatchBook::Outstanding() const {
   return outstanding;
 }
 
+int64_t BatchBook::Grantees() const {
+  int64_t n = 0;
+  for (const auto& [id, serial] : subscription_of_) n += !barred_.contains(id);
+  return n;
+}
+
 std::vector<proto::PolicyUpdate> BatchBook::Rebalance() {
   std::vector<proto::PolicyUpdate> updates;
-  if (!granting_ || options_.max_policy_lag > 0 || subscription_of_.empty()) {
-    return updates;
-  }
+  const int64_t n = Grantees();
+  if (!granting_ || options_.max_policy_lag > 0 || n == 0) return updates;
   const int64_t deficit = options_.batch_steps - open_steps_ - Outstanding();
   if (deficit <= 0) return updates;
-  const int64_t n = static_cast<int64_t>(subscription_of_.size());
   const int64_t each = (deficit + n - 1) / n;
+  const absl::Time now = absl::Now();
   for (const auto& [id, serial] : subscription_of_) {
-    grants_[id].granted += each;
+    if (barred_.contains(id)) continue;
+    Grant& grant = grants_[id];
+    grant.granted += each;
+    grant.since = now;
     updates.push_back(MakeUpdate(id, each));
   }
   return updates;
+}
+
+void BatchBook::RevokeSilentGrants(absl::Time now) {
+  if (options_.max_policy_lag > 0 || !collecting_ ||
+      options_.grant_timeout <= absl::ZeroDuration()) {
+    return;
+  }
+  for (const auto& [id, serial] : subscription_of_) {
+    auto it = grants_.find(id);
+    if (it == grants_.end() || it->second.received >= it->second.granted) {
+      continue;
+    }
+    Grant& grant = it->second;
+    const absl::Duration silent = now - std::max(grant.since, last_chunk_[id]);
+    if (silent < options_.grant_timeout) continue;
+    if (Grantees() <= 1) {  // It is the only one that may be granted.
+      if (!said_waiting_) {
+        rpc::Log(
+            "actor %d owes %d steps and sent nothing for %.1f s; no "
+            "other actor is connected to take them: waiting",
+            id, grant.granted - grant.received, absl::ToDoubleSeconds(silent));
+        said_waiting_ = true;
+      }
+      continue;
+    }
+    rpc::Log(
+        "took back actor %d's grant of %d steps: it sent nothing for "
+        "%.1f s",
+        id, grant.granted - grant.received, absl::ToDoubleSeconds(silent));
+    grant.granted = grant.received;
+    grant.revoked = true;
+    barred_.insert(id);
+    ++revoked_grants_;
+  }
 }
 
 bool BatchBook::Complete() const {
@@ -347,6 +402,7 @@ BatchBook::Counters BatchBook::counters() const {
   r->set_stale_chunks(stale_chunks_);
   r->set_stale_steps(stale_steps_);
   r->set_actors(actors());
+  r->set_revoked_grants(revoked_grants_);
   for (const auto& [id, steps] : steps_by_actor_) {
     (*r->mutable_steps_by_actor())[id] = steps;
   }

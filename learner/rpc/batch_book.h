@@ -45,6 +45,9 @@ struct LearnerServiceOptions {
   int min_actors = 1;
   // An actor that owes steps but sent nothing for this long is logged.
   absl::Duration silent_after = absl::Seconds(30);
+  // A grant that has seen no chunk for this long is taken back and granted
+  // to the other actors (--grant-timeout); zero: never.
+  absl::Duration grant_timeout = absl::Seconds(60);
   // The most steps the open batch buffers; a chunk that would pass it is
   // RESOURCE_EXHAUSTED (the actor reconnects after a backoff). 0: 4 ×
   // batch_steps + kMaxChunkSteps.
@@ -101,9 +104,18 @@ class BatchBook {
   // The published policy for every subscriber, with an unbounded grant
   // (-1) under --max-policy-lag > 0 and none otherwise.
   std::vector<proto::PolicyUpdate> PolicyForAll() const;
-  // Grants the steps the batch still lacks to the subscribers: the updates
-  // that carry the new grants (none when nothing is lacking).
+  // Grants the steps the batch still lacks to the subscribers that may be
+  // granted (not barred by RevokeSilentGrants): the updates that carry the
+  // new grants (none when nothing is lacking).
   std::vector<proto::PolicyUpdate> Rebalance();
+  // Takes back what each actor still owes of a grant that has seen no chunk
+  // of it for grant_timeout (counted from the grant or the actor's last
+  // chunk, whichever is later), so that Rebalance grants it to the others;
+  // that actor is barred from new grants until it pushes again, and its
+  // chunks of this version beyond what it was granted are stale
+  // ("grant_revoked"). A grant that no other actor could take stays, said
+  // once per batch. Without --max-policy-lag only.
+  void RevokeSilentGrants(absl::Time now = absl::Now());
   // The open batch holds batch_steps steps and nobody owes any.
   bool Complete() const;
   // Logs, once per batch, each actor that owes steps and sent nothing for
@@ -120,7 +132,7 @@ class BatchBook {
   // What Status answers, less the refused calls (counted by the service),
   // and the rejected and stale chunks by reason (rejected: invalid,
   // batch_full; stale: restarted, too_old, batch_closed, superseded,
-  // unsubscribed).
+  // unsubscribed, grant_revoked).
   struct Counters {
     proto::LearnerStatus status;
     std::map<std::string, int64_t> rejected_by_reason, stale_by_reason;
@@ -133,12 +145,16 @@ class BatchBook {
   struct Grant {
     int64_t granted = 0;   // Steps asked of the actor for this version.
     int64_t received = 0;  // Steps of this version accepted from it.
+    absl::Time since = absl::InfinitePast();  // Of its newest grant.
+    bool revoked = false;  // RevokeSilentGrants took some of it back.
   };
 
   proto::PolicyUpdate MakeUpdate(int actor_id, int64_t grant) const;
   // Counts a dropped chunk of `steps` steps as stale for `reason`.
   void CountStale(const char* reason, int64_t steps);
   int64_t Outstanding() const;
+  // Subscribers that Rebalance may grant steps to.
+  int64_t Grantees() const;
 
   const std::shared_ptr<const LoadedTask> task_;
   const LearnerServiceOptions options_;
@@ -158,6 +174,9 @@ class BatchBook {
   std::map<int, Grant> grants_;  // This version's.
   std::map<int, absl::Time> last_chunk_;
   std::set<int> said_silent_;
+  // Actors whose grant was taken back and who have not pushed since.
+  std::set<int> barred_;
+  bool said_waiting_ = false;  // For the open batch.
   std::set<int> said_rejected_;
   std::vector<TrajectoryChunk> open_;  // Admitted.
   int64_t open_steps_ = 0;
@@ -170,6 +189,7 @@ class BatchBook {
   int64_t rejected_ = 0;
   int64_t stale_chunks_ = 0;
   int64_t stale_steps_ = 0;
+  int64_t revoked_grants_ = 0;
   std::map<int, int64_t> steps_by_actor_;
   std::map<std::string, int64_t> rejected_by_reason_;
   std::map<std::string, int64_t> stale_by_reason_;

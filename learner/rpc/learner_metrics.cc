@@ -48,13 +48,19 @@ void AddLearnerServiceMetrics(metrics::Registry* registry,
       "Trajectory chunks dropped as stale, by reason: restarted (a stream "
       "from before a learner restart), too_old (a version the lag no longer "
       "admits), batch_closed (its version's batch had closed), superseded "
-      "(buffered, then too old for the next batch) or unsubscribed (sent "
-      "after its actor's subscription ended).",
+      "(buffered, then too old for the next batch), unsubscribed (sent "
+      "after its actor's subscription ended) or grant_revoked (beyond what "
+      "its actor was granted once its grant was taken back).",
       [service](SampleSink& sink) {
         AddByReason(sink, service->counters().stale_by_reason,
                     {"restarted", "too_old", "batch_closed", "superseded",
-                     "unsubscribed"});
+                     "unsubscribed", "grant_revoked"});
       });
+  registry->AddCounter(
+      "shrinkrl_learner_grants_revoked_total",
+      "Grants taken back from an actor that sent nothing for "
+      "--grant-timeout, and granted to the other actors.",
+      [status] { return static_cast<double>(status().revoked_grants()); });
   registry->AddCounter("shrinkrl_learner_stale_steps_total",
                        "Environment steps of the stale chunks.", [status] {
                          return static_cast<double>(status().stale_steps());

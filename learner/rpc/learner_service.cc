@@ -282,6 +282,7 @@ absl::StatusOr<CollectedBatch> LearnerService::Collect(
   while (!book_.Complete()) {
     if (rpc::StopRequested()) return absl::CancelledError("stop requested");
     cv_.WaitWithTimeout(&mu_, absl::Milliseconds(100));
+    book_.RevokeSilentGrants();
     SendLocked(book_.Rebalance());
     book_.LogSilentActors();
   }

@@ -4,7 +4,9 @@
 // Flow control (docs/design.md §3–§4): for each version the service grants
 // every subscribed actor ⌈B / N⌉ steps (--max-policy-lag 0) and the batch
 // closes when it holds B steps and every live actor has delivered its grant;
-// when an actor leaves mid-batch, the missing steps are granted to the others.
+// when an actor leaves mid-batch, the missing steps are granted to the others,
+// and so are those of a grant that has seen no chunk for --grant-timeout
+// (that actor gets no new grant until it pushes again).
 // With --max-policy-lag k > 0 actors collect without quotas and chunks up to
 // k versions old are admitted. A grant belongs to one Subscribe stream: when
 // the stream ends, what it still owed is granted again, so an actor that

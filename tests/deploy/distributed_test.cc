@@ -2,7 +2,8 @@
 // `shrinkrl train` starting a model server, a learner and two actors; the
 // same batches as the in-process run for a seed; resume; Ctrl-C leaving no
 // process behind; an actor that rejoins a restarted learner; a learner
-// that outlives its model server; the health check.
+// that outlives its model server; a subscriber that never pushes; the
+// health check.
 #include <signal.h>
 #include <unistd.h>
 
@@ -20,8 +21,11 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "common/envs/env.h"
+#include "common/rpc/rpc.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "proto/learner.grpc.pb.h"
 #include "tests/support/http_client.h"
 #include "tests/support/run_binary.h"
 #include "tests/support/test_paths.h"
@@ -426,6 +430,55 @@ TEST(DistributedRunTest, ActorRejoinsARestartedLearner) {
   const std::vector<std::string> parts =
       absl::StrSplit(actor_log, "connected to the learner");
   EXPECT_GE(parts.size(), 3u) << actor_log;  // Connected twice.
+}
+
+// Issue 36: a plain gRPC client subscribes with a free id and the right
+// spec hash, takes the whole first grant and never pushes; the learner's
+// one real actor carries the run on once --grant-timeout (2 s) has passed,
+// and the client keeps its subscription.
+TEST(DistributedRunTest, ASubscriberThatNeverPushesDoesNotStallTheRun) {
+  const std::string dir = testing::MakeTempDir("distributed_silent");
+  const int learner = testing::StartProgram(
+      "shrinkrl-learner",
+      "--env hopper --algo ppo --steps 1000000 --batch-steps 500 "
+      "--inner-iters 2 --eval-steps 0 --actors 1 --grant-timeout 2 --name s "
+      "--listen 127.0.0.1:0 --port-file port",
+      dir, "learner.log");
+  const int port = WaitForPortFile(dir + "/port");
+  ASSERT_GT(port, 0);
+  const std::string address = absl::StrCat("127.0.0.1:", port);
+  const std::shared_ptr<const LoadedTask> task = *LoadedTask::Load("hopper");
+  auto stub = proto::Learner::NewStub(rpc::MakeChannel(address, {}));
+  grpc::ClientContext context;
+  context.set_deadline(rpc::Deadline(absl::Seconds(150)));
+  proto::SubscribeRequest request;
+  request.set_actor_id(7);
+  request.set_env_id("hopper");
+  request.set_spec_hash(task->spec_hash());
+  auto reader = stub->Subscribe(&context, request);
+  proto::PolicyUpdate update;  // The version with grant 0, then its grant.
+  for (int i = 0; i < 4 && update.grant_steps() == 0; ++i) {
+    ASSERT_TRUE(reader->Read(&update));
+  }
+  ASSERT_EQ(update.grant_steps(), 500) << "the first batch is all its own";
+  const int actor = testing::StartProgram(
+      "shrinkrl-actor", absl::StrCat("--env hopper --learner ", address), dir,
+      "actor.log");
+  const std::string metrics = dir + "/runs/s/metrics.csv";
+  EXPECT_TRUE(WaitUntil([&] { return ReadCsv(metrics).size() >= 3; }, 60))
+      << ReadTextFile(dir + "/learner.log") << ReadTextFile(dir + "/actor.log");
+  kill(learner, SIGTERM);
+  EXPECT_EQ(testing::WaitFor(learner), 0);
+  kill(actor, SIGTERM);
+  testing::WaitFor(actor);
+  context.TryCancel();
+  while (reader->Read(&update)) {
+  }
+  reader->Finish().IgnoreError();
+  const std::string log = ReadTextFile(dir + "/learner.log");
+  EXPECT_THAT(log, HasSubstr("took back actor 7's grant of 500 steps"));
+  // Subscribed all along: it leaves only when the learner stops.
+  EXPECT_GT(log.find("actor 7 left"), log.find("iter 2 ")) << log;
 }
 
 // Issue 10, "faults survived": kill -9 of a model server started by hand.

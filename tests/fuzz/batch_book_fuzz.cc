@@ -7,7 +7,10 @@
 // call the book must agree with a model of what it was told: every offer
 // counted once, the open batch within its bound and equal to what was
 // admitted, grants only to subscribed actors, and a closed batch ordered by
-// actor, of versions the lag admits.
+// actor, of versions the lag admits. Silent grants are taken back as the
+// model predicts (with its grants and who owes), a barred actor is granted
+// nothing until it pushes, and no chunk of the open version that no grant
+// covers after a revocation enters the batch.
 #include <fuzzer/FuzzedDataProvider.h>
 
 #include <algorithm>
@@ -17,6 +20,7 @@
 #include <set>
 #include <vector>
 
+#include "absl/time/clock.h"
 #include "common/check.h"
 #include "learner/rpc/batch_book.h"
 #include "tests/fuzz/fuzz_util.h"
@@ -54,8 +58,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::map<int64_t, int> streams;          // Bound push streams -> actor id.
   int64_t version = -1;                    // Newest published.
   int64_t offers = 0, admitted_steps = 0;  // Admitted since the last close.
+  bool collecting = false;                 // A batch is open.
+  struct Grant {
+    int64_t granted = 0, received = 0;
+    bool revoked = false;
+  };
+  std::map<int, Grant> grants;  // The open version's, by actor.
+  std::set<int> barred;         // Revoked, and not pushed since.
+  int64_t revoked = 0;
+  const auto grantees = [&] {
+    int n = 0;
+    for (int id : subscribed) n += !barred.contains(id);
+    return n;
+  };
   for (int call = 0; call < 64 && in.remaining_bytes() > 0; ++call) {
-    switch (in.ConsumeIntegralInRange(0, 7)) {
+    switch (in.ConsumeIntegralInRange(0, 8)) {
       case 0: {  // Subscribe.
         proto::SubscribeRequest r;
         r.set_actor_id(in.ConsumeIntegralInRange(-1, kIds - 1));
@@ -70,7 +87,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
       case 1: {  // A Subscribe stream ends.
         const int id = in.ConsumeIntegralInRange(0, kIds - 1);
-        if (subscribed.erase(id) > 0) book.Unsubscribe(id);
+        if (subscribed.erase(id) > 0) {
+          book.Unsubscribe(id);
+          barred.erase(id);
+          if (grants.contains(id)) grants[id].granted = grants[id].received;
+        }
         break;
       }
       case 2: {  // A push stream's header.
@@ -117,6 +138,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         if (in.ConsumeIntegralInRange(0, 7) == 0) {
           checked = absl::InvalidArgumentError("made invalid by the fuzzer");
         }
+        const int64_t chunk_version =
+            checked.ok() ? checked->policy_version : -1;
+        const Grant grant = grants.contains(id) ? grants[id] : Grant{};
+        const bool uncovered =
+            chunk_version == version &&
+            (barred.contains(id) ||
+             (grant.revoked && grant.received >= grant.granted));
         const int64_t before = book.open_steps();
         const absl::StatusOr<bool> admitted =
             book.Offer(h, serial, std::move(checked));
@@ -124,7 +152,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const bool in_batch = admitted.ok() && *admitted;
         SHRINKRL_CHECK(book.open_steps() == before + (in_batch ? steps : 0),
                        "the open batch grows by what is admitted, only");
+        SHRINKRL_CHECK(!(in_batch && uncovered),
+                       "no grant covers it after a revocation: not admitted");
+        // It reached its live subscription: it has pushed again.
+        if (admitted.ok() || absl::IsResourceExhausted(admitted.status())) {
+          barred.erase(id);
+        }
         if (in_batch) admitted_steps += steps;
+        if (in_batch && chunk_version == version) grants[id].received += steps;
         break;
       }
       case 5: {  // The training loop publishes the next version.
@@ -135,6 +170,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         SHRINKRL_CHECK(book.open_steps() <= before,
                        "publishing never adds steps");
         admitted_steps = book.open_steps();
+        collecting = true;
+        grants.clear();
         if (book.StartGranting()) {
           for (const proto::PolicyUpdate& u : book.PolicyForAll()) {
             SHRINKRL_CHECK(subscribed.contains(u.actor_id()),
@@ -148,6 +185,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
           SHRINKRL_CHECK(subscribed.contains(u.actor_id()) &&
                              u.grant_steps() > 0 && max_policy_lag == 0,
                          "grants go to subscribers, without a lag only");
+          SHRINKRL_CHECK(!barred.contains(u.actor_id()),
+                         "a barred actor is granted nothing");
+          grants[u.actor_id()].granted += u.grant_steps();
         }
         break;
       }
@@ -173,6 +213,25 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                 book.open_steps() == 0,
             "the closed batch is what was open, all of it");
         admitted_steps = 0;
+        collecting = false;
+        break;
+      }
+      case 8: {  // Silent grants taken back: all of them, or none yet.
+        const bool all = in.ConsumeBool();
+        book.RevokeSilentGrants(all ? absl::InfiniteFuture() : absl::Now());
+        if (all && collecting && max_policy_lag == 0) {
+          for (int id : subscribed) {
+            Grant& g = grants[id];
+            if (g.received >= g.granted || grantees() <= 1) continue;
+            g.granted = g.received;
+            g.revoked = true;
+            barred.insert(id);
+            ++revoked;
+          }
+        }
+        SHRINKRL_CHECK(book.counters().status.revoked_grants() == revoked,
+                       "the grants taken back are those that owed steps, "
+                       "while another actor could take them");
         break;
       }
     }

@@ -50,12 +50,14 @@ class LearnerServiceTest : public ::testing::Test {
 
   // `token`: the one every call must carry (stub_ sends it).
   void Start(int batch_steps, int max_policy_lag = 0, int min_actors = 0,
-             const std::string& token = "", int64_t max_open_steps = 0) {
+             const std::string& token = "", int64_t max_open_steps = 0,
+             absl::Duration grant_timeout = absl::Seconds(60)) {
     service_ = std::make_unique<LearnerService>(
         task_, LearnerServiceOptions{.run_id = "test-run",
                                      .batch_steps = batch_steps,
                                      .max_policy_lag = max_policy_lag,
                                      .min_actors = min_actors,
+                                     .grant_timeout = grant_timeout,
                                      .max_open_steps = max_open_steps,
                                      .auth_token = token});
     absl::StatusOr<rpc::StartedServer> started =
@@ -158,10 +160,12 @@ class LearnerServiceTest : public ::testing::Test {
     return open;
   }
 
-  // Polls Status() until `done` holds of it (at most 3 s); true if it did.
-  bool Eventually(
-      const std::function<bool(const proto::LearnerStatus&)>& done) {
-    for (int i = 0; i < 300; ++i) {
+  // Polls Status() until `done` holds of it (at most `within`); true if it
+  // did.
+  bool Eventually(const std::function<bool(const proto::LearnerStatus&)>& done,
+                  absl::Duration within = absl::Seconds(3)) {
+    const absl::Time until = absl::Now() + within;
+    while (absl::Now() < until) {
       if (done(Status())) return true;
       absl::SleepFor(absl::Milliseconds(10));
     }
@@ -720,6 +724,77 @@ TEST_F(LearnerServiceTest, ActorThatReconnectsWithItsIdIsGrantedWhatIsMissing) {
   absl::StatusOr<CollectedBatch> got = batch.get();
   ASSERT_TRUE(got.ok());
   EXPECT_EQ(Steps(got->chunks), 1000);
+}
+
+// Issue 36: a client that subscribes, receives its grant and never pushes
+// held every batch for as long as it stayed connected. Its grant is now
+// taken back after --grant-timeout (1 s here) and granted to the actor
+// that pushes; the batch holds that actor's chunks, as they were sent.
+TEST_F(LearnerServiceTest, ASubscriberThatNeverPushesDoesNotStallTheBatch) {
+  Start(1000, 0, 2, "", 0, absl::Seconds(1));
+  auto silent = Subscribe(0);
+  auto worker = Subscribe(1);
+  ASSERT_TRUE(Eventually([](const auto& s) { return s.actors() >= 2; }));
+  const absl::Time start = absl::Now();
+  auto batch = CollectAsync(0);
+  proto::PolicyUpdate update;
+  ASSERT_TRUE(worker->reader->Read(&update));  // The version, grant 0.
+  ASSERT_TRUE(worker->reader->Read(&update));
+  ASSERT_EQ(update.grant_steps(), 500);
+  const std::vector<TrajectoryChunk> first = Chunks(1, 0, 500);
+  ASSERT_TRUE(PushChunks(1, first).ok());
+  ASSERT_TRUE(worker->reader->Read(&update));  // The silent one's share.
+  EXPECT_EQ(update.policy().version(), 0);
+  EXPECT_EQ(update.grant_steps(), 500);
+  const std::vector<TrajectoryChunk> second = Chunks(1, 0, 500);
+  ASSERT_TRUE(PushChunks(1, second).ok());
+  absl::StatusOr<CollectedBatch> got = batch.get();
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_LT(absl::Now() - start, absl::Seconds(20)) << "1 s and a margin";
+  std::vector<TrajectoryChunk> sent = first;
+  sent.insert(sent.end(), second.begin(), second.end());
+  ASSERT_EQ(got->chunks.size(), sent.size());
+  for (size_t i = 0; i < sent.size(); ++i) {
+    EXPECT_EQ(got->chunks[i].actor_id, 1);
+    EXPECT_EQ(got->chunks[i].rewards, sent[i].rewards);
+  }
+  EXPECT_EQ(Status().revoked_grants(), 1);
+  EXPECT_EQ(Status().actors(), 2) << "it keeps its subscription";
+}
+
+// The silent subscriber that pushes once its grant is gone has those
+// chunks counted stale; it is granted its share of the next batch, and
+// what it sends for it is admitted.
+TEST_F(LearnerServiceTest, ChunksAfterARevokedGrantAreStaleAndLaterGrantsWork) {
+  Start(200, 0, 2, "", 0, absl::Seconds(1));
+  Join(0);  // Silent for the first batch.
+  Join(1);
+  auto first = CollectAsync(0);
+  ASSERT_TRUE(PushChunks(1, Chunks(1, 0, 100)).ok());
+  ASSERT_TRUE(Eventually([](const auto& s) { return s.revoked_grants() == 1; },
+                         absl::Seconds(30)));
+  ASSERT_TRUE(PushChunks(1, Chunks(1, 0, 100)).ok());
+  ASSERT_TRUE(first.get().ok());
+  auto second = CollectAsync(1);
+  // Barred until it pushes: its chunk of version 1 is stale.
+  const std::vector<TrajectoryChunk> late = Chunks(0, 1, 100);
+  ASSERT_TRUE(PushChunks(0, {late[0]}).ok());
+  EXPECT_EQ(last_summary_.stale_chunks(), 1);
+  EXPECT_EQ(last_summary_.accepted_chunks(), 0);
+  ASSERT_TRUE(PushChunks(1, Chunks(1, 1, 200)).ok());
+  ASSERT_TRUE(second.get().ok());
+  auto third = CollectAsync(2);
+  ASSERT_TRUE(PushChunks(0, Chunks(0, 2, 100)).ok());
+  EXPECT_EQ(last_summary_.stale_chunks(), 0);
+  ASSERT_TRUE(PushChunks(1, Chunks(1, 2, 100)).ok());
+  absl::StatusOr<CollectedBatch> batch = third.get();
+  ASSERT_TRUE(batch.ok()) << batch.status();
+  std::map<int, int64_t> by_actor;
+  for (const TrajectoryChunk& c : batch->chunks)
+    by_actor[c.actor_id] += c.length();
+  EXPECT_EQ(by_actor[0], 100);
+  EXPECT_EQ(by_actor[1], 100);
+  EXPECT_EQ(service_->counters().stale_by_reason["grant_revoked"], 1);
 }
 
 TEST_F(LearnerServiceTest, ManySubscribersAllReceiveTheVersion) {
