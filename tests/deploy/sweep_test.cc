@@ -422,5 +422,25 @@ TEST(SweepTest, AblationPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
                                  "--mbs-horizon 80")));
 }
 
+// Issue 34's runs of the paper's own protocol: the tuning grid on seeds
+// 0-2 (72), the default cells' seeds 3-4 (6), the KL form (15), Reacher at
+// the paper's cadence (20) and HalfCheetah's held-out seeds (10).
+TEST(SweepTest, ProtocolPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
+  const std::vector<std::string> lines =
+      CheckGeneratedPlan("protocol.plan", "make_protocol_plan.sh");
+  EXPECT_EQ(lines.size(), 123u);
+  EXPECT_THAT(lines, Contains(HasSubstr(
+                         "walker2d-ppo-lr1e-4-m40-s2: fresh (new): shrinkrl "
+                         "train --in-process --env walker2d --steps 1000000 "
+                         "--seed 2 --algo ppo --policy-lr 1e-4 --inner-iters "
+                         "40")));
+  EXPECT_THAT(lines, Contains(HasSubstr(
+                         "reacher-ppo-mbs-cadence-s19: fresh (new): shrinkrl "
+                         "train --in-process --env reacher --steps 300000 "
+                         "--seed 19 --algo ppo-mbs --eval-every-steps 5000 "
+                         "--eval-steps 25000")));
+  EXPECT_THAT(lines, Contains(HasSubstr("hopper-ppo-mbs-kl-s4: fresh (new)")));
+}
+
 }  // namespace
 }  // namespace shrinkrl
