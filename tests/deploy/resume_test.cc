@@ -1,7 +1,8 @@
 // Resume after a real SIGKILL: an in-process run killed mid-way and resumed
 // in a new process writes metrics.csv and eval.csv rows equal, byte for
 // byte apart from wall-clock columns, to those of an uninterrupted run —
-// for each algorithm; a kill inside a checkpoint write; bad resume flags.
+// for each algorithm; a kill inside a checkpoint write; bad resume flags; a
+// run directory and checkpoint written by an earlier commit.
 #include <poll.h>
 #include <signal.h>
 #include <sys/inotify.h>
@@ -81,6 +82,35 @@ INSTANTIATE_TEST_SUITE_P(EveryAlgorithm, ResumeTest,
                            std::erase(name, '-');
                            return name;
                          });
+
+// tests/data/resume-ccfa45b: a run written by commit ccfa45b, killed after
+// its last row with only the checkpoint of iteration 5 left. Resumed by
+// this build it writes the rows that run wrote uninterrupted: the state a
+// checkpoint carries, and config.json, are read as that commit wrote them.
+// (12-step batches keep every matrix product in Eigen, off OpenBLAS's
+// CPU-dependent kernels, so the rows do not depend on the machine.)
+TEST(ResumeFlagsTest, ARunOfCommitCcfa45bResumesToTheRowsItWrote) {
+  const std::string dir = testing::MakeTempDir("resume_ccfa45b");
+  const std::string data = testing::TestDataDir() + "/resume-ccfa45b/ccfa45b";
+  std::filesystem::create_directories(dir + "/runs");
+  std::filesystem::copy(data, dir + "/runs/ccfa45b",
+                        std::filesystem::copy_options::recursive);
+  const testing::RunResult resumed = testing::RunShrinkrl(
+      "train --in-process --env hopper --algo ppo-sts --batch-steps 12 "
+      "--inner-iters 3 --subbatches 4 --eval-every-steps 48 --eval-steps 60 "
+      "--seed 3 --steps 120 --name ccfa45b --resume",
+      "", dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err << resumed.out;
+  EXPECT_THAT(resumed.out, ::testing::HasSubstr("after iteration 5"));
+  for (const char* file : {"metrics.csv", "eval.csv", "inner.csv"}) {
+    const std::string written =
+        WithoutWallClock(ReadTextFile(data + "/" + file));
+    EXPECT_FALSE(written.empty());
+    EXPECT_EQ(WithoutWallClock(ReadTextFile(dir + "/runs/ccfa45b/" + file)),
+              written)
+        << file;
+  }
+}
 
 TEST(ResumeFlagsTest, ResumeWithOtherFlagsIsRefusedNamingTheSetting) {
   const std::string dir = testing::MakeTempDir("resume");
