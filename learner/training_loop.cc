@@ -22,8 +22,10 @@
 #include "common/status_macros.h"
 #include "learner/learner.h"
 #include "learner/live_stats.h"
+#include "learner/mbs_data_path.h"
 #include "learner/provenance.h"
 #include "learner/run_dir.h"
+#include "learner/run_log.h"
 
 namespace shrinkrl {
 
@@ -61,28 +63,8 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-const std::vector<std::string>& MetricsColumns() {
-  static const auto* columns = new std::vector<std::string>{
-      "iteration",       "env_steps",        "wall_s",
-      "train_return",    "train_episodes",   "alpha",
-      "ell_over_p",      "ell_null_over_p",  "js_c",
-      "p_tilde",         "alpha0",           "alpha_low_frac",
-      "alpha_high_frac", "rel_change",       "target_dist",
-      "imag_steps",      "fallback",         "model_val_loss",
-      "approx_kl",       "clip_frac",        "ratio_dev_first",
-      "policy_loss",     "value_loss",       "entropy",
-      "steps_per_s",     "collect_s",        "update_s",
-      "imagine_s",       "model_wait_s",     "stale_steps",
-      "policy_lag_mean", "policy_lag_max",   "update_skipped",
-      "eval_s",          "prev_checkpoint_s"};
-  return *columns;
-}
-
-std::string Opt(const std::optional<double>& v) {
-  return v ? CsvNumber(*v) : std::string();
-}
-
-// Counters of the loop itself, checkpointed with the components.
+// The loop's own counters, checkpointed as a proto::RunnerState beside the
+// checkpoint's iteration and env_steps.
 struct RunnerState {
   int64_t iteration = 0;  // The next iteration to run.
   int64_t env_steps = 0;
@@ -90,6 +72,27 @@ struct RunnerState {
   int64_t fallbacks = 0;
   double wall_offset_s = 0.0;  // Wall time of earlier processes of the run.
 };
+
+// The counters a main checkpoint holds: its RunnerState, or the blobs that
+// commit ccfa45b and earlier ones wrote instead.
+absl::StatusOr<RunnerState> RunnerStateOf(const proto::Checkpoint& c) {
+  if (c.has_runner()) {
+    return RunnerState{.iteration = c.iteration() + 1,
+                       .env_steps = c.env_steps(),
+                       .next_eval = c.runner().next_eval(),
+                       .fallbacks = c.runner().fallbacks(),
+                       .wall_offset_s = c.runner().wall_s()};
+  }
+  ASSIGN_OR_RETURN(const std::vector<int64_t> words,
+                   internal::GetWords(c, "runner", 4));
+  ASSIGN_OR_RETURN(const std::vector<double> wall,
+                   internal::GetDoubles(c, "runner_wall", 1));
+  return RunnerState{.iteration = words[0] + 1,
+                     .env_steps = words[1],
+                     .next_eval = words[2],
+                     .fallbacks = words[3],
+                     .wall_offset_s = wall[0]};
+}
 
 // The newest readable main checkpoint of the run, or NOT_FOUND. Each
 // newer one that cannot be read (truncated, corrupted) is named on
@@ -110,23 +113,6 @@ absl::StatusOr<proto::Checkpoint> LatestCheckpoint(const std::string& dir,
       "--resume: no readable checkpoint in '", dir, "/checkpoints'", errors));
 }
 
-// Drops CSV rows of iterations after `last` (written after the checkpoint
-// a resumed run continues from).
-absl::Status TruncateCsv(const std::string& path, int64_t last) {
-  ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
-  std::string kept;
-  bool header = true;
-  for (absl::string_view line : absl::StrSplit(text, '\n', absl::SkipEmpty())) {
-    int64_t iteration = 0;
-    const absl::string_view first = line.substr(0, line.find(','));
-    if (header || (absl::SimpleAtoi(first, &iteration) && iteration <= last)) {
-      absl::StrAppend(&kept, line, "\n");
-    }
-    header = false;
-  }
-  return WriteFileAtomically(path, kept);
-}
-
 // "1h02m", "3m05s", "42s"; "-" before a rate is known.
 std::string EtaText(int64_t steps_left, double rate) {
   if (rate <= 0.0) return "-";
@@ -137,75 +123,317 @@ std::string EtaText(int64_t steps_left, double rate) {
   return absl::StrFormat("%ds", s);
 }
 
-// A model server that does not answer (down, restarting, hung): the loop
-// goes on with PPO rather than end the run.
-bool Unreachable(const absl::Status& status) {
-  return absl::IsUnavailable(status) || absl::IsDeadlineExceeded(status);
-}
+// One process's part of a run: the run directory, the learner, the loop's
+// counters and logs, and the steps of an iteration.
+class TrainingRun {
+ public:
+  // Prepares (or, with config.resume, resumes) the run directory.
+  static absl::StatusOr<std::unique_ptr<TrainingRun>> Start(
+      const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
+      BatchSource& source, ModelClient* model, std::FILE* progress,
+      LiveTrainingStats* live);
 
-// The learner's view of a model server outage: said once when it begins
-// (with why) and once when the server answers again.
-struct ModelOutage {
-  bool down = false;
+  bool Done() const { return state_.env_steps >= config_.steps; }
+  // Collects, imagines (PPO-MBS), updates, evaluates, logs and
+  // checkpoints one iteration.
+  absl::Status Iterate();
+  // The end-of-run warnings; tells the source the run is over.
+  void Finish();
 
-  void Begin(int64_t iteration, const absl::Status& why, std::FILE* progress) {
-    if (down) return;
-    down = true;
-    if (progress == nullptr) return;
-    std::fprintf(progress,
-                 "iteration %lld: the model server does not answer (%s); "
-                 "PPO-MBS falls back to PPO, and checkpoints hold no model "
-                 "state, until it does\n",
-                 static_cast<long long>(iteration),
-                 std::string(why.message()).c_str());
+ private:
+  TrainingRun(const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
+              BatchSource& source, ModelClient* model, std::FILE* progress,
+              LiveTrainingStats* live)
+      : config_(config),
+        task_(std::move(task)),
+        source_(source),
+        model_(model),
+        progress_(progress),
+        live_(live),
+        dir_(RunDirectory(config)) {
+    if (model != nullptr) {
+      mbs_ = std::make_unique<MbsDataPath>(config_, model, progress);
+    }
   }
-  void End(int64_t iteration, std::FILE* progress) {
-    if (!down) return;
-    down = false;
-    if (progress == nullptr) return;
-    std::fprintf(progress, "iteration %lld: the model server answers again\n",
-                 static_cast<long long>(iteration));
+
+  // Removes what a process killed mid-write left, checks the stored
+  // config.json and restores every component from the newest checkpoint.
+  absl::Status Resume();
+  // Evaluates the new policy when the period or the run's end has come.
+  absl::StatusOr<std::optional<EvalResult>> MaybeEvaluate(int64_t iteration,
+                                                          bool last);
+  // The model server's state, then the main file, which commits the
+  // iteration; the newest three of each are kept. Its seconds, or nullopt
+  // when the period says none.
+  absl::StatusOr<std::optional<double>> MaybeCheckpoint(int64_t iteration,
+                                                        bool last);
+  void Publish(const IterationRow& row, std::optional<double> eval_return);
+  void PrintProgress(const IterationRow& row,
+                     std::optional<double> eval_return);
+  double WallSeconds() const { return state_.wall_offset_s + Seconds(start_); }
+  double Rate() const {
+    return (state_.env_steps - first_steps_) / std::max(Seconds(start_), 1e-9);
   }
+
+  const TrainConfig config_;  // Resolved: its name set.
+  const std::shared_ptr<const LoadedTask> task_;
+  BatchSource& source_;
+  ModelClient* const model_;  // Null unless PPO-MBS.
+  std::FILE* const progress_;
+  LiveTrainingStats* const live_;
+  const std::string dir_;
+  std::unique_ptr<Learner> learner_;
+  std::unique_ptr<MbsDataPath> mbs_;  // With model_.
+  std::unique_ptr<RunLog> log_;
+  RunnerState state_;
+  Clock::time_point start_;
+  int64_t first_steps_ = 0;  // Of this process.
+  double alpha0_sum_ = 0.0;
+  int alpha0_count_ = 0;
+  // The last iteration's checkpoint, written after its row: in the next.
+  std::optional<double> prev_checkpoint_s_;
 };
 
-// Imagine; with --mbs-strict, a model still in its first training is waited
-// for (polling, a line every 30 s, at most 30 minutes) instead of falling
-// back. Without a training in flight there is nothing to wait for.
-absl::StatusOr<std::vector<TrajectoryChunk>> ImagineOrWait(
-    ModelClient& model, const ImagineRequest& request, bool strict,
-    std::FILE* progress) {
-  const Clock::time_point start = Clock::now();
-  double said = 0.0;
-  for (;;) {
-    absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
-        model.Imagine(request);
-    if (!strict || !absl::IsFailedPrecondition(rollouts.status())) {
-      return rollouts;
+absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
+    const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
+    BatchSource& source, ModelClient* model, std::FILE* progress,
+    LiveTrainingStats* live) {
+  RETURN_IF_ERROR(ValidateConfig(config));
+  TrainConfig resolved = config;
+  resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
+  std::unique_ptr<TrainingRun> run(
+      new TrainingRun(resolved, task, source, model, progress, live));
+  RETURN_IF_ERROR(PrepareRunDirectory(run->dir_, config.resume));
+  RETURN_IF_ERROR(run->Resume());
+  const std::string& dir = run->dir_;
+  RETURN_IF_ERROR(
+      WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
+  RETURN_IF_ERROR(
+      WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
+  ASSIGN_OR_RETURN(
+      run->log_,
+      RunLog::Open(dir, config.resume
+                            ? std::optional<int64_t>(run->state_.iteration - 1)
+                            : std::nullopt));
+  run->start_ = Clock::now();
+  run->first_steps_ = run->state_.env_steps;
+  return run;
+}
+
+absl::Status TrainingRun::Resume() {
+  // A process killed while writing a checkpoint leaves its temporary file.
+  std::vector<std::string> kinds = {"ckpt"};
+  if (model_ != nullptr) {
+    for (std::string& kind : model_->CheckpointKinds()) {
+      kinds.push_back(std::move(kind));
     }
-    ASSIGN_OR_RETURN(const ModelServerStatus status, model.Status());
-    if (!status.training_in_flight) return rollouts;
-    const double waited = Seconds(start);
-    if (waited > 1800.0) {
-      return absl::DeadlineExceededError(
-          "--mbs-strict: no model after 30 minutes of waiting");
-    }
-    if (progress != nullptr && waited >= said) {
-      std::fprintf(progress,
-                   "--mbs-strict: waiting for the first model (%.0f s)\n",
-                   waited);
-      said += 30.0;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
+  for (const std::string& kind : kinds) {
+    for (const std::string& f :
+         RemoveUnfinishedWrites(dir_ + "/checkpoints", kind)) {
+      if (progress_ != nullptr) {
+        std::fprintf(progress_,
+                     "removed %s/checkpoints/%s (an unfinished write)\n",
+                     dir_.c_str(), f.c_str());
+      }
+    }
+  }
+  if (config_.resume) {
+    ASSIGN_OR_RETURN(const std::string stored, ReadFile(dir_ + "/config.json"));
+    RETURN_IF_ERROR(CheckSameConfig(stored, config_));
+  }
+  ASSIGN_OR_RETURN(learner_, Learner::Create(config_, task_));
+  state_ = {.next_eval = config_.eval_every_steps};
+  if (!config_.resume) return absl::OkStatus();
+  ASSIGN_OR_RETURN(const proto::Checkpoint c,
+                   LatestCheckpoint(dir_, progress_));
+  RETURN_IF_ERROR(learner_->LoadFrom(c));
+  RETURN_IF_ERROR(source_.LoadFrom(c));
+  ASSIGN_OR_RETURN(state_, RunnerStateOf(c));
+  if (model_ != nullptr) RETURN_IF_ERROR(model_->Restore(c));
+  if (progress_ != nullptr) {
+    std::fprintf(progress_, "resuming %s after iteration %lld (%lld steps)\n",
+                 dir_.c_str(), static_cast<long long>(state_.iteration - 1),
+                 static_cast<long long>(state_.env_steps));
+    std::fflush(progress_);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status TrainingRun::Iterate() {
+  const int64_t iteration = state_.iteration;
+  const PolicySnapshot snapshot = learner_->Snapshot();
+  Clock::time_point t = Clock::now();
+  ASSIGN_OR_RETURN(CollectedBatch collected, source_.Collect(snapshot));
+  IterationRow row;
+  row.iteration = iteration;
+  row.batch = &collected;
+  row.collect_s = Seconds(t);
+  row.prev_checkpoint_s = prev_checkpoint_s_;
+  std::optional<std::vector<TrajectoryChunk>> imagined;
+  if (mbs_ != nullptr) {
+    ASSIGN_OR_RETURN(imagined,
+                     mbs_->BeforeUpdate(iteration, snapshot, collected.chunks,
+                                        &state_.fallbacks));
+  }
+  t = Clock::now();
+  ASSIGN_OR_RETURN(const IterationStats stats,
+                   learner_->Update(std::move(collected.chunks),
+                                    imagined ? &*imagined : nullptr));
+  row.update_s = Seconds(t);
+  if (mbs_ != nullptr) {
+    RETURN_IF_ERROR(mbs_->AfterUpdate(iteration));
+    row.model_val_loss = mbs_->model_val_loss();
+    row.model_wait_s = mbs_->forward_s();
+    row.imagine_s = mbs_->imagine_s();
+  }
+  row.stats = &stats;
+  state_.env_steps += stats.batch_steps;
+  row.env_steps = state_.env_steps;
+  if (stats.alpha0) {
+    alpha0_sum_ += *stats.alpha0;
+    ++alpha0_count_;
+  }
+  const bool last = Done();
+  t = Clock::now();
+  ASSIGN_OR_RETURN(const std::optional<EvalResult> eval,
+                   MaybeEvaluate(iteration, last));
+  row.eval_s = eval ? Seconds(t) : 0.0;
+  row.wall_s = WallSeconds();
+  RETURN_IF_ERROR(log_->AppendIteration(row));
+  if (stats.skipped && progress_ != nullptr) {
+    std::fprintf(progress_,
+                 "iteration %lld: the update made the policy non-finite; "
+                 "it was undone (update_skipped in metrics.csv)\n",
+                 static_cast<long long>(iteration));
+  }
+  const std::optional<double> eval_return =
+      eval ? std::optional<double>(eval->return_mean) : std::nullopt;
+  Publish(row, eval_return);
+  ASSIGN_OR_RETURN(prev_checkpoint_s_, MaybeCheckpoint(iteration, last));
+  PrintProgress(row, eval_return);
+  ++state_.iteration;
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::optional<EvalResult>> TrainingRun::MaybeEvaluate(
+    int64_t iteration, bool last) {
+  if (config_.eval_steps <= 0 ||
+      (state_.env_steps < state_.next_eval && !last)) {
+    return std::nullopt;
+  }
+  while (state_.next_eval <= state_.env_steps) {
+    state_.next_eval += config_.eval_every_steps;
+  }
+  const uint64_t seed = Rng(config_.seed).Fork(1'000'000 + iteration).Next();
+  ASSIGN_OR_RETURN(
+      const EvalResult eval,
+      EvaluatePolicy(task_, learner_->Snapshot(), config_.eval_steps, seed));
+  RETURN_IF_ERROR(log_->AppendEval({.iteration = iteration,
+                                    .env_steps = state_.env_steps,
+                                    .wall_s = WallSeconds(),
+                                    .eval = eval}));
+  return eval;
+}
+
+absl::StatusOr<std::optional<double>> TrainingRun::MaybeCheckpoint(
+    int64_t iteration, bool last) {
+  if (!last && (iteration + 1) % config_.checkpoint_every != 0) {
+    return std::nullopt;
+  }
+  const Clock::time_point start = Clock::now();
+  constexpr size_t kKeep = 3;
+  proto::Checkpoint c;
+  if (mbs_ != nullptr) RETURN_IF_ERROR(mbs_->Save(iteration, &c));
+  learner_->SaveTo(&c);
+  source_.SaveTo(&c);
+  c.set_iteration(iteration);
+  c.set_env_steps(state_.env_steps);
+  proto::RunnerState& runner = *c.mutable_runner();
+  runner.set_next_eval(state_.next_eval);
+  runner.set_fallbacks(state_.fallbacks);
+  runner.set_wall_s(WallSeconds());
+  RETURN_IF_ERROR(WriteCheckpoint(CheckpointPath(dir_, "ckpt", iteration), c));
+  PruneCheckpoints(dir_ + "/checkpoints", "ckpt", kKeep,
+                   config_.keep_checkpoint_every);
+  return Seconds(start);
+}
+
+void TrainingRun::Publish(const IterationRow& row,
+                          std::optional<double> eval_return) {
+  if (live_ == nullptr) return;
+  const IterationStats& stats = *row.stats;
+  live_->Publish(
+      {.iteration = row.iteration,
+       .env_steps = row.env_steps,
+       .steps_per_second = Rate(),
+       .train_return = stats.train_episodes > 0
+                           ? std::optional<double>(stats.train_return)
+                           : std::nullopt,
+       .eval_return = eval_return,
+       .alpha = stats.alpha,
+       .ell_over_p = stats.ell_over_p,
+       .ell_null_over_p = stats.ell_null_over_p,
+       .model_val_loss = row.model_val_loss,
+       .fallback = stats.fallback,
+       .imagined_steps = stats.imagined_steps,
+       .imagine_seconds = row.imagine_s});
+}
+
+void TrainingRun::PrintProgress(const IterationRow& row,
+                                std::optional<double> eval_return) {
+  if (progress_ == nullptr) return;
+  const IterationStats& stats = *row.stats;
+  // Steps per second of this process (a resumed run's earlier wall time is
+  // not in it) for the ETA.
+  const double rate = Rate();
+  const bool had_model = mbs_ != nullptr && mbs_->had_model();
+  std::fprintf(
+      progress_,
+      "iter %lld steps %lld/%lld (%.0f/s) return %s alpha %s%s%s%s eta %s\n",
+      static_cast<long long>(row.iteration),
+      static_cast<long long>(row.env_steps),
+      static_cast<long long>(config_.steps), rate,
+      stats.train_episodes > 0
+          ? absl::StrFormat("%.1f", stats.train_return).c_str()
+          : "-",
+      stats.alpha ? absl::StrFormat("%.3f", *stats.alpha).c_str() : "-",
+      row.model_val_loss
+          ? absl::StrFormat(" model %.4g", *row.model_val_loss).c_str()
+          : "",
+      !stats.fallback ? ""
+      : had_model     ? " (MBS fallback)"
+                      : " (MBS warm-up)",
+      eval_return ? absl::StrFormat(" eval %.1f", *eval_return).c_str() : "",
+      EtaText(config_.steps - row.env_steps, rate).c_str());
+  std::fflush(progress_);
+}
+
+void TrainingRun::Finish() {
+  if (progress_ != nullptr && alpha0_count_ > 0 &&
+      alpha0_sum_ / alpha0_count_ > 0.9) {
+    std::fprintf(progress_,
+                 "warning: mean alpha0 %.3f > 0.9 this process: the shrinkage "
+                 "cannot act with this constant (see --js-c)\n",
+                 alpha0_sum_ / alpha0_count_);
+  }
+  if (progress_ != nullptr && mbs_ != nullptr &&
+      mbs_->unexpected_fallbacks() > 0) {
+    std::fprintf(progress_,
+                 "warning: PPO-MBS fell back to PPO on %lld iterations after "
+                 "its first model (%lld in all, with the warm-up)\n",
+                 static_cast<long long>(mbs_->unexpected_fallbacks()),
+                 static_cast<long long>(state_.fallbacks));
+  }
+  source_.Finish();
 }
 
 }  // namespace
 
 absl::StatusOr<int64_t> CheckpointedSteps(const std::string& dir) {
   ASSIGN_OR_RETURN(const proto::Checkpoint c, LatestCheckpoint(dir, nullptr));
-  ASSIGN_OR_RETURN(const std::vector<int64_t> words,
-                   internal::GetWords(c, "runner", 4));
-  return words[1];
+  ASSIGN_OR_RETURN(const RunnerState state, RunnerStateOf(c));
+  return state.env_steps;
 }
 
 std::string RunDirectory(const TrainConfig& config) {
@@ -218,388 +446,11 @@ absl::Status RunTraining(const TrainConfig& config,
                          std::shared_ptr<const LoadedTask> task,
                          BatchSource& source, ModelClient* model,
                          std::FILE* progress, LiveTrainingStats* live) {
-  RETURN_IF_ERROR(ValidateConfig(config));
-  TrainConfig resolved = config;
-  resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
-  const std::string dir = RunDirectory(config);
-  RETURN_IF_ERROR(PrepareRunDirectory(dir, config.resume));
-  // A learner killed while writing a checkpoint leaves its temporary file.
-  std::vector<std::string> kinds = {"ckpt"};
-  if (model != nullptr) {
-    for (std::string& kind : model->CheckpointKinds()) {
-      kinds.push_back(std::move(kind));
-    }
-  }
-  for (const std::string& kind : kinds) {
-    for (const std::string& f :
-         RemoveUnfinishedWrites(dir + "/checkpoints", kind)) {
-      if (progress != nullptr) {
-        std::fprintf(progress,
-                     "removed %s/checkpoints/%s (an unfinished write)\n",
-                     dir.c_str(), f.c_str());
-      }
-    }
-  }
-  if (config.resume) {
-    ASSIGN_OR_RETURN(const std::string stored, ReadFile(dir + "/config.json"));
-    RETURN_IF_ERROR(CheckSameConfig(stored, resolved));
-  }
-  ASSIGN_OR_RETURN(std::unique_ptr<Learner> learner,
-                   Learner::Create(resolved, task));
-
-  RunnerState run{.next_eval = config.eval_every_steps};
-  if (config.resume) {
-    ASSIGN_OR_RETURN(const proto::Checkpoint c,
-                     LatestCheckpoint(dir, progress));
-    RETURN_IF_ERROR(learner->LoadFrom(c));
-    RETURN_IF_ERROR(source.LoadFrom(c));
-    ASSIGN_OR_RETURN(const std::vector<int64_t> words,
-                     internal::GetWords(c, "runner", 4));
-    ASSIGN_OR_RETURN(const std::vector<double> wall,
-                     internal::GetDoubles(c, "runner_wall", 1));
-    run = {.iteration = words[0] + 1,
-           .env_steps = words[1],
-           .next_eval = words[2],
-           .fallbacks = words[3],
-           .wall_offset_s = wall[0]};
-    if (model != nullptr) RETURN_IF_ERROR(model->Restore(c));
-    RETURN_IF_ERROR(TruncateCsv(dir + "/metrics.csv", words[0]));
-    RETURN_IF_ERROR(TruncateCsv(dir + "/eval.csv", words[0]));
-    RETURN_IF_ERROR(TruncateCsv(dir + "/inner.csv", words[0]));
-    if (progress != nullptr) {
-      std::fprintf(progress, "resuming %s after iteration %lld (%lld steps)\n",
-                   dir.c_str(), static_cast<long long>(words[0]),
-                   static_cast<long long>(run.env_steps));
-      std::fflush(progress);
-    }
-  }
-  RETURN_IF_ERROR(
-      WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
-  RETURN_IF_ERROR(
-      WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
-  ASSIGN_OR_RETURN(auto metrics,
-                   CsvWriter::Open(dir + "/metrics.csv", MetricsColumns()));
-  ASSIGN_OR_RETURN(
-      auto inner,
-      CsvWriter::Open(dir + "/inner.csv",
-                      {"iteration", "inner_step", "alpha", "ell_over_p",
-                       "ell_null_over_p", "alpha0", "rel_change", "target_dist",
-                       "approx_kl", "clip_frac", "policy_loss", "value_loss"}));
-  ASSIGN_OR_RETURN(
-      auto evals,
-      CsvWriter::Open(dir + "/eval.csv",
-                      {"iteration", "env_steps", "wall_s", "eval_return_mean",
-                       "eval_return_std", "episodes"}));
-
-  bool had_model = false;    // A rollout was served in this process.
-  bool outage_said = false;  // The current unexpected fallback was logged.
-  ModelOutage outage;
-  int64_t unexpected_fallbacks = 0;
-  int64_t model_transitions = 0;  // The model server's last report.
-  double alpha0_sum = 0.0;
-  int alpha0_count = 0;
-  // Seconds of the last iteration's checkpoint, written after its row: in
-  // the next row (prev_checkpoint_s); negative when there was none.
-  double prev_checkpoint_s = -1.0;
-  const Clock::time_point start = Clock::now();
-  const int64_t first_steps = run.env_steps;
-  for (; run.env_steps < config.steps; ++run.iteration) {
-    const int64_t iteration = run.iteration;
-    const PolicySnapshot snapshot = learner->Snapshot();
-    const Clock::time_point t0 = Clock::now();
-    ASSIGN_OR_RETURN(CollectedBatch collected, source.Collect(snapshot));
-    std::vector<TrajectoryChunk> batch = std::move(collected.chunks);
-    const double collect_s = Seconds(t0);
-    int batch_steps = 0;
-    for (const TrajectoryChunk& c : batch) batch_steps += c.length();
-    // PPO-MBS forwards the real transitions to the model server, whose
-    // scheduled training then runs: in the paper's order (--mbs-start-states
-    // current) before imagining, so that the rollouts start from this
-    // batch's states with the newest model ready; with `buffer` after the
-    // update, the rollouts starting from earlier batches' states.
-    const bool forward_first =
-        config.mbs_start_states == MbsStartStates::kCurrent;
-    std::string model_val_loss;  // For metrics.csv; empty without a model.
-    double model_val_number = 0.0;
-    double model_s = 0.0;
-    const auto forward = [&](const std::vector<TrajectoryChunk>& real) {
-      const Clock::time_point t_model = Clock::now();
-      absl::Status added = model->AddIteration(iteration, real);
-      absl::StatusOr<ModelServerStatus> answer =
-          added.ok() ? model->Status() : added;
-      model_s = Seconds(t_model);
-      if (!answer.ok()) {
-        if (!Unreachable(answer.status())) return answer.status();
-        outage.Begin(iteration, answer.status(), progress);
-        return absl::OkStatus();
-      }
-      outage.End(iteration, progress);
-      const ModelServerStatus& status = *answer;
-      // Fewer transitions than it had already reported: a model server
-      // restarted (e.g. after kill -9) from an older snapshot, or empty.
-      if (status.transitions_added < model_transitions && progress != nullptr) {
-        std::fprintf(
-            progress,
-            "iteration %lld: the model server restarted with less state (it "
-            "holds %lld transitions, it had %lld)%s\n",
-            static_cast<long long>(iteration),
-            static_cast<long long>(status.transitions_added),
-            static_cast<long long>(model_transitions),
-            status.has_model
-                ? absl::StrFormat("; it serves model version %lld",
-                                  static_cast<long long>(status.model_version))
-                      .c_str()
-                : "; PPO-MBS falls back to PPO until it has trained a model "
-                  "again");
-      }
-      model_transitions = status.transitions_added;
-      if (status.has_model) {
-        model_val_loss = CsvNumber(status.val_loss);
-        model_val_number = status.val_loss;
-      }
-      return absl::OkStatus();
-    };
-    if (model != nullptr && forward_first) RETURN_IF_ERROR(forward(batch));
-    // Imaginary rollouts under this batch's version, once per batch; with
-    // no model (or no rollout) the iteration falls back to plain PPO.
-    const Clock::time_point t_imagine = Clock::now();
-    std::optional<std::vector<TrajectoryChunk>> imagined;
-    if (model != nullptr) {
-      ImagineRequest request{
-          .policy = snapshot,
-          .num_steps = config.mbs_imagined_steps,
-          .horizon = config.mbs_horizon,
-          .seed = Rng(config.seed).Fork(2'000'000 + iteration).Next(),
-          .start_from_newest = forward_first ? batch_steps : 0};
-      absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
-          outage.down
-              ? absl::UnavailableError("the model server does not answer")
-              : ImagineOrWait(*model, request, config.mbs_strict, progress);
-      if (Unreachable(rollouts.status())) {
-        outage.Begin(iteration, rollouts.status(), progress);
-      }
-      if (rollouts.ok() && !rollouts->empty()) {
-        imagined = std::move(*rollouts);
-        had_model = true;
-        outage_said = false;
-      } else if (rollouts.ok() ||
-                 absl::IsFailedPrecondition(rollouts.status()) ||
-                 absl::IsResourceExhausted(rollouts.status()) ||
-                 Unreachable(rollouts.status())) {
-        ++run.fallbacks;
-        // Until the first model is served, falling back is by design.
-        if (had_model) {
-          ++unexpected_fallbacks;
-          if (!outage_said && progress != nullptr) {
-            std::fprintf(
-                progress, "iteration %lld: PPO-MBS falls back to PPO: %s\n",
-                static_cast<long long>(iteration),
-                rollouts.ok()
-                    ? "the model server imagined no rollout"
-                    : std::string(rollouts.status().message()).c_str());
-            outage_said = true;
-          }
-        }
-      } else {
-        return rollouts.status();
-      }
-    }
-    const double imagine_s = Seconds(t_imagine);
-    std::vector<TrajectoryChunk> real_copy;
-    if (model != nullptr && !forward_first) real_copy = batch;
-    const Clock::time_point t1 = Clock::now();
-    ASSIGN_OR_RETURN(
-        const IterationStats stats,
-        learner->Update(std::move(batch), imagined ? &*imagined : nullptr));
-    const double update_s = Seconds(t1);
-    if (model != nullptr && !forward_first) RETURN_IF_ERROR(forward(real_copy));
-    run.env_steps += stats.batch_steps;
-    if (stats.alpha0) {
-      alpha0_sum += *stats.alpha0;
-      ++alpha0_count;
-    }
-    const bool last = run.env_steps >= config.steps;
-    std::string eval_text;
-    std::optional<double> eval_return;  // For `live`.
-    const Clock::time_point t_eval = Clock::now();
-    if (config.eval_steps > 0 && (run.env_steps >= run.next_eval || last)) {
-      while (run.next_eval <= run.env_steps) {
-        run.next_eval += config.eval_every_steps;
-      }
-      const uint64_t eval_seed =
-          Rng(config.seed).Fork(1'000'000 + iteration).Next();
-      ASSIGN_OR_RETURN(const EvalResult eval,
-                       EvaluatePolicy(task, learner->Snapshot(),
-                                      config.eval_steps, eval_seed));
-      RETURN_IF_ERROR(evals->Append(
-          {absl::StrCat(iteration), absl::StrCat(run.env_steps),
-           CsvNumber(run.wall_offset_s + Seconds(start)),
-           CsvNumber(eval.return_mean), CsvNumber(eval.return_std),
-           absl::StrCat(eval.episodes)}));
-      eval_text = absl::StrFormat(" eval %.1f", eval.return_mean);
-      eval_return = eval.return_mean;
-    }
-    const double eval_s = eval_return ? Seconds(t_eval) : 0.0;
-    const double wall = run.wall_offset_s + Seconds(start);
-
-    RETURN_IF_ERROR(metrics->Append(
-        {absl::StrCat(iteration),
-         absl::StrCat(run.env_steps),
-         CsvNumber(wall),
-         stats.train_episodes > 0 ? CsvNumber(stats.train_return) : "",
-         absl::StrCat(stats.train_episodes),
-         Opt(stats.alpha),
-         Opt(stats.ell_over_p),
-         Opt(stats.ell_null_over_p),
-         Opt(stats.js_c),
-         Opt(stats.p_tilde),
-         Opt(stats.alpha0),
-         Opt(stats.clamped_low_frac),
-         Opt(stats.clamped_high_frac),
-         Opt(stats.relative_change),
-         Opt(stats.distance),
-         absl::StrCat(stats.imagined_steps),
-         stats.fallback ? "1" : "0",
-         model_val_loss,
-         CsvNumber(stats.approx_kl),
-         CsvNumber(stats.clip_frac),
-         CsvNumber(stats.ratio_dev_first),
-         CsvNumber(stats.policy_loss),
-         CsvNumber(stats.value_loss),
-         CsvNumber(stats.entropy),
-         CsvNumber(run.env_steps / std::max(wall, 1e-9)),
-         CsvNumber(collect_s),
-         CsvNumber(update_s),
-         CsvNumber(imagine_s),
-         CsvNumber(model_s),
-         absl::StrCat(collected.stale_steps),
-         CsvNumber(collected.mean_lag),
-         absl::StrCat(collected.max_lag),
-         stats.skipped ? "1" : "0",
-         CsvNumber(eval_s),
-         prev_checkpoint_s >= 0.0 ? CsvNumber(prev_checkpoint_s) : ""}));
-    if (stats.skipped && progress != nullptr) {
-      std::fprintf(progress,
-                   "iteration %lld: the update made the policy non-finite; "
-                   "it was undone (update_skipped in metrics.csv)\n",
-                   static_cast<long long>(iteration));
-    }
-
-    for (size_t k = 0; k < stats.inner.size(); ++k) {
-      const InnerStepStats& st = stats.inner[k];
-      const auto js = [&](double ShrinkStep::*field, bool js_only = false) {
-        return st.shrink && (st.shrink->measured || !js_only)
-                   ? CsvNumber((*st.shrink).*field)
-                   : std::string();
-      };
-      RETURN_IF_ERROR(inner->Append(
-          {absl::StrCat(iteration), absl::StrCat(k), js(&ShrinkStep::alpha),
-           js(&ShrinkStep::ell_over_p, true),
-           st.shrink ? Opt(st.shrink->ell_null_over_p) : std::string(),
-           js(&ShrinkStep::alpha0, true), js(&ShrinkStep::relative_change),
-           js(&ShrinkStep::distance), CsvNumber(st.approx_kl),
-           CsvNumber(st.clip_frac), CsvNumber(st.policy_loss),
-           CsvNumber(st.value_loss)}));
-    }
-    if (live != nullptr) {
-      live->Publish(
-          {.iteration = iteration,
-           .env_steps = run.env_steps,
-           .steps_per_second =
-               (run.env_steps - first_steps) / std::max(Seconds(start), 1e-9),
-           .train_return = stats.train_episodes > 0
-                               ? std::optional<double>(stats.train_return)
-                               : std::nullopt,
-           .eval_return = eval_return,
-           .alpha = stats.alpha,
-           .ell_over_p = stats.ell_over_p,
-           .ell_null_over_p = stats.ell_null_over_p,
-           .model_val_loss = model_val_loss.empty()
-                                 ? std::nullopt
-                                 : std::optional<double>(model_val_number),
-           .fallback = stats.fallback,
-           .imagined_steps = stats.imagined_steps,
-           .imagine_seconds = imagine_s});
-    }
-
-    // Checkpoint: the model server's state first, then the main file,
-    // which commits the iteration; the newest kKeep of each are kept.
-    prev_checkpoint_s = -1.0;
-    if (last || (iteration + 1) % config.checkpoint_every == 0) {
-      const Clock::time_point t_checkpoint = Clock::now();
-      constexpr size_t kKeep = 3;
-      proto::Checkpoint c;
-      if (model != nullptr) {
-        // While the model server does not answer the run still checkpoints,
-        // marked as holding no model state (a resume then keeps the
-        // server's own).
-        const absl::Status saved = outage.down
-                                       ? absl::UnavailableError("no answer")
-                                       : model->Save(iteration, &c);
-        if (!saved.ok() && !Unreachable(saved)) return saved;
-        if (!saved.ok()) {
-          outage.Begin(iteration, saved, progress);
-          (*c.mutable_blobs())[kNoModelStateBlob] = "1";
-        }
-      }
-      learner->SaveTo(&c);
-      source.SaveTo(&c);
-      const int64_t words[4] = {iteration, run.env_steps, run.next_eval,
-                                run.fallbacks};
-      const double wall_now[1] = {run.wall_offset_s + Seconds(start)};
-      (*c.mutable_blobs())["runner"] = internal::EncodeWords(words);
-      (*c.mutable_blobs())["runner_wall"] = internal::EncodeDoubles(wall_now);
-      c.set_iteration(iteration);
-      c.set_env_steps(run.env_steps);
-      RETURN_IF_ERROR(
-          WriteCheckpoint(CheckpointPath(dir, "ckpt", iteration), c));
-      PruneCheckpoints(dir + "/checkpoints", "ckpt", kKeep,
-                       config.keep_checkpoint_every);
-      prev_checkpoint_s = Seconds(t_checkpoint);
-    }
-
-    if (progress != nullptr) {
-      // Steps per second of this process (a resumed run's earlier wall
-      // time is not in it) for the ETA.
-      const double rate =
-          (run.env_steps - first_steps) / std::max(Seconds(start), 1e-9);
-      std::fprintf(
-          progress,
-          "iter %lld steps %lld/%lld (%.0f/s) return %s alpha %s%s%s%s eta "
-          "%s\n",
-          static_cast<long long>(iteration),
-          static_cast<long long>(run.env_steps),
-          static_cast<long long>(config.steps), rate,
-          stats.train_episodes > 0
-              ? absl::StrFormat("%.1f", stats.train_return).c_str()
-              : "-",
-          stats.alpha ? absl::StrFormat("%.3f", *stats.alpha).c_str() : "-",
-          model_val_loss.empty()
-              ? ""
-              : absl::StrFormat(" model %.4g", model_val_number).c_str(),
-          !stats.fallback ? ""
-          : had_model     ? " (MBS fallback)"
-                          : " (MBS warm-up)",
-          eval_text.c_str(),
-          EtaText(config.steps - run.env_steps, rate).c_str());
-      std::fflush(progress);
-    }
-  }
-  if (progress != nullptr && alpha0_count > 0 &&
-      alpha0_sum / alpha0_count > 0.9) {
-    std::fprintf(progress,
-                 "warning: mean alpha0 %.3f > 0.9 this process: the shrinkage "
-                 "cannot act with this constant (see --js-c)\n",
-                 alpha0_sum / alpha0_count);
-  }
-  if (progress != nullptr && unexpected_fallbacks > 0) {
-    std::fprintf(progress,
-                 "warning: PPO-MBS fell back to PPO on %lld iterations after "
-                 "its first model (%lld in all, with the warm-up)\n",
-                 static_cast<long long>(unexpected_fallbacks),
-                 static_cast<long long>(run.fallbacks));
-  }
-  source.Finish();
+  ASSIGN_OR_RETURN(std::unique_ptr<TrainingRun> run,
+                   TrainingRun::Start(config, std::move(task), source, model,
+                                      progress, live));
+  while (!run->Done()) RETURN_IF_ERROR(run->Iterate());
+  run->Finish();
   return absl::OkStatus();
 }
 
