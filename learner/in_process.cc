@@ -22,22 +22,22 @@ class LocalActors final : public BatchSource {
  public:
   LocalActors(const TrainConfig& config, std::shared_ptr<const LoadedTask> task)
       : config_(config) {
-    for (int a = 0; a < config.actors; ++a) {
+    for (int a = 0; a < config.actors(); ++a) {
       actors_.push_back(std::make_unique<ActorCore>(
           task, ActorOptions{.actor_id = a,
-                             .num_envs = config.envs_per_actor,
-                             .seed = config.seed,
-                             .reset_noise_scale = config.reset_noise,
-                             .chunk_length = config.chunk_length}));
+                             .num_envs = config.envs_per_actor(),
+                             .seed = config.seed(),
+                             .reset_noise_scale = config.reset_noise(),
+                             .chunk_length = config.chunk_length()}));
     }
   }
 
   absl::StatusOr<CollectedBatch> Collect(
       const PolicySnapshot& snapshot) override {
     const int per_actor =
-        (config_.batch_steps + config_.actors - 1) / config_.actors;
+        (config_.batch_steps() + config_.actors() - 1) / config_.actors();
     const int per_env =
-        (per_actor + config_.envs_per_actor - 1) / config_.envs_per_actor;
+        (per_actor + config_.envs_per_actor() - 1) / config_.envs_per_actor();
     CollectedBatch batch;
     for (auto& actor : actors_) {
       RETURN_IF_ERROR(actor->SetPolicy(snapshot));
@@ -123,7 +123,7 @@ std::unique_ptr<BatchSource> MakeLocalActors(
 
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
   RETURN_IF_ERROR(ValidateConfig(config));
-  if (config.mbs_strict) {
+  if (config.mbs_strict()) {
     // In one process the first model exists only after iteration 0's
     // training, so waiting for it would wait forever.
     return absl::InvalidArgumentError(
@@ -131,17 +131,18 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
         "for); --in-process runs fall back to PPO until the first model");
   }
   ASSIGN_OR_RETURN(std::shared_ptr<const LoadedTask> task,
-                   LoadedTask::Load(config.env));
+                   LoadedTask::Load(config.env()));
   std::unique_ptr<BatchSource> actors = MakeLocalActors(config, task);
   std::unique_ptr<LocalModel> model;
-  if (config.algo == Algo::kPpoMbs) {
+  if (config.algo() == TrainConfig::ppo_mbs) {
     ModelServerOptions options;
     options.sync_model = true;
-    options.seed = ModelServerSeed(config.seed);
+    options.seed = ModelServerSeed(config.seed());
     ASSIGN_OR_RETURN(std::unique_ptr<ModelServer> server,
                      ModelServer::Create(task, options));
-    model = std::make_unique<LocalModel>(
-        std::move(server), RunDirectory(config), config.keep_checkpoint_every);
+    model =
+        std::make_unique<LocalModel>(std::move(server), RunDirectory(config),
+                                     config.keep_checkpoint_every());
   }
   return RunTraining(config, task, *actors, model.get(), progress);
 }

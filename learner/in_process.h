@@ -14,13 +14,13 @@
 
 namespace shrinkrl {
 
-// Runs training to config.steps environment steps. Progress lines go to
+// Runs training to config.steps() environment steps. Progress lines go to
 // `progress` (may be null). Errors name the input that was wrong; an
-// existing run directory is refused unless config.resume.
+// existing run directory is refused unless config.resume().
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress);
 
-// The in-process actors: config.actors ActorCores of config.envs_per_actor
-// environments, seeded by config.seed, each collecting its quota of
+// The in-process actors: config.actors() ActorCores of config.envs_per_actor()
+// environments, seeded by config.seed(), each collecting its quota of
 // ⌈batch_steps / actors⌉ steps per Collect. Also for tools that need fresh
 // on-policy batches of a checkpoint's policy (`shrinkrl gradient-study`).
 std::unique_ptr<BatchSource> MakeLocalActors(

@@ -67,21 +67,23 @@ Learner::Learner(const TrainConfig& config,
       task_(std::move(task)),
       policy_(task_->spec().obs_dim, task_->spec().act_dim),
       value_({task_->spec().obs_dim, 64, 64, 1}, Activation::kTanh),
-      policy_adam_(policy_.num_params(),
-                   {.learning_rate = config.policy_lr,
-                    .epsilon = config.adam_eps,
-                    .max_grad_norm =
-                        config.joint_grad_clip ? 0.0 : config.max_grad_norm}),
-      value_adam_(value_.num_params(),
-                  {.learning_rate = config.value_lr,
-                   .epsilon = config.adam_eps,
-                   .max_grad_norm =
-                       config.joint_grad_clip ? 0.0 : config.max_grad_norm}),
+      policy_adam_(
+          policy_.num_params(),
+          {.learning_rate = config.policy_lr(),
+           .epsilon = config.adam_eps(),
+           .max_grad_norm =
+               config.joint_grad_clip() ? 0.0 : config.max_grad_norm()}),
+      value_adam_(
+          value_.num_params(),
+          {.learning_rate = config.value_lr(),
+           .epsilon = config.adam_eps(),
+           .max_grad_norm =
+               config.joint_grad_clip() ? 0.0 : config.max_grad_norm()}),
       obs_normalizer_(task_->spec().obs_dim),
       return_normalizer_(1),
       smoother_(policy_.num_params()),
-      rng_(Rng(config.seed).Fork(0x1EA7)) {
-  Rng init = Rng(config.seed).Fork(0x1417);
+      rng_(Rng(config.seed()).Fork(0x1EA7)) {
+  Rng init = Rng(config.seed()).Fork(0x1417);
   policy_.Init(init);
   value_.OrthogonalInit(init, std::sqrt(2.0), 1.0);
   // One block per weight matrix, bias and the log-std; biases of the output
@@ -150,20 +152,20 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
       }
     }
   }
-  if (config_.normalize_obs) {
+  if (config_.normalize_obs()) {
     obs_normalizer_.Normalize<float>(
         std::span<float>(all_obs.data(), all_obs.size()));
   }
   // Reward scaling by the running std of the discounted return; imaginary
   // rewards use the real batch's scale without updating it.
-  if (config_.scale_reward) {
+  if (config_.scale_reward()) {
     if (update_reward_scaler) {
       int row = 0;
       std::vector<double> discounted(n);
       for (const TrajectoryChunk& c : chunks) {
         double& ret = stream_returns_[{c.actor_id, c.env_index}];
         for (int t = 0; t < c.length(); ++t, ++row) {
-          ret = ret * config_.gamma + rewards[row];
+          ret = ret * config_.gamma() + rewards[row];
           discounted[row] = ret;
         }
         if (c.ends_episode()) ret = 0.0;
@@ -174,9 +176,9 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
         1.0 / std::sqrt(return_normalizer_.variance()(0) + 1e-8);
     for (double& r : rewards) r *= scale;
   }
-  if (config_.reward_clip > 0) {
+  if (config_.reward_clip() > 0) {
     for (double& r : rewards) {
-      r = std::clamp(r, -config_.reward_clip, config_.reward_clip);
+      r = std::clamp(r, -config_.reward_clip(), config_.reward_clip());
     }
   }
   // Values of every state, then GAE chunk by chunk.
@@ -198,9 +200,9 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
       // says not to (CleanRL); imaginary rollouts (actor -1) always do.
       steps.back().terminated =
           c.terminated ||
-          (c.truncated && !config_.bootstrap_truncation && c.actor_id >= 0);
+          (c.truncated && !config_.bootstrap_truncation() && c.actor_id >= 0);
       steps.back().segment_end = true;
-      ComputeGae(steps, config_.gamma, config_.gae_lambda,
+      ComputeGae(steps, config_.gamma(), config_.gae_lambda(),
                  std::span<double>(advantages).subspan(row, c.length()),
                  std::span<double>(returns).subspan(row, c.length()));
       row += c.length();
@@ -249,11 +251,12 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
 ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
                            const Eigen::VectorXd& target,
                            Eigen::VectorXd* combined) const {
-  if (config_.fixed_alpha) {
-    *combined = FixedAlphaCombine(stats.gradient, target, *config_.fixed_alpha);
+  if (config_.has_fixed_alpha()) {
+    *combined =
+        FixedAlphaCombine(stats.gradient, target, config_.fixed_alpha());
     const double norm = stats.gradient.norm();
     return {.measured = false,
-            .alpha = *config_.fixed_alpha,
+            .alpha = config_.fixed_alpha(),
             .relative_change =
                 norm > 0 ? (*combined - stats.gradient).norm() / norm : 0.0,
             .distance = (stats.gradient - target).norm()};
@@ -264,13 +267,13 @@ ShrinkStep Learner::Shrink(const PolicyGradientStats& stats,
         *stats.null_ell / std::max<Eigen::Index>(stats.gradient.size(), 1);
   }
   // UpdateOrPoison refused minibatches too small for the null beforehand.
-  SHRINKRL_CHECK(config_.js_c != JsConstant::kCalibrated || null_ratio,
+  SHRINKRL_CHECK(config_.js_c() != TrainConfig::calibrated || null_ratio,
                  "--js-c calibrated without a measured cross-fitted null");
-  const ShrinkageOptions options{.constant = config_.js_c,
-                                 .c_scale = config_.js_c_scale,
+  const ShrinkageOptions options{.constant = JsConstantOf(config_),
+                                 .c_scale = config_.js_c_scale(),
                                  .num_subbatches = stats.num_subbatches,
                                  .null_ell_over_p = null_ratio};
-  if (config_.js_blockwise) {
+  if (config_.js_blockwise()) {
     BlockwiseShrinkageResult r = BlockwiseJamesSteinShrink(
         stats.gradient, target, stats.variance, blocks_, options);
     *combined = std::move(r.combined);
@@ -326,10 +329,10 @@ absl::Status Learner::CheckAndOrder(std::vector<TrajectoryChunk>& batch) const {
   if (batch.empty()) return absl::InvalidArgumentError("empty batch");
   for (const TrajectoryChunk& c : batch) {
     if (c.policy_version > version_ ||
-        c.policy_version < version_ - config_.max_policy_lag) {
+        c.policy_version < version_ - config_.max_policy_lag()) {
       return absl::InvalidArgumentError(absl::StrCat(
           "chunk of version ", c.policy_version, " in the batch of version ",
-          version_, " (max policy lag ", config_.max_policy_lag, ")"));
+          version_, " (max policy lag ", config_.max_policy_lag(), ")"));
     }
   }
   std::stable_sort(batch.begin(), batch.end(),
@@ -341,7 +344,7 @@ absl::Status Learner::CheckAndOrder(std::vector<TrajectoryChunk>& batch) const {
 }
 
 void Learner::ShuffleForEpoch(std::vector<int>& order) {
-  if (config_.minibatches <= 1) return;
+  if (config_.minibatches() <= 1) return;
   for (int i = static_cast<int>(order.size()) - 1; i > 0; --i) {
     std::swap(order[i], order[rng_.UniformInt(i + 1)]);
   }
@@ -350,7 +353,7 @@ void Learner::ShuffleForEpoch(std::vector<int>& order) {
 const Learner::Prepared& Learner::Minibatch(const Prepared& real,
                                             const std::vector<int>& order,
                                             int m, Prepared* sub) const {
-  const int mb = config_.minibatches;
+  const int mb = config_.minibatches();
   if (mb <= 1) return real;
   const int n = real.batch.size();
   // The minibatch in batch order, so the K gradient sub-batches stay
@@ -359,7 +362,7 @@ const Learner::Prepared& Learner::Minibatch(const Prepared& real,
                         order.begin() + static_cast<long>(n) * (m + 1) / mb);
   std::sort(rows.begin(), rows.end());
   *sub = real.Rows(rows);
-  if (config_.minibatch_adv_norm) NormalizeInPlace(sub->batch.advantages);
+  if (config_.minibatch_adv_norm()) NormalizeInPlace(sub->batch.advantages);
   return *sub;
 }
 
@@ -377,25 +380,27 @@ absl::StatusOr<GradientProbe> Learner::ProbeFirstInnerStep(
   Prepared sub;
   const Prepared& view = copy.Minibatch(real, order, 0, &sub);
   GradientProbe probe;
-  probe.stats = PpoPolicyGradient(policy_, view.batch, ppo, config_.subbatches,
-                                  &copy.workspace_);
+  probe.stats = PpoPolicyGradient(policy_, view.batch, ppo,
+                                  config_.subbatches(), &copy.workspace_);
   probe.target = copy.MakeTarget(real, imagined, nullptr)->ForStep(policy_);
   return probe;
 }
 
 PpoOptions Learner::ppo_options() const {
-  return {.clip_epsilon = config_.clip_epsilon, .clipped = !config_.kl_penalty};
+  return {.clip_epsilon = config_.clip_epsilon(),
+          .clipped = config_.ppo_form() == TrainConfig::clip};
 }
 
 std::unique_ptr<ShrinkTarget> Learner::MakeTarget(
     const Prepared& real, const std::vector<TrajectoryChunk>* imagined,
     IterationStats* out) {
-  switch (config_.algo) {
-    case Algo::kPpo:
+  switch (config_.algo()) {
+    case TrainConfig::ppo:
       break;
-    case Algo::kPpoSts:
-      return MakeStsTarget(&smoother_, config_.sts_history, config_.sts_rho);
-    case Algo::kPpoMbs: {
+    case TrainConfig::ppo_sts:
+      return MakeStsTarget(&smoother_, config_.sts_history(),
+                           config_.sts_rho());
+    case TrainConfig::ppo_mbs: {
       if (imagined == nullptr || imagined->empty()) {
         if (out != nullptr) out->fallback = true;
         break;
@@ -423,39 +428,39 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
 
   const PpoOptions ppo = ppo_options();
   const Vector<float> old_log_std = policy_.log_std();
-  if (config_.kl_penalty) {
+  if (config_.ppo_form() == TrainConfig::kl) {
     Mlp<float>::Workspace ws;
     policy_.Mean(real.batch.obs, &ws);
     real.old_mean = ws.output();
   }
-  if (config_.anneal_lr) {
+  if (config_.anneal_lr()) {
     const double total =
-        std::ceil(static_cast<double>(config_.steps) / config_.batch_steps);
+        std::ceil(static_cast<double>(config_.steps()) / config_.batch_steps());
     const double frac = std::max(0.0, 1.0 - version_ / total);
-    policy_adam_.set_learning_rate(frac * config_.policy_lr);
-    value_adam_.set_learning_rate(frac * config_.value_lr);
+    policy_adam_.set_learning_rate(frac * config_.policy_lr());
+    value_adam_.set_learning_rate(frac * config_.value_lr());
   }
-  const int mb = config_.minibatches;
+  const int mb = config_.minibatches();
   // The smallest minibatch has n / mb rows; with fewer than K rows its
   // gradient has fewer pieces than K, which may leave no null to calibrate
   // with (ValidateConfig asks --batch-steps / --minibatches >= K).
-  if (config_.js_c == JsConstant::kCalibrated && !config_.fixed_alpha &&
-      n / mb < config_.subbatches) {
+  if (config_.js_c() == TrainConfig::calibrated && !config_.has_fixed_alpha() &&
+      n / mb < config_.subbatches()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "--js-c calibrated: a batch of ", n, " steps in ", mb,
         " minibatches has fewer rows per minibatch than --subbatches ",
-        config_.subbatches));
+        config_.subbatches()));
   }
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
   int inner_steps = 0;
   Prepared sub;
-  for (int epoch = 0; epoch < config_.inner_iters; ++epoch) {
+  for (int epoch = 0; epoch < config_.inner_iters(); ++epoch) {
     ShuffleForEpoch(order);
     for (int m = 0; m < mb; ++m) {
       const Prepared* view = &Minibatch(real, order, m, &sub);
       const PolicyGradientStats stats = PpoPolicyGradient(
-          policy_, view->batch, ppo, config_.subbatches, &workspace_);
+          policy_, view->batch, ppo, config_.subbatches(), &workspace_);
       if (inner_steps == 0) {
         out.ratio_dev_first = stats.max_ratio_deviation;
         out.clip_frac_first = stats.clip_fraction;
@@ -471,29 +476,29 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
         step.shrink = Shrink(stats, *t, &combined);
       }
       target->AfterStep(stats.gradient);
-      if (config_.kl_penalty) {
+      if (config_.ppo_form() == TrainConfig::kl) {
         combined +=
             KlPenaltyLossAndGradient(policy_, view->batch.obs, view->old_mean,
-                                     old_log_std, config_.kl_coef)
+                                     old_log_std, config_.kl_coef())
                 .gradient;
       }
-      if (config_.entropy_coef > 0) {
-        combined += EntropyBonusGradient(policy_, config_.entropy_coef);
+      if (config_.entropy_coef() > 0) {
+        combined += EntropyBonusGradient(policy_, config_.entropy_coef());
       }
       // The value loss does not depend on the policy: both gradients are
       // taken at the step's parameters, then (CleanRL) clipped together.
-      ValueLoss vl =
-          ValueLossAndGradient(value_, view->batch.obs, view->returns,
-                               config_.value_clip ? &view->old_values : nullptr,
-                               config_.clip_epsilon);
+      ValueLoss vl = ValueLossAndGradient(
+          value_, view->batch.obs, view->returns,
+          config_.value_clip() ? &view->old_values : nullptr,
+          config_.clip_epsilon());
       step.value_loss = vl.loss;
-      vl.gradient *= config_.value_loss_coef;
-      if (config_.joint_grad_clip && config_.max_grad_norm > 0) {
+      vl.gradient *= config_.value_loss_coef();
+      if (config_.joint_grad_clip() && config_.max_grad_norm() > 0) {
         const double norm =
             std::sqrt(combined.squaredNorm() + vl.gradient.squaredNorm());
-        if (norm > config_.max_grad_norm) {
-          combined *= config_.max_grad_norm / norm;
-          vl.gradient *= config_.max_grad_norm / norm;
+        if (norm > config_.max_grad_norm()) {
+          combined *= config_.max_grad_norm() / norm;
+          vl.gradient *= config_.max_grad_norm() / norm;
         }
       }
       Eigen::VectorXf flat = policy_.FlatParams();
@@ -540,7 +545,7 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   out.clamped_high_frac = mean(&ShrinkStep::clamped_high, true);
   out.relative_change = mean(&ShrinkStep::relative_change);
   out.distance = mean(&ShrinkStep::distance);
-  if (config_.normalize_obs) obs_normalizer_.Update(real.raw_obs);
+  if (config_.normalize_obs()) obs_normalizer_.Update(real.raw_obs);
   ++version_;
   return out;
 }

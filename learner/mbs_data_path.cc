@@ -62,7 +62,7 @@ MbsDataPath::MbsDataPath(const TrainConfig& config, ModelClient* model,
     : config_(config),
       model_(model),
       progress_(progress),
-      forward_first_(config.mbs_start_states == MbsStartStates::kCurrent) {}
+      forward_first_(config.mbs_start_states() == TrainConfig::current) {}
 
 void MbsDataPath::OutageBegins(int64_t iteration, const absl::Status& why) {
   if (down_) return;
@@ -137,13 +137,13 @@ MbsDataPath::BeforeUpdate(int64_t iteration, const PolicySnapshot& snapshot,
   const Clock::time_point start = Clock::now();
   const ImagineRequest request{
       .policy = snapshot,
-      .num_steps = config_.mbs_imagined_steps,
-      .horizon = config_.mbs_horizon,
-      .seed = Rng(config_.seed).Fork(2'000'000 + iteration).Next(),
+      .num_steps = config_.mbs_imagined_steps(),
+      .horizon = config_.mbs_horizon(),
+      .seed = Rng(config_.seed()).Fork(2'000'000 + iteration).Next(),
       .start_from_newest = forward_first_ ? batch_steps : 0};
   absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
       down_ ? absl::UnavailableError("the model server does not answer")
-            : ImagineOrWait(*model_, request, config_.mbs_strict, progress_);
+            : ImagineOrWait(*model_, request, config_.mbs_strict(), progress_);
   imagine_s_ = Seconds(start);
   if (Unreachable(rollouts.status())) {
     OutageBegins(iteration, rollouts.status());

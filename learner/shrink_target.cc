@@ -18,7 +18,7 @@ class NoTarget final : public ShrinkTarget {
 
 class StsTarget final : public ShrinkTarget {
  public:
-  StsTarget(GradientSmoother* history, StsHistory mode, double rho)
+  StsTarget(GradientSmoother* history, TrainConfig::StsHistory mode, double rho)
       : history_(*history), mode_(mode), rho_(rho) {}
 
   // No history yet (the first update): plain PPO.
@@ -29,7 +29,7 @@ class StsTarget final : public ShrinkTarget {
   }
 
   void AfterStep(const Eigen::VectorXd& gradient) override {
-    if (mode_ == StsHistory::kInner) {
+    if (mode_ == TrainConfig::inner) {
       history_.Add(gradient, rho_);
     } else if (sum_.size() == 0) {
       sum_ = gradient;
@@ -39,13 +39,13 @@ class StsTarget final : public ShrinkTarget {
   }
 
   void AfterUpdate(int inner_steps) override {
-    if (mode_ != StsHistory::kBatch) return;
+    if (mode_ != TrainConfig::batch) return;
     history_.Add(sum_ / inner_steps, std::pow(rho_, inner_steps));
   }
 
  private:
   GradientSmoother& history_;
-  const StsHistory mode_;
+  const TrainConfig::StsHistory mode_;
   const double rho_;
   Eigen::VectorXd sum_;  // Of this update's gradients (batch history).
 };
@@ -103,7 +103,8 @@ std::unique_ptr<ShrinkTarget> MakeNoTarget() {
 }
 
 std::unique_ptr<ShrinkTarget> MakeStsTarget(GradientSmoother* history,
-                                            StsHistory mode, double rho) {
+                                            TrainConfig::StsHistory mode,
+                                            double rho) {
   return std::make_unique<StsTarget>(history, mode, rho);
 }
 

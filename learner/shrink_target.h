@@ -44,7 +44,8 @@ std::unique_ptr<ShrinkTarget> MakeNoTarget();
 // PPO-STS over `history` (the learner's, which it updates with ρ =
 // `rho` per inner step, or with the update's mean gradient and ρ^M).
 std::unique_ptr<ShrinkTarget> MakeStsTarget(GradientSmoother* history,
-                                            StsHistory mode, double rho);
+                                            TrainConfig::StsHistory mode,
+                                            double rho);
 
 // PPO-MBS: the clipped-surrogate gradient of `imagined` (its advantages
 // normalized with the real batch's statistics) with one sub-batch. It keeps

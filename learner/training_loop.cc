@@ -29,32 +29,6 @@
 
 namespace shrinkrl {
 
-absl::Status CheckSameConfig(const std::string& stored,
-                             const TrainConfig& config) {
-  TrainConfig same = config;
-  const std::vector<std::string> want = absl::StrSplit(stored, '\n');
-  for (const std::string& line : want) {
-    int64_t steps = 0;
-    if (absl::StartsWith(line, "  \"steps\": ") &&
-        absl::SimpleAtoi(absl::StripSuffix(line.substr(11), ","), &steps)) {
-      same.steps = steps;
-    }
-  }
-  const std::vector<std::string> have =
-      absl::StrSplit(ConfigToJson(same), '\n');
-  for (size_t i = 0; i < std::max(want.size(), have.size()); ++i) {
-    const std::string w = i < want.size() ? want[i] : "";
-    const std::string h = i < have.size() ? have[i] : "";
-    if (w != h) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "--resume: the flags differ from the run's config.json (stored ",
-          absl::StripAsciiWhitespace(w), " vs now ",
-          absl::StripAsciiWhitespace(h), "); give the run's own flags"));
-    }
-  }
-  return absl::OkStatus();
-}
-
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -127,13 +101,13 @@ std::string EtaText(int64_t steps_left, double rate) {
 // counters and logs, and the steps of an iteration.
 class TrainingRun {
  public:
-  // Prepares (or, with config.resume, resumes) the run directory.
+  // Prepares (or, with config.resume(), resumes) the run directory.
   static absl::StatusOr<std::unique_ptr<TrainingRun>> Start(
       const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
       BatchSource& source, ModelClient* model, std::FILE* progress,
       LiveTrainingStats* live);
 
-  bool Done() const { return state_.env_steps >= config_.steps; }
+  bool Done() const { return state_.env_steps >= config_.steps(); }
   // Collects, imagines (PPO-MBS), updates, evaluates, logs and
   // checkpoints one iteration.
   absl::Status Iterate();
@@ -200,10 +174,11 @@ absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
     LiveTrainingStats* live) {
   RETURN_IF_ERROR(ValidateConfig(config));
   TrainConfig resolved = config;
-  resolved.name = config.name.empty() ? DefaultRunName(config) : config.name;
+  resolved.set_name(config.name().empty() ? DefaultRunName(config)
+                                          : config.name());
   std::unique_ptr<TrainingRun> run(
       new TrainingRun(resolved, task, source, model, progress, live));
-  RETURN_IF_ERROR(PrepareRunDirectory(run->dir_, config.resume));
+  RETURN_IF_ERROR(PrepareRunDirectory(run->dir_, config.resume()));
   RETURN_IF_ERROR(run->Resume());
   const std::string& dir = run->dir_;
   RETURN_IF_ERROR(
@@ -212,7 +187,7 @@ absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
       WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
   ASSIGN_OR_RETURN(
       run->log_,
-      RunLog::Open(dir, config.resume
+      RunLog::Open(dir, config.resume()
                             ? std::optional<int64_t>(run->state_.iteration - 1)
                             : std::nullopt));
   run->start_ = Clock::now();
@@ -238,13 +213,13 @@ absl::Status TrainingRun::Resume() {
       }
     }
   }
-  if (config_.resume) {
+  if (config_.resume()) {
     ASSIGN_OR_RETURN(const std::string stored, ReadFile(dir_ + "/config.json"));
     RETURN_IF_ERROR(CheckSameConfig(stored, config_));
   }
   ASSIGN_OR_RETURN(learner_, Learner::Create(config_, task_));
-  state_ = {.next_eval = config_.eval_every_steps};
-  if (!config_.resume) return absl::OkStatus();
+  state_ = {.next_eval = config_.eval_every_steps()};
+  if (!config_.resume()) return absl::OkStatus();
   ASSIGN_OR_RETURN(const proto::Checkpoint c,
                    LatestCheckpoint(dir_, progress_));
   RETURN_IF_ERROR(learner_->LoadFrom(c));
@@ -318,17 +293,17 @@ absl::Status TrainingRun::Iterate() {
 
 absl::StatusOr<std::optional<EvalResult>> TrainingRun::MaybeEvaluate(
     int64_t iteration, bool last) {
-  if (config_.eval_steps <= 0 ||
+  if (config_.eval_steps() <= 0 ||
       (state_.env_steps < state_.next_eval && !last)) {
     return std::nullopt;
   }
   while (state_.next_eval <= state_.env_steps) {
-    state_.next_eval += config_.eval_every_steps;
+    state_.next_eval += config_.eval_every_steps();
   }
-  const uint64_t seed = Rng(config_.seed).Fork(1'000'000 + iteration).Next();
+  const uint64_t seed = Rng(config_.seed()).Fork(1'000'000 + iteration).Next();
   ASSIGN_OR_RETURN(
       const EvalResult eval,
-      EvaluatePolicy(task_, learner_->Snapshot(), config_.eval_steps, seed));
+      EvaluatePolicy(task_, learner_->Snapshot(), config_.eval_steps(), seed));
   RETURN_IF_ERROR(log_->AppendEval({.iteration = iteration,
                                     .env_steps = state_.env_steps,
                                     .wall_s = WallSeconds(),
@@ -338,7 +313,7 @@ absl::StatusOr<std::optional<EvalResult>> TrainingRun::MaybeEvaluate(
 
 absl::StatusOr<std::optional<double>> TrainingRun::MaybeCheckpoint(
     int64_t iteration, bool last) {
-  if (!last && (iteration + 1) % config_.checkpoint_every != 0) {
+  if (!last && (iteration + 1) % config_.checkpoint_every() != 0) {
     return std::nullopt;
   }
   const Clock::time_point start = Clock::now();
@@ -355,7 +330,7 @@ absl::StatusOr<std::optional<double>> TrainingRun::MaybeCheckpoint(
   runner.set_wall_s(WallSeconds());
   RETURN_IF_ERROR(WriteCheckpoint(CheckpointPath(dir_, "ckpt", iteration), c));
   PruneCheckpoints(dir_ + "/checkpoints", "ckpt", kKeep,
-                   config_.keep_checkpoint_every);
+                   config_.keep_checkpoint_every());
   return Seconds(start);
 }
 
@@ -393,7 +368,7 @@ void TrainingRun::PrintProgress(const IterationRow& row,
       "iter %lld steps %lld/%lld (%.0f/s) return %s alpha %s%s%s%s eta %s\n",
       static_cast<long long>(row.iteration),
       static_cast<long long>(row.env_steps),
-      static_cast<long long>(config_.steps), rate,
+      static_cast<long long>(config_.steps()), rate,
       stats.train_episodes > 0
           ? absl::StrFormat("%.1f", stats.train_return).c_str()
           : "-",
@@ -405,7 +380,7 @@ void TrainingRun::PrintProgress(const IterationRow& row,
       : had_model     ? " (MBS fallback)"
                       : " (MBS warm-up)",
       eval_return ? absl::StrFormat(" eval %.1f", *eval_return).c_str() : "",
-      EtaText(config_.steps - row.env_steps, rate).c_str());
+      EtaText(config_.steps() - row.env_steps, rate).c_str());
   std::fflush(progress_);
 }
 
@@ -437,8 +412,8 @@ absl::StatusOr<int64_t> CheckpointedSteps(const std::string& dir) {
 }
 
 std::string RunDirectory(const TrainConfig& config) {
-  return (std::filesystem::path(config.out) /
-          (config.name.empty() ? DefaultRunName(config) : config.name))
+  return (std::filesystem::path(config.out()) /
+          (config.name().empty() ? DefaultRunName(config) : config.name()))
       .string();
 }
 

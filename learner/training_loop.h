@@ -106,11 +106,6 @@ std::string RunDirectory(const TrainConfig& config);
 // NOT_FOUND when it has none.
 absl::StatusOr<int64_t> CheckpointedSteps(const std::string& dir);
 
-// --resume: the run's stored config.json (`stored`) must be the same
-// experiment as `config`, every resolved setting but the step budget equal.
-absl::Status CheckSameConfig(const std::string& stored,
-                             const TrainConfig& config);
-
 }  // namespace shrinkrl
 
 #endif  // SHRINKRL_LEARNER_TRAINING_LOOP_H_

@@ -6,6 +6,7 @@ set(SHRINKRL_PROTOS
   messages.proto
   learner.proto
   model_server.proto
+  train_config.proto
 )
 
 set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/gen")

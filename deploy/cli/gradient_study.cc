@@ -119,13 +119,14 @@ absl::StatusOr<std::unique_ptr<ModelServer>> FrozenModel(
     std::shared_ptr<const LoadedTask> task, int64_t iteration) {
   const std::string file = CheckpointPath(options.run, "model", iteration);
   std::error_code ec;
-  if (config.algo != Algo::kPpoMbs || !std::filesystem::exists(file, ec)) {
+  if (config.algo() != TrainConfig::ppo_mbs ||
+      !std::filesystem::exists(file, ec)) {
     return nullptr;
   }
   ASSIGN_OR_RETURN(const proto::Checkpoint state, ModelStateFiles::Read(file));
   ModelServerOptions server_options;
   server_options.sync_model = true;
-  server_options.seed = ModelServerSeed(config.seed);
+  server_options.seed = ModelServerSeed(config.seed());
   ASSIGN_OR_RETURN(std::unique_ptr<ModelServer> server,
                    ModelServer::Create(std::move(task), server_options));
   if (absl::Status s = server->FromCheckpoint(state); !s.ok()) {
@@ -155,8 +156,8 @@ absl::StatusOr<std::vector<GradientProbe>> ProbeBatches(
       }
       absl::StatusOr<std::vector<TrajectoryChunk>> rollouts =
           model->Imagine({.policy = snapshot,
-                          .num_steps = config.mbs_imagined_steps,
-                          .horizon = config.mbs_horizon,
+                          .num_steps = config.mbs_imagined_steps(),
+                          .horizon = config.mbs_horizon(),
                           .seed = seeds.Next(),
                           .start_from_newest = steps});
       if (rollouts.ok()) {
@@ -245,11 +246,11 @@ absl::Status StudyCheckpoint(const StudyOptions& options,
   // Fresh actors per checkpoint, seeded by --seed and the iteration, so a
   // checkpoint's batches do not depend on which others are studied.
   TrainConfig actors_config = config;
-  actors_config.seed = Rng(options.seed).Fork(checkpoint.iteration()).Next();
+  actors_config.set_seed(Rng(options.seed).Fork(checkpoint.iteration()).Next());
   std::unique_ptr<BatchSource> actors = MakeLocalActors(actors_config, task);
   ASSIGN_OR_RETURN(const std::unique_ptr<ModelServer> model,
                    FrozenModel(options, config, task, checkpoint.iteration()));
-  Rng imagine_seeds = Rng(actors_config.seed).Fork(0x1A6);
+  Rng imagine_seeds = Rng(actors_config.seed()).Fork(0x1A6);
   ASSIGN_OR_RETURN(const std::vector<GradientProbe> truth_probes,
                    ProbeBatches(*learner, *actors, options.truth_batches,
                                 config, nullptr, imagine_seeds));
@@ -257,7 +258,8 @@ absl::Status StudyCheckpoint(const StudyOptions& options,
   ASSIGN_OR_RETURN(const std::vector<GradientProbe> reps,
                    ProbeBatches(*learner, *actors, options.replicates, config,
                                 model.get(), imagine_seeds));
-  const std::string target_name = config.algo == Algo::kPpoMbs ? "mbs" : "sts";
+  const std::string target_name =
+      config.algo() == TrainConfig::ppo_mbs ? "mbs" : "sts";
   const Eigen::VectorXd euclid = Eigen::VectorXd::Ones(truth.q.size());
   const Eigen::VectorXd whitened = WhiteningWeights(truth.q);
   const std::vector<EstimatorDraws> estimators =
@@ -286,7 +288,7 @@ absl::Status StudyCheckpoint(const StudyOptions& options,
       "%d steps in %.1f s%s\n",
       static_cast<long long>(checkpoint.iteration()),
       static_cast<long long>(checkpoint.env_steps()), options.truth_batches,
-      options.replicates, config.batch_steps,
+      options.replicates, config.batch_steps(),
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count(),
       estimators.size() > 1 ? "" : " (no target: g_c only)");
@@ -312,7 +314,7 @@ std::optional<Failure> RunStudy(const StudyOptions& options) {
       ChooseCheckpoints(options.run, options.checkpoints);
   if (!files.ok()) return Failure{std::string(files.status().message())};
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(config->env);
+      LoadedTask::Load(config->env());
   if (!task.ok()) {
     return Failure{std::string(task.status().message()), kExitFailure};
   }

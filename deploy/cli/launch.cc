@@ -338,10 +338,11 @@ absl::Status LaunchLocal(const TrainConfig& config,
                          const std::vector<std::string>& train_args,
                          bool secure, int metrics_port_base) {
   const std::string dir = RunDirectory(config);
-  if (metrics_port_base > 0 && metrics_port_base + 1 + config.actors > 65535) {
+  if (metrics_port_base > 0 &&
+      metrics_port_base + 1 + config.actors() > 65535) {
     return absl::InvalidArgumentError(
         absl::StrCat("--metrics-port-base ", metrics_port_base, ": the ",
-                     config.actors, " actors' ports would pass 65535"));
+                     config.actors(), " actors' ports would pass 65535"));
   }
   // The --metrics-listen flags of the process `offset` ports past the base.
   const auto metrics_flags = [&](int offset) {
@@ -353,7 +354,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
                : std::vector<std::string>{};
   };
   // The learner prepares the directory; the logs need it first.
-  RETURN_IF_ERROR(CheckRunDirectory(dir, config.resume));
+  RETURN_IF_ERROR(CheckRunDirectory(dir, config.resume()));
   std::error_code ec;
   std::filesystem::create_directories(dir + "/logs", ec);
   if (ec) {
@@ -390,17 +391,17 @@ absl::Status LaunchLocal(const TrainConfig& config,
     learner_args.insert(learner_args.end(), {"--tls-ca", dir + "/tls/ca.pem"});
   }
   int model_server_port = 0;
-  if (config.algo == Algo::kPpoMbs) {
+  if (config.algo() == TrainConfig::ppo_mbs) {
     std::vector<std::string> args = {
-        "--env",       config.env,
+        "--env",       config.env(),
         "--listen",    "127.0.0.1:0",
         "--port-file", dir + "/logs/model-server.port",
         "--state-dir", dir + "/checkpoints",
-        "--seed",      absl::StrCat(config.seed)};
-    if (config.sync_model) args.push_back("--sync-model");
-    if (config.keep_checkpoint_every > 0) {
+        "--seed",      absl::StrCat(config.seed())};
+    if (config.sync_model()) args.push_back("--sync-model");
+    if (config.keep_checkpoint_every() > 0) {
       args.insert(args.end(), {"--keep-checkpoint-every",
-                               absl::StrCat(config.keep_checkpoint_every)});
+                               absl::StrCat(config.keep_checkpoint_every())});
     }
     for (std::string& flag : metrics_flags(1)) args.push_back(flag);
     args.insert(args.end(), server_flags.begin(), server_flags.end());
@@ -416,28 +417,28 @@ absl::Status LaunchLocal(const TrainConfig& config,
   RETURN_IF_ERROR(launcher.Start("learner", "learner", learner_args, true));
   ASSIGN_OR_RETURN(const int learner_port,
                    launcher.WaitForPort("learner", dir + "/logs/learner.port"));
-  for (int a = 0; a < config.actors; ++a) {
+  for (int a = 0; a < config.actors(); ++a) {
     std::vector<std::string> args = {"--env",
-                                     config.env,
+                                     config.env(),
                                      "--learner",
                                      absl::StrCat("127.0.0.1:", learner_port),
                                      "--actor-id",
                                      absl::StrCat(a),
                                      "--seed",
-                                     absl::StrCat(config.seed),
+                                     absl::StrCat(config.seed()),
                                      "--envs-per-actor",
-                                     absl::StrCat(config.envs_per_actor),
+                                     absl::StrCat(config.envs_per_actor()),
                                      "--reset-noise",
-                                     absl::StrCat(config.reset_noise),
+                                     absl::StrCat(config.reset_noise()),
                                      "--chunk-length",
-                                     absl::StrCat(config.chunk_length)};
+                                     absl::StrCat(config.chunk_length())};
     args.insert(args.end(), client_flags.begin(), client_flags.end());
     for (std::string& flag : metrics_flags(2 + a)) args.push_back(flag);
     RETURN_IF_ERROR(launcher.Start(absl::StrCat("actor-", a), "actor",
                                    std::move(args), false));
   }
   std::printf("run %s: learner on 127.0.0.1:%d, %d actor(s); logs in %s/logs\n",
-              dir.c_str(), learner_port, config.actors, dir.c_str());
+              dir.c_str(), learner_port, config.actors(), dir.c_str());
   if (metrics_port_base > 0) {
     std::printf(
         "metrics: http://127.0.0.1:%d/metrics (learner); model server on "

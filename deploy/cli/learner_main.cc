@@ -47,7 +47,7 @@ int Run(LearnerFlags& f) {
   if (absl::Status s = rpc::CheckAddress("--listen", f.listen, true); !s.ok()) {
     return fail(s);
   }
-  const bool mbs = config->algo == Algo::kPpoMbs;
+  const bool mbs = config->algo() == TrainConfig::ppo_mbs;
   if (mbs) {
     if (absl::Status s =
             rpc::CheckAddress("--model-server", f.model_server, false);
@@ -58,20 +58,20 @@ int Run(LearnerFlags& f) {
   absl::StatusOr<rpc::Security> security = rpc::LoadSecurity(f.security);
   if (!security.ok()) return fail(security.status());
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(config->env);
+      LoadedTask::Load(config->env());
   if (!task.ok()) return fail(task.status());
   rpc::SetLogName("learner");
   rpc::InstallStopHandler();
 
   // A fresh id per process, so actors notice a restart.
   const std::string run_id = absl::StrCat(
-      config->name.empty() ? DefaultRunName(*config) : config->name, "-",
+      config->name().empty() ? DefaultRunName(*config) : config->name(), "-",
       absl::ToUnixMillis(absl::Now()), "-", getpid());
   LearnerService service(
       *task, {.run_id = run_id,
-              .batch_steps = config->batch_steps,
-              .max_policy_lag = config->max_policy_lag,
-              .min_actors = config->actors,
+              .batch_steps = config->batch_steps(),
+              .max_policy_lag = config->max_policy_lag(),
+              .min_actors = config->actors(),
               .grant_timeout = absl::Seconds(f.train.grant_timeout_s),
               .auth_token = security->token});
   rpc::ServerCallMetrics call_metrics;  // Outlives the server.
@@ -90,7 +90,7 @@ int Run(LearnerFlags& f) {
   std::unique_ptr<RemoteModel> model;
   if (mbs) {
     absl::StatusOr<std::unique_ptr<RemoteModel>> remote =
-        RemoteModel::Create(f.model_server, config->env, absl::Minutes(5),
+        RemoteModel::Create(f.model_server, config->env(), absl::Minutes(5),
                             *security, absl::Seconds(f.model_server_wait_s));
     if (!remote.ok()) return fail(remote.status());
     model = std::move(*remote);

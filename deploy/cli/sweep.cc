@@ -176,8 +176,8 @@ Plan Inspect(const TrainConfig& config) {
   if (!steps.ok()) {
     return {Plan::kFresh, "no readable checkpoint: moved aside, started again"};
   }
-  const std::string at = absl::StrCat(*steps, " of ", config.steps, " steps");
-  if (*steps >= config.steps) {
+  const std::string at = absl::StrCat(*steps, " of ", config.steps(), " steps");
+  if (*steps >= config.steps()) {
     const absl::StatusOr<std::string> stored = ReadFile(dir + "/config.json");
     const absl::Status same =
         stored.ok() ? CheckSameConfig(*stored, config) : stored.status();
@@ -327,14 +327,14 @@ class Sweep {
         !s.ok()) {
       return fail(s);
     }
-    const Plan::Action action = config.resume ? Plan::kResume : Plan::kFresh;
+    const Plan::Action action = config.resume() ? Plan::kResume : Plan::kFresh;
     const std::string dir = RunDirectory(config);
     std::error_code ec;
     std::filesystem::create_directories(dir + "/logs", ec);
     const std::string log = dir + "/logs/train.log";
     std::vector<std::string> argv = {BinaryDir() + "/shrinkrl", "train"};
     argv.insert(argv.end(), run.args.begin(), run.args.end());
-    if (config.resume) argv.push_back("--resume");
+    if (config.resume()) argv.push_back("--resume");
     const int fd =
         open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
     if (fd < 0) {

@@ -5,7 +5,9 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 #include "absl/time/clock.h"
+#include "common/check.h"
 #include "common/envs/tasks.h"
 #include "deploy/cli/commands.h"
 #include "learner/training_loop.h"
@@ -19,12 +21,13 @@ absl::Status ResolveResumeIfExists(TrainConfig* c, const std::string& who) {
     return absl::OkStatus();
   absl::StatusOr<int64_t> steps = CheckpointedSteps(dir);
   if (steps.ok()) {
-    if (*steps >= c->steps) {
+    if (*steps >= c->steps()) {
       return absl::FailedPreconditionError(absl::StrCat(
           who, ": the run in '", dir, "' is finished (", *steps, " of --steps ",
-          c->steps, "); raise --steps to extend it, or choose another --name"));
+          c->steps(),
+          "); raise --steps to extend it, or choose another --name"));
     }
-    c->resume = true;
+    c->set_resume(true);
     return absl::OkStatus();
   }
   if (!absl::IsNotFound(steps.status())) return steps.status();
@@ -47,51 +50,37 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   TrainConfig& c = f.config;
   // Re-apply the preset underneath the explicit flags.
   TrainConfig preset = c;
-  if (absl::Status s = ApplyPreset(c.preset, &preset); !s.ok()) {
+  if (absl::Status s = ApplyPreset(c.preset(), &preset); !s.ok()) {
     return s;
   }
-  auto take = [&](const char* flag, auto TrainConfig::*field) {
-    if (f.preset_options.at(flag)->count() == 0) c.*field = preset.*field;
+  const auto given = [&](const char* flag) {
+    return f.preset_options.at(flag)->count() > 0;
   };
-  take("--batch-steps", &TrainConfig::batch_steps);
-  take("--inner-iters", &TrainConfig::inner_iters);
-  take("--minibatches", &TrainConfig::minibatches);
-  take("--policy-lr", &TrainConfig::policy_lr);
-  take("--value-lr", &TrainConfig::value_lr);
-  take("--max-grad-norm", &TrainConfig::max_grad_norm);
-  c.anneal_lr = preset.anneal_lr;
-  c.adam_eps = preset.adam_eps;
-  c.value_clip = preset.value_clip;
-  c.reward_clip = preset.reward_clip;
-  c.bootstrap_truncation = f.truncation.empty() ? preset.bootstrap_truncation
-                                                : f.truncation == "bootstrap";
-  c.minibatch_adv_norm = preset.minibatch_adv_norm;
-  c.joint_grad_clip = preset.joint_grad_clip;
-  c.value_loss_coef = preset.value_loss_coef;
+  if (!given("--batch-steps")) c.set_batch_steps(preset.batch_steps());
+  if (!given("--inner-iters")) c.set_inner_iters(preset.inner_iters());
+  if (!given("--minibatches")) c.set_minibatches(preset.minibatches());
+  if (!given("--policy-lr")) c.set_policy_lr(preset.policy_lr());
+  if (!given("--value-lr")) c.set_value_lr(preset.value_lr());
+  if (!given("--max-grad-norm")) c.set_max_grad_norm(preset.max_grad_norm());
+  c.set_anneal_lr(preset.anneal_lr());
+  c.set_adam_eps(preset.adam_eps());
+  c.set_value_clip(preset.value_clip());
+  c.set_reward_clip(preset.reward_clip());
+  c.set_bootstrap_truncation(f.truncation.empty()
+                                 ? preset.bootstrap_truncation()
+                                 : f.truncation == "bootstrap");
+  c.set_minibatch_adv_norm(preset.minibatch_adv_norm());
+  c.set_joint_grad_clip(preset.joint_grad_clip());
+  c.set_value_loss_coef(preset.value_loss_coef());
 
-  absl::StatusOr<const Task*> task = FindTask(c.env);
+  absl::StatusOr<const Task*> task = FindTask(c.env());
   if (!task.ok()) return task.status();
-  c.env = (*task)->spec().id;
-  if (c.env == "reacher" &&
-      f.preset_options.at("--batch-steps")->count() == 0 &&
-      c.preset == "paper") {
-    c.batch_steps = 500;  // Table 1 of the paper.
+  c.set_env((*task)->spec().id);
+  if (c.env() == "reacher" && !given("--batch-steps") &&
+      c.preset() == "paper") {
+    c.set_batch_steps(500);  // Table 1 of the paper.
   }
-  static const std::map<std::string, Algo> kAlgos = {
-      {"ppo", Algo::kPpo},
-      {"ppo-sts", Algo::kPpoSts},
-      {"ppo-mbs", Algo::kPpoMbs}};
-  c.algo = kAlgos.at(f.algo);
-  c.kl_penalty = f.ppo_form == "kl";
-  c.sts_history =
-      f.sts_history == "inner" ? StsHistory::kInner : StsHistory::kBatch;
-  c.mbs_start_states = f.mbs_start_states == "buffer"
-                           ? MbsStartStates::kBuffer
-                           : MbsStartStates::kCurrent;
-  absl::StatusOr<JsConstant> js = ParseJsConstant(f.js_c);
-  if (!js.ok()) return js.status();
-  c.js_c = *js;
-  if (f.fixed_alpha >= 0.0) c.fixed_alpha = f.fixed_alpha;
+  if (f.fixed_alpha >= 0.0) c.set_fixed_alpha(f.fixed_alpha);
   if (absl::Status s = ValidateConfig(c); !s.ok()) {
     return s;
   }
@@ -104,126 +93,169 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   return c;
 }
 
+namespace {
+
+using google::protobuf::FieldDescriptor;
+
+// `flag` sets the TrainConfig field `field` of `*c` (a value of its type,
+// checked by the parser; a bool field is a flag without value, an enum
+// one takes its values' names with '-' for '_'); the help shows the
+// field's value now, its default.
+CLI::Option* AddField(CLI::App* cmd, const std::string& flag, TrainConfig* c,
+                      const char* field, const std::string& help) {
+  const FieldDescriptor* f = TrainConfig::descriptor()->FindFieldByName(field);
+  SHRINKRL_CHECK(f != nullptr, "AddField names a TrainConfig field");
+  const google::protobuf::Reflection* r = c->GetReflection();
+  switch (f->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_INT32:
+      return cmd
+          ->add_option_function<int32_t>(
+              flag, [=](int32_t v) { r->SetInt32(c, f, v); }, help)
+          ->default_str(absl::StrCat(r->GetInt32(*c, f)));
+    case FieldDescriptor::CPPTYPE_INT64:
+      return cmd
+          ->add_option_function<int64_t>(
+              flag, [=](int64_t v) { r->SetInt64(c, f, v); }, help)
+          ->default_str(absl::StrCat(r->GetInt64(*c, f)));
+    case FieldDescriptor::CPPTYPE_UINT64:
+      return cmd
+          ->add_option_function<uint64_t>(
+              flag, [=](uint64_t v) { r->SetUInt64(c, f, v); }, help)
+          ->default_str(absl::StrCat(r->GetUInt64(*c, f)));
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      return cmd
+          ->add_option_function<double>(
+              flag, [=](double v) { r->SetDouble(c, f, v); }, help)
+          ->default_str(absl::StrCat(r->GetDouble(*c, f)));
+    case FieldDescriptor::CPPTYPE_STRING:
+      return cmd
+          ->add_option_function<std::string>(
+              flag, [=](const std::string& v) { r->SetString(c, f, v); }, help)
+          ->default_str(r->GetString(*c, f));
+    case FieldDescriptor::CPPTYPE_BOOL:
+      return cmd->add_flag_function(
+          flag, [=](int64_t n) { r->SetBool(c, f, n > 0); }, help);
+    case FieldDescriptor::CPPTYPE_ENUM: {
+      std::vector<std::string> names;
+      for (int i = 0; i < f->enum_type()->value_count(); ++i) {
+        names.push_back(absl::StrReplaceAll(f->enum_type()->value(i)->name(),
+                                            {{"_", "-"}}));
+      }
+      return cmd
+          ->add_option_function<std::string>(
+              flag,
+              [=](const std::string& v) {
+                r->SetEnum(c, f,
+                           f->enum_type()->FindValueByName(
+                               absl::StrReplaceAll(v, {{"-", "_"}})));
+              },
+              help)
+          ->check(CLI::IsMember(names))
+          ->default_str(
+              absl::StrReplaceAll(r->GetEnum(*c, f)->name(), {{"_", "-"}}));
+    }
+    default:
+      SHRINKRL_CHECK(false, "AddField: a TrainConfig field of a flag's type");
+      return nullptr;
+  }
+}
+
+}  // namespace
+
 void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
-  TrainConfig& c = flags->config;
-  cmd->add_option("--env", c.env, "Task id (see `shrinkrl envs`)")
-      ->capture_default_str();
-  cmd->add_option("--algo", flags->algo, "ppo | ppo-sts | ppo-mbs")
-      ->check(CLI::IsMember({"ppo", "ppo-sts", "ppo-mbs"}))
-      ->capture_default_str();
-  cmd->add_option("--preset", c.preset,
-                  "paper | cleanrl (defaults the flags below)")
-      ->check(CLI::IsMember({"paper", "cleanrl"}))
-      ->capture_default_str();
-  cmd->add_option("--steps", c.steps, "Training environment steps")
-      ->capture_default_str();
-  cmd->add_option("--seed", c.seed, "Seed of every random stream")
-      ->capture_default_str();
-  cmd->add_option("--name", c.name, "Run name (default <env>-<algo>-s<seed>)");
-  cmd->add_option("--out", c.out, "Parent folder of run directories")
-      ->capture_default_str();
+  TrainConfig* c = &flags->config;
+  AddField(cmd, "--env", c, "env", "Task id (see `shrinkrl envs`)");
+  AddField(cmd, "--algo", c, "algo", "ppo | ppo-sts | ppo-mbs");
+  AddField(cmd, "--preset", c, "preset",
+           "paper | cleanrl (defaults the flags below)")
+      ->check(CLI::IsMember({"paper", "cleanrl"}));
+  AddField(cmd, "--steps", c, "steps", "Training environment steps");
+  AddField(cmd, "--seed", c, "seed", "Seed of every random stream");
+  AddField(cmd, "--name", c, "name", "Run name (default <env>-<algo>-s<seed>)");
+  AddField(cmd, "--out", c, "out", "Parent folder of run directories");
   CLI::Option* resume =
-      cmd->add_flag("--resume", c.resume, "Continue the run directory");
+      AddField(cmd, "--resume", c, "resume", "Continue the run directory");
   cmd->add_flag("--resume-if-exists", flags->resume_if_exists,
                 "Continue the run directory when it has a checkpoint, else "
                 "start afresh (one stopped before its first checkpoint is "
                 "moved aside); a finished run is refused (for restarts by a "
                 "service manager)")
       ->excludes(resume);
-  cmd->add_option("--actors", c.actors, "Actors")->capture_default_str();
-  cmd->add_option("--envs-per-actor", c.envs_per_actor,
-                  "Environments per actor")
-      ->capture_default_str();
+  AddField(cmd, "--actors", c, "actors", "Actors");
+  AddField(cmd, "--envs-per-actor", c, "envs_per_actor",
+           "Environments per actor");
+  // The preset decides these defaults: the help names both presets'.
   auto& po = flags->preset_options;
-  po["--batch-steps"] =
-      cmd->add_option("--batch-steps", c.batch_steps,
-                      "Steps per policy iteration (paper 5000, "
-                      "Reacher 500; cleanrl 2048)");
+  po["--batch-steps"] = AddField(cmd, "--batch-steps", c, "batch_steps",
+                                 "Steps per policy iteration (paper 5000, "
+                                 "Reacher 500; cleanrl 2048)");
   po["--inner-iters"] =
-      cmd->add_option("--inner-iters", c.inner_iters,
-                      "Passes over each batch (paper 30, cleanrl 10)");
+      AddField(cmd, "--inner-iters", c, "inner_iters",
+               "Passes over each batch (paper 30, cleanrl 10)");
   po["--minibatches"] =
-      cmd->add_option("--minibatches", c.minibatches,
-                      "Gradient steps per pass (paper 1, cleanrl 32)");
+      AddField(cmd, "--minibatches", c, "minibatches",
+               "Gradient steps per pass (paper 1, cleanrl 32)");
   po["--policy-lr"] =
-      cmd->add_option("--policy-lr", c.policy_lr, "Policy Adam lr (3e-4)");
-  po["--value-lr"] = cmd->add_option(
-      "--value-lr", c.value_lr, "Value Adam lr (paper 1e-3, cleanrl 3e-4)");
+      AddField(cmd, "--policy-lr", c, "policy_lr", "Policy Adam lr (3e-4)");
+  po["--value-lr"] = AddField(cmd, "--value-lr", c, "value_lr",
+                              "Value Adam lr (paper 1e-3, cleanrl 3e-4)");
   po["--max-grad-norm"] =
-      cmd->add_option("--max-grad-norm", c.max_grad_norm,
-                      "Global gradient-norm clip, 0 = off (cleanrl 0.5)");
+      AddField(cmd, "--max-grad-norm", c, "max_grad_norm",
+               "Global gradient-norm clip, 0 = off (cleanrl 0.5)");
+  for (auto& [flag, option] : po) option->default_str("");
   cmd->add_option("--truncation", flags->truncation,
                   "A time-limit cut: bootstrap from V(s') (paper) | "
                   "terminate, no bootstrap (cleanrl)")
       ->check(CLI::IsMember({"bootstrap", "terminate"}));
-  cmd->add_option("--subbatches", c.subbatches, "K gradient sub-batches for Q")
-      ->capture_default_str();
-  cmd->add_option("--clip-epsilon", c.clip_epsilon, "PPO clip range")
-      ->capture_default_str();
-  cmd->add_option("--entropy-coef", c.entropy_coef, "Entropy bonus")
-      ->capture_default_str();
-  cmd->add_option("--ppo-form", flags->ppo_form,
-                  "clip (clipped surrogate) | kl (the paper's KL penalty)")
-      ->check(CLI::IsMember({"clip", "kl"}))
-      ->capture_default_str();
-  cmd->add_option("--kl-coef", c.kl_coef,
-                  "KL-penalty coefficient (--ppo-form kl)")
-      ->capture_default_str();
-  cmd->add_option("--js-c", flags->js_c,
-                  "whitened (p - 2) | bock (p~ - 2) | euclid | calibrated "
-                  "((ell_null/p)(p - 2), needs an even --subbatches >= 4)")
-      ->capture_default_str();
-  cmd->add_option("--js-c-scale", c.js_c_scale, "Multiplier of the JS constant")
-      ->capture_default_str();
-  cmd->add_flag("--js-blockwise", c.js_blockwise,
-                "One James-Stein alpha per parameter tensor");
+  AddField(cmd, "--subbatches", c, "subbatches",
+           "K gradient sub-batches for Q");
+  AddField(cmd, "--clip-epsilon", c, "clip_epsilon", "PPO clip range");
+  AddField(cmd, "--entropy-coef", c, "entropy_coef", "Entropy bonus");
+  AddField(cmd, "--ppo-form", c, "ppo_form",
+           "clip (clipped surrogate) | kl (the paper's KL penalty)");
+  AddField(cmd, "--kl-coef", c, "kl_coef",
+           "KL-penalty coefficient (--ppo-form kl)");
+  AddField(cmd, "--js-c", c, "js_c",
+           "whitened (p - 2) | bock (p~ - 2) | euclid | calibrated "
+           "((ell_null/p)(p - 2), needs an even --subbatches >= 4)");
+  AddField(cmd, "--js-c-scale", c, "js_c_scale",
+           "Multiplier of the JS constant");
+  AddField(cmd, "--js-blockwise", c, "js_blockwise",
+           "One James-Stein alpha per parameter tensor");
   cmd->add_option("--fixed-alpha", flags->fixed_alpha,
                   "Fixed combination t + A (g_c - t) instead of James-Stein");
-  cmd->add_option("--sts-rho", c.sts_rho, "STS recency weight")
-      ->capture_default_str();
-  cmd->add_option("--sts-history", flags->sts_history, "batch | inner")
-      ->check(CLI::IsMember({"batch", "inner"}))
-      ->capture_default_str();
-  cmd->add_option("--mbs-horizon", c.mbs_horizon, "Imaginary horizon T_p")
-      ->capture_default_str();
-  cmd->add_option("--mbs-imagined-steps", c.mbs_imagined_steps,
-                  "Imaginary steps per iteration (the paper's 25 000)")
-      ->capture_default_str();
-  cmd->add_option("--mbs-start-states", flags->mbs_start_states,
-                  "current (forward the batch, then imagine from its states: "
-                  "the paper's order) | buffer (imagine from the replay "
-                  "buffer first)")
-      ->check(CLI::IsMember({"current", "buffer"}))
-      ->capture_default_str();
-  cmd->add_flag("--mbs-strict", c.mbs_strict,
-                "Wait for the model server instead of falling back");
-  cmd->add_flag("--sync-model", c.sync_model,
-                "Wait for each scheduled model training");
-  cmd->add_option("--max-policy-lag", c.max_policy_lag,
-                  "Oldest version admitted")
-      ->capture_default_str();
+  AddField(cmd, "--sts-rho", c, "sts_rho", "STS recency weight");
+  AddField(cmd, "--sts-history", c, "sts_history", "batch | inner");
+  AddField(cmd, "--mbs-horizon", c, "mbs_horizon", "Imaginary horizon T_p");
+  AddField(cmd, "--mbs-imagined-steps", c, "mbs_imagined_steps",
+           "Imaginary steps per iteration (the paper's 25 000)");
+  AddField(cmd, "--mbs-start-states", c, "mbs_start_states",
+           "current (forward the batch, then imagine from its states: "
+           "the paper's order) | buffer (imagine from the replay "
+           "buffer first)");
+  AddField(cmd, "--mbs-strict", c, "mbs_strict",
+           "Wait for the model server instead of falling back");
+  AddField(cmd, "--sync-model", c, "sync_model",
+           "Wait for each scheduled model training");
+  AddField(cmd, "--max-policy-lag", c, "max_policy_lag",
+           "Oldest version admitted");
   cmd->add_option("--grant-timeout", flags->grant_timeout_s,
                   "Seconds an actor may owe steps and send nothing before "
                   "the learner grants them to the other actors (0: never; "
                   "separate processes only)")
       ->check(CLI::Range(0.0, 86400.0))
       ->capture_default_str();
-  cmd->add_option("--eval-every-steps", c.eval_every_steps,
-                  "Evaluation period in env steps")
-      ->capture_default_str();
-  cmd->add_option("--eval-steps", c.eval_steps,
-                  "Env steps per evaluation (0 = none)")
-      ->capture_default_str();
-  cmd->add_option("--checkpoint-every", c.checkpoint_every,
-                  "Checkpoint every N iterations (and after the last)")
-      ->capture_default_str();
-  cmd->add_option("--keep-checkpoint-every", c.keep_checkpoint_every,
-                  "Besides the newest three, keep the checkpoints of every "
-                  "N-th iteration (for gradient-study); 0 = none")
-      ->capture_default_str();
-  cmd->add_option("--reset-noise", c.reset_noise,
-                  "Scale of the reset distribution")
-      ->capture_default_str();
+  AddField(cmd, "--eval-every-steps", c, "eval_every_steps",
+           "Evaluation period in env steps");
+  AddField(cmd, "--eval-steps", c, "eval_steps",
+           "Env steps per evaluation (0 = none)");
+  AddField(cmd, "--checkpoint-every", c, "checkpoint_every",
+           "Checkpoint every N iterations (and after the last)");
+  AddField(cmd, "--keep-checkpoint-every", c, "keep_checkpoint_every",
+           "Besides the newest three, keep the checkpoints of every "
+           "N-th iteration (for gradient-study); 0 = none");
+  AddField(cmd, "--reset-noise", c, "reset_noise",
+           "Scale of the reset distribution");
 }
 
 void AddTrainCommandFlags(CLI::App* cmd, TrainCommandFlags* flags) {

@@ -16,11 +16,6 @@ namespace shrinkrl::cli {
 
 struct TrainFlags {
   TrainConfig config;
-  std::string algo = "ppo";
-  std::string js_c = "whitened";
-  std::string sts_history = "batch";
-  std::string mbs_start_states = "current";
-  std::string ppo_form = "clip";
   std::string truncation;  // Empty: the preset's.
   double fixed_alpha = -1.0;
   bool resume_if_exists = false;

@@ -58,7 +58,7 @@ def std(values):
 def finished(run):
     try:
         with open(os.path.join(run, "config.json")) as f:
-            budget = json.load(f)["steps"]
+            budget = int(json.load(f)["steps"])  # A string: JSON of an int64.
         metrics = rows(os.path.join(run, "metrics.csv"))
     except (OSError, KeyError, ValueError):
         return False
@@ -156,7 +156,7 @@ def late_training_return(run):
     """Mean return of the training episodes ending in the last 5 % of the
     run's step budget (each iteration's mean weighted by its episodes)."""
     with open(os.path.join(run, "config.json")) as f:
-        budget = json.load(f)["steps"]
+        budget = int(json.load(f)["steps"])  # A string: JSON of an int64.
     late = [r for r in rows(os.path.join(run, "metrics.csv"))
             if int(r["env_steps"]) > 0.95 * budget and r["train_return"]]
     episodes = sum(float(r["train_episodes"]) for r in late)

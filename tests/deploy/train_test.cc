@@ -35,7 +35,7 @@ TEST(TrainTest, InProcessRunWritesTheRunDirectory) {
   EXPECT_EQ(rows.size(), 4u);  // Header + 3 iterations.
   EXPECT_THAT(rows[0], HasSubstr("iteration,env_steps,wall_s,train_return"));
   EXPECT_THAT(ReadTextFile(dir + "/runs/r/config.json"),
-              HasSubstr("\"algo\": \"ppo-sts\""));
+              HasSubstr("\"algo\": \"ppo_sts\""));
   const std::vector<std::string> evals = absl::StrSplit(
       ReadTextFile(dir + "/runs/r/eval.csv"), '\n', absl::SkipEmpty());
   EXPECT_EQ(evals.size(), 3u);  // Header + evaluations at 800 and 1200 steps.

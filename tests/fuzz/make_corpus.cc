@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
   const TrainConfig config;
   Write("resume_config", "config.json", ConfigToJson(config));
   TrainConfig longer = config;
-  longer.steps = 2'000'000;
+  longer.set_steps(2'000'000);
   Write("resume_config", "longer.json", ConfigToJson(longer));
 
   // batch_book_fuzz's calls (its switch): 0 subscribe (id + 1, env ok),

@@ -18,10 +18,10 @@ std::shared_ptr<const LoadedTask> Load(const char* id) {
 
 TrainConfig SmallConfig(const char* env) {
   TrainConfig c;
-  c.env = env;
-  c.batch_steps = 400;
-  c.inner_iters = 3;
-  c.subbatches = 4;
+  c.set_env(env);
+  c.set_batch_steps(400);
+  c.set_inner_iters(3);
+  c.set_subbatches(4);
   return c;
 }
 
@@ -100,7 +100,7 @@ TEST(LearnerTest, ProbeFirstInnerStepIsUpdatesFirstStepAndChangesNothing) {
 TEST(LearnerTest, ProbeFirstInnerStepOfStsHasTheSmoothersTarget) {
   auto task = Load("hopper");
   TrainConfig config = SmallConfig("hopper");
-  config.algo = Algo::kPpoSts;
+  config.set_algo(TrainConfig::ppo_sts);
   auto learner = *Learner::Create(config, task);
   ActorCore actor(task, {.num_envs = 2, .seed = 6});
   ASSERT_TRUE(learner->Update(Collect(actor, *learner, 200), nullptr).ok());
@@ -149,7 +149,7 @@ TEST(ShrinkTargetTest, PpoHasNoTarget) {
 TEST(ShrinkTargetTest, StsInnerHistoryTakesEveryStepsGradient) {
   GaussianPolicy<float> policy(3, 2);
   GradientSmoother history(2), expected(2);
-  auto target = MakeStsTarget(&history, StsHistory::kInner, 0.5);
+  auto target = MakeStsTarget(&history, TrainConfig::inner, 0.5);
   EXPECT_FALSE(target->ForStep(policy).has_value());  // No history yet.
   const Eigen::VectorXd g1{{1.0, 2.0}}, g2{{3.0, -1.0}};
   target->AfterStep(g1);
@@ -166,7 +166,7 @@ TEST(ShrinkTargetTest, StsBatchHistoryTakesTheUpdatesMeanGradient) {
   GaussianPolicy<float> policy(3, 2);
   GradientSmoother history(2);
   history.Add(Eigen::VectorXd{{10.0, 10.0}}, 1.0);
-  auto target = MakeStsTarget(&history, StsHistory::kBatch, 0.5);
+  auto target = MakeStsTarget(&history, TrainConfig::batch, 0.5);
   const Eigen::VectorXd before = history.Target();
   target->AfterStep(Eigen::VectorXd{{1.0, 2.0}});
   target->AfterStep(Eigen::VectorXd{{3.0, -4.0}});

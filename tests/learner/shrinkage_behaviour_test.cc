@@ -42,12 +42,12 @@ std::shared_ptr<const LoadedTask> Hopper() {
 
 TrainConfig Config(Algo algo) {
   TrainConfig c;
-  c.env = "hopper";
-  c.algo = algo;
-  c.batch_steps = 600;
-  c.inner_iters = 3;
-  c.subbatches = 8;
-  c.seed = 11;
+  c.set_env("hopper");
+  c.set_algo(algo);
+  c.set_batch_steps(600);
+  c.set_inner_iters(3);
+  c.set_subbatches(8);
+  c.set_seed(11);
   return c;
 }
 
@@ -87,7 +87,7 @@ Eigen::VectorXd Params(const Learner& learner) {
 // Without imaginary data the MBS learner does a plain PPO iteration: the
 // fallback flag is set and α⁺ (and every JS diagnostic) is empty, not 1.
 TEST(MbsFallbackTest, NoImaginaryDataFallsBackWithAlphaUnset) {
-  TrainConfig config = Config(Algo::kPpoMbs);
+  TrainConfig config = Config(TrainConfig::ppo_mbs);
   auto learner = MakeLearner(config);
   ActorCore actor(Hopper(), {.num_envs = 2, .seed = 1});
   const std::vector<TrajectoryChunk> empty;
@@ -111,7 +111,7 @@ TEST(MbsFallbackTest, NoImaginaryDataFallsBackWithAlphaUnset) {
 // added after its inner loop — so the first batch has no target (α⁺ empty)
 // and every later one shrinks at every inner step.
 TEST(StsHistoryTest, BatchHistoryGainsOneEntryPerUpdateAfterItsInnerLoop) {
-  TrainConfig config = Config(Algo::kPpoSts);
+  TrainConfig config = Config(TrainConfig::ppo_sts);
   auto learner = MakeLearner(config);
   ActorCore actor(Hopper(), {.num_envs = 2, .seed = 2});
   EXPECT_TRUE(learner->sts_history().empty());
@@ -127,10 +127,10 @@ TEST(StsHistoryTest, BatchHistoryGainsOneEntryPerUpdateAfterItsInnerLoop) {
 // `--sts-history inner`: one entry per inner step (raw g_c), so shrinkage
 // starts at the second inner step of the very first batch.
 TEST(StsHistoryTest, InnerHistoryGainsOneEntryPerInnerStep) {
-  TrainConfig config = Config(Algo::kPpoSts);
-  config.sts_history = StsHistory::kInner;
-  config.inner_iters = 3;
-  config.minibatches = 2;
+  TrainConfig config = Config(TrainConfig::ppo_sts);
+  config.set_sts_history(TrainConfig::inner);
+  config.set_inner_iters(3);
+  config.set_minibatches(2);
   auto learner = MakeLearner(config);
   ActorCore actor(Hopper(), {.num_envs = 2, .seed = 2});
   for (int b = 0; b < 2; ++b) {
@@ -146,26 +146,27 @@ TEST(StsHistoryTest, InnerHistoryGainsOneEntryPerInnerStep) {
 // history holds ρ^{age} per inner step. Checked through the weight sum and
 // the oldest weight to 1e-12 relative.
 TEST(StsHistoryTest, WeightsDecayByRhoPerInnerStepNewestLargest) {
-  for (StsHistory history : {StsHistory::kBatch, StsHistory::kInner}) {
-    TrainConfig config = Config(Algo::kPpoSts);
-    config.sts_history = history;
-    config.sts_rho = 0.97;
-    config.inner_iters = 2;
-    config.minibatches = 2;
-    const int m = config.inner_steps_per_batch();
+  for (TrainConfig::StsHistory history :
+       {TrainConfig::batch, TrainConfig::inner}) {
+    TrainConfig config = Config(TrainConfig::ppo_sts);
+    config.set_sts_history(history);
+    config.set_sts_rho(0.97);
+    config.set_inner_iters(2);
+    config.set_minibatches(2);
+    const int m = InnerStepsPerBatch(config);
     auto learner = MakeLearner(config);
     ActorCore actor(Hopper(), {.num_envs = 2, .seed = 4});
     for (int b = 1; b <= 3; ++b) {
       UpdateOk(*learner, Collect(actor, *learner, 200), nullptr);
-      const int entries = history == StsHistory::kBatch ? b : b * m;
-      const double decay = history == StsHistory::kBatch
-                               ? std::pow(config.sts_rho, m)
-                               : config.sts_rho;
+      const int entries = history == TrainConfig::batch ? b : b * m;
+      const double decay = history == TrainConfig::batch
+                               ? std::pow(config.sts_rho(), m)
+                               : config.sts_rho();
       double sum = 0.0;
       for (int age = 0; age < entries; ++age) sum += std::pow(decay, age);
       const GradientSmoother& h = learner->sts_history();
-      SCOPED_TRACE(::testing::Message()
-                   << StsHistoryName(history) << " after batch " << b);
+      SCOPED_TRACE(::testing::Message() << TrainConfig::StsHistory_Name(history)
+                                        << " after batch " << b);
       EXPECT_EQ(h.count(), entries);
       EXPECT_NEAR(h.weight_sum(), sum, 1e-12 * sum);
       const double oldest = std::pow(decay, entries - 1);
@@ -185,9 +186,9 @@ TEST(StsHistoryTest, WeightsDecayByRhoPerInnerStepNewestLargest) {
 // ‖g_1 − g_0‖ with g_1 recovered from the history after batch 1,
 // t_1 = (ρ g_0 + g_1)/(ρ + 1).
 TEST(StsHistoryTest, BatchHistoryHoldsTheRawGradientsOfPastBatchesOnly) {
-  TrainConfig config = Config(Algo::kPpoSts);
-  config.inner_iters = 1;
-  config.policy_lr = 1e-4;
+  TrainConfig config = Config(TrainConfig::ppo_sts);
+  config.set_inner_iters(1);
+  config.set_policy_lr(1e-4);
   auto learner = MakeLearner(config);
   ActorCore actor(Hopper(), {.num_envs = 2, .seed = 5});
 
@@ -199,7 +200,7 @@ TEST(StsHistoryTest, BatchHistoryHoldsTheRawGradientsOfPastBatchesOnly) {
   int checked = 0;
   for (int i = 0; i < g0.size(); ++i) {
     const double expected =
-        -config.policy_lr * g0(i) / (std::abs(g0(i)) + config.adam_eps);
+        -config.policy_lr() * g0(i) / (std::abs(g0(i)) + config.adam_eps());
     // Float parameters: the change is exact up to rounding of theta.
     const double tol = 2e-7 * std::max(1.0, std::abs(theta0(i)));
     ASSERT_NEAR(step(i), expected, tol) << "parameter " << i;
@@ -212,7 +213,7 @@ TEST(StsHistoryTest, BatchHistoryHoldsTheRawGradientsOfPastBatchesOnly) {
   ASSERT_TRUE(s1.distance.has_value());
   const GradientSmoother& h = learner->sts_history();
   ASSERT_EQ(h.count(), 2);
-  const double rho = config.sts_rho;
+  const double rho = config.sts_rho();
   const Eigen::VectorXd g1 = h.Target() * (rho + 1.0) - rho * g0;
   EXPECT_NEAR(*s1.distance, (g1 - g0).norm(), 1e-9 * (g1 - g0).norm());
   // A target that already held batch 1 would be nearer by ρ/(ρ + 1).
@@ -225,11 +226,12 @@ TEST(StsHistoryTest, BatchHistoryHoldsTheRawGradientsOfPastBatchesOnly) {
 // batch history — and in different ones with the inner history, whose
 // target takes in the current batch from its second inner step.
 TEST(StsHistoryTest, BatchTargetIgnoresTheCurrentBatchInnerTargetDoesNot) {
-  for (StsHistory history : {StsHistory::kBatch, StsHistory::kInner}) {
-    TrainConfig config = Config(Algo::kPpoSts);
-    config.sts_history = history;
-    config.fixed_alpha = 0.0;
-    config.inner_iters = 3;
+  for (TrainConfig::StsHistory history :
+       {TrainConfig::batch, TrainConfig::inner}) {
+    TrainConfig config = Config(TrainConfig::ppo_sts);
+    config.set_sts_history(history);
+    config.set_fixed_alpha(0.0);
+    config.set_inner_iters(3);
     auto a = MakeLearner(config);
     auto b = MakeLearner(config);
     ActorCore actor(Hopper(), {.num_envs = 2, .seed = 6});
@@ -240,7 +242,7 @@ TEST(StsHistoryTest, BatchTargetIgnoresTheCurrentBatchInnerTargetDoesNot) {
     ASSERT_EQ(Params(*a), Params(*b));
     UpdateOk(*a, Collect(actor, *a, 200), nullptr);
     UpdateOk(*b, Collect(other, *b, 200), nullptr);
-    if (history == StsHistory::kBatch) {
+    if (history == TrainConfig::batch) {
       EXPECT_EQ(Params(*a), Params(*b));
       // ... while each history did take in its own batch.
       EXPECT_NE(a->sts_history().Target(), b->sts_history().Target());
@@ -260,7 +262,7 @@ TEST(StsHistoryTest, BatchTargetIgnoresTheCurrentBatchInnerTargetDoesNot) {
 TEST(OracleTest, ReproducesRealTransitions) {
   const LoadedTask& task = *Hopper();
   const TaskSpec& spec = task.spec();
-  auto learner = MakeLearner(Config(Algo::kPpo));
+  auto learner = MakeLearner(Config(TrainConfig::ppo));
   ActorCore actor(Hopper(), {.num_envs = 2, .seed = 31});
   const std::vector<TrajectoryChunk> chunks = Collect(actor, *learner, 300);
   mjData* data = mj_makeData(task.model());
@@ -304,10 +306,10 @@ struct Probe {
 };
 
 TrainConfig MbsConfig() {
-  TrainConfig c = Config(Algo::kPpoMbs);
-  c.batch_steps = 2000;
-  c.inner_iters = 1;  // One inner step: exactly g_c at the actors' policy.
-  c.subbatches = 16;
+  TrainConfig c = Config(TrainConfig::ppo_mbs);
+  c.set_batch_steps(2000);
+  c.set_inner_iters(1);  // One inner step: exactly g_c at the actors' policy.
+  c.set_subbatches(16);
   return c;
 }
 
@@ -534,11 +536,11 @@ TEST(MbsTargetTest, UntrainedModelGivesAlphaAboveNinetyPercent) {
 // the same batch measures the same null at the first shrinking step (inner
 // history: step 0 has no target, so steps 0 of both runs are identical).
 TEST(CalibratedConstantTest, ConstantIsTheMeasuredNullTimesPMinusTwo) {
-  TrainConfig config = Config(Algo::kPpoSts);
-  config.sts_history = StsHistory::kInner;
-  config.js_c_scale = 1.5;
+  TrainConfig config = Config(TrainConfig::ppo_sts);
+  config.set_sts_history(TrainConfig::inner);
+  config.set_js_c_scale(1.5);
   TrainConfig calibrated = config;
-  calibrated.js_c = JsConstant::kCalibrated;
+  calibrated.set_js_c(TrainConfig::calibrated);
   auto whitened_learner = MakeLearner(config);
   auto learner = MakeLearner(calibrated);
   const int p = static_cast<int>(learner->Snapshot().params.size());
@@ -575,10 +577,10 @@ TEST(CalibratedConstantTest, NullIsUnsetForOddOrTinyKAndFixedAlpha) {
   ActorCore actor(Hopper(), {.num_envs = 2, .seed = 4});
   for (const auto& [subbatches, fixed] :
        {std::pair{7, false}, std::pair{2, false}, std::pair{8, true}}) {
-    TrainConfig config = Config(Algo::kPpoSts);
-    config.sts_history = StsHistory::kInner;
-    config.subbatches = subbatches;
-    if (fixed) config.fixed_alpha = 0.5;
+    TrainConfig config = Config(TrainConfig::ppo_sts);
+    config.set_sts_history(TrainConfig::inner);
+    config.set_subbatches(subbatches);
+    if (fixed) config.set_fixed_alpha(0.5);
     auto learner = MakeLearner(config);
     const IterationStats s =
         UpdateOk(*learner, Collect(actor, *learner, 300), nullptr);
@@ -596,11 +598,11 @@ TEST(CalibratedConstantTest, NullIsUnsetForOddOrTinyKAndFixedAlpha) {
 // under `calibrated` (ValidateConfig keeps a run's batches from that), so
 // no step is left without a null to calibrate with.
 TEST(CalibratedConstantTest, MinibatchesSmallerThanKAreRefused) {
-  TrainConfig config = Config(Algo::kPpoSts);
-  config.js_c = JsConstant::kCalibrated;
-  config.subbatches = 16;
-  config.minibatches = 4;
-  config.batch_steps = 64;
+  TrainConfig config = Config(TrainConfig::ppo_sts);
+  config.set_js_c(TrainConfig::calibrated);
+  config.set_subbatches(16);
+  config.set_minibatches(4);
+  config.set_batch_steps(64);
   auto learner = MakeLearner(config);
   ActorCore actor(Hopper(), {.num_envs = 1, .seed = 4});
   const absl::StatusOr<IterationStats> s =
@@ -633,7 +635,7 @@ Replica ReplicateInitialBatch(const TrainConfig& config,
                    });
   Replica r;
   r.policy = GaussianPolicy<float>(obs_dim, act_dim);
-  Rng init = Rng(config.seed).Fork(0x1417);
+  Rng init = Rng(config.seed()).Fork(0x1417);
   r.policy.Init(init);
   Mlp<float> value({obs_dim, 64, 64, 1}, Activation::kTanh);
   value.OrthogonalInit(init, std::sqrt(2.0), 1.0);
@@ -645,7 +647,7 @@ Replica ReplicateInitialBatch(const TrainConfig& config,
   for (const TrajectoryChunk& c : chunks) {
     double& ret = streams[{c.actor_id, c.env_index}];
     for (double rew : c.rewards)
-      discounted.push_back(ret = ret * config.gamma + rew);
+      discounted.push_back(ret = ret * config.gamma() + rew);
     if (c.ends_episode()) ret = 0.0;
   }
   RunningNormalizer returns(1);
@@ -680,7 +682,7 @@ Replica ReplicateInitialBatch(const TrainConfig& config,
       r.batch.old_log_prob(row + t) = c.log_probs[t];
     }
     steps.back().terminated = c.terminated;
-    ComputeGae(steps, config.gamma, config.gae_lambda,
+    ComputeGae(steps, config.gamma(), config.gae_lambda(),
                std::span<double>(adv).subspan(row, t_len),
                std::span<double>(ret).subspan(row, t_len));
     row += t_len;
@@ -695,9 +697,9 @@ Replica ReplicateInitialBatch(const TrainConfig& config,
 // of the batch as rebuilt independently above — so the learner feeds Adam
 // the right gradient, with the right sign, of the right data.
 TEST(LearnerGradientTest, FirstPpoStepFollowsTheIndependentBatchGradient) {
-  TrainConfig config = Config(Algo::kPpo);
-  config.inner_iters = 1;
-  config.policy_lr = 1e-4;
+  TrainConfig config = Config(TrainConfig::ppo);
+  config.set_inner_iters(1);
+  config.set_policy_lr(1e-4);
   auto learner = MakeLearner(config);
   ActorCore actor(
       Hopper(), {.actor_id = 1, .num_envs = 3, .seed = 8, .chunk_length = 64});
@@ -706,8 +708,8 @@ TEST(LearnerGradientTest, FirstPpoStepFollowsTheIndependentBatchGradient) {
   const Replica replica = ReplicateInitialBatch(config, batch);
   ASSERT_EQ(replica.policy.FlatParams().cast<double>(), theta0);
   const PolicyGradientStats g = PpoPolicyGradient(
-      replica.policy, replica.batch, {.clip_epsilon = config.clip_epsilon},
-      config.subbatches);
+      replica.policy, replica.batch, {.clip_epsilon = config.clip_epsilon()},
+      config.subbatches());
   EXPECT_LT(g.max_ratio_deviation, 1e-5);
 
   UpdateOk(*learner, batch, nullptr);
@@ -716,11 +718,11 @@ TEST(LearnerGradientTest, FirstPpoStepFollowsTheIndependentBatchGradient) {
   for (int i = 0; i < theta0.size(); ++i) {
     const double gi = g.gradient(i);
     const double expected =
-        -config.policy_lr * gi / (std::abs(gi) + config.adam_eps);
+        -config.policy_lr() * gi / (std::abs(gi) + config.adam_eps());
     const double tol =
-        2e-7 * std::max(1.0, std::abs(theta0(i))) + 1e-3 * config.policy_lr;
+        2e-7 * std::max(1.0, std::abs(theta0(i))) + 1e-3 * config.policy_lr();
     ASSERT_NEAR(step(i), expected, tol) << "parameter " << i << ", g " << gi;
-    if (std::abs(expected) > 0.5 * config.policy_lr) ++moved;
+    if (std::abs(expected) > 0.5 * config.policy_lr()) ++moved;
   }
   EXPECT_GT(moved, theta0.size() / 2);
 }

@@ -82,16 +82,16 @@ TEST(TrainingLoopTest, BusyModelServerFallsBackToPpoForTheIteration) {
       LoadedTask::Load("hopper");
   ASSERT_TRUE(task.ok()) << task.status();
   TrainConfig config;
-  config.env = "hopper";
-  config.algo = Algo::kPpoMbs;
-  config.batch_steps = 300;
-  config.steps = 900;
-  config.inner_iters = 2;
-  config.subbatches = 4;
-  config.eval_steps = 0;
-  config.mbs_imagined_steps = 300;
-  config.out = testing::MakeTempDir("busy_model");
-  config.name = "busy";
+  config.set_env("hopper");
+  config.set_algo(TrainConfig::ppo_mbs);
+  config.set_batch_steps(300);
+  config.set_steps(900);
+  config.set_inner_iters(2);
+  config.set_subbatches(4);
+  config.set_eval_steps(0);
+  config.set_mbs_imagined_steps(300);
+  config.set_out(testing::MakeTempDir("busy_model"));
+  config.set_name("busy");
   ModelServerOptions options;
   options.sync_model = true;
   options.model.hidden = {16, 16};
@@ -100,13 +100,13 @@ TEST(TrainingLoopTest, BusyModelServerFallsBackToPpoForTheIteration) {
       ModelServer::Create(*task, options);
   ASSERT_TRUE(core.ok()) << core.status();
   BusyModel model(*std::move(core));
-  OneActor actors(*task, config.batch_steps);
+  OneActor actors(*task, config.batch_steps());
   const absl::Status status =
       RunTraining(config, *task, actors, &model, nullptr);
   ASSERT_TRUE(status.ok()) << status;
   EXPECT_GT(model.refused, 0);
   const testing::CsvRows rows =
-      testing::ReadCsv(config.out + "/busy/metrics.csv");
+      testing::ReadCsv(config.out() + "/busy/metrics.csv");
   ASSERT_EQ(rows.size(), 3u);
   for (const auto& row : rows) {
     EXPECT_EQ(row.at("fallback"), "1") << "iteration " << row.at("iteration");
