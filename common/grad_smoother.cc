@@ -87,34 +87,60 @@ absl::Status GradientSmoother::Deserialize(const std::string& bytes) {
         absl::StrCat("gradient smoother state is for dim ", header[1],
                      "; this smoother has dim ", dim()));
   }
-  const uint64_t count = header[2];
-  const double weight_sum = weights[0], oldest = weights[1];
+  proto::SmootherState state;
+  state.set_count(
+      static_cast<int64_t>(std::min<uint64_t>(header[2], uint64_t{INT64_MAX})));
+  state.set_weight_sum(weights[0]);
+  state.set_oldest_weight(weights[1]);
+  state.mutable_numerator()->Resize(static_cast<int>(numerator_.size()), 0.0);
+  if (numerator_.size() > 0) {
+    std::memcpy(state.mutable_numerator()->mutable_data(),
+                bytes.data() + kHeaderSize, numerator_.size() * sizeof(double));
+  }
+  return FromProto(state);
+}
+
+proto::SmootherState GradientSmoother::ToProto() const {
+  proto::SmootherState state;
+  state.set_count(count_);
+  state.set_weight_sum(weight_sum_);
+  state.set_oldest_weight(oldest_weight_);
+  state.mutable_numerator()->Add(numerator_.data(),
+                                 numerator_.data() + numerator_.size());
+  return state;
+}
+
+absl::Status GradientSmoother::FromProto(const proto::SmootherState& state) {
+  if (state.numerator_size() != numerator_.size()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "gradient smoother state is for dim ", state.numerator_size(),
+        "; this smoother has dim ", dim()));
+  }
+  const int64_t count = state.count();
+  const double weight_sum = state.weight_sum(), oldest = state.oldest_weight();
   // Empty: both weights 0. Non-empty: the newest entry alone gives sum >= 1,
   // and the oldest weight is a product of decays in [0, 1].
   const bool consistent =
-      count == 0 ? weight_sum == 0.0 && oldest == 0.0
-                 : count <= static_cast<uint64_t>(INT32_MAX) &&
-                       std::isfinite(weight_sum) && weight_sum >= 1.0 &&
-                       weight_sum <= static_cast<double>(count) &&
-                       oldest >= 0.0 && oldest <= 1.0;
+      count == 0
+          ? weight_sum == 0.0 && oldest == 0.0
+          : count > 0 && count <= INT32_MAX && std::isfinite(weight_sum) &&
+                weight_sum >= 1.0 && weight_sum <= static_cast<double>(count) &&
+                oldest >= 0.0 && oldest <= 1.0;
   if (!consistent) {
     return absl::InvalidArgumentError(absl::StrCat(
         "gradient smoother state is inconsistent (count ", count,
         ", weight sum ", weight_sum, ", oldest weight ", oldest, ")"));
   }
-  Eigen::VectorXd numerator(numerator_.size());
-  if (numerator.size() > 0) {
-    std::memcpy(numerator.data(), bytes.data() + kHeaderSize,
-                numerator.size() * sizeof(double));
-  }
+  const Eigen::Map<const Eigen::VectorXd> numerator(state.numerator().data(),
+                                                    state.numerator_size());
   if (count == 0 && !numerator.isZero(0.0)) {
     return absl::InvalidArgumentError(
         "gradient smoother state is empty but has a non-zero numerator");
   }
-  numerator_ = std::move(numerator);
+  numerator_ = numerator;
   weight_sum_ = weight_sum;
   oldest_weight_ = oldest;
-  count_ = static_cast<int64_t>(count);
+  count_ = count;
   return absl::OkStatus();
 }
 

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "proto/checkpoint.pb.h"
 
 namespace shrinkrl {
 
@@ -50,6 +51,10 @@ class GradientSmoother {
   // Rejects (and leaves this smoother unchanged) a state of the wrong size,
   // another dim, a bad tag or inconsistent weights.
   absl::Status Deserialize(const std::string& bytes);
+  // The same state as a message (checkpoints); FromProto applies
+  // Deserialize's checks.
+  proto::SmootherState ToProto() const;
+  absl::Status FromProto(const proto::SmootherState& state);
 
  private:
   Eigen::VectorXd numerator_;  // Σ w_s g_s

@@ -98,4 +98,25 @@ absl::Status Rng::Deserialize(const std::string& bytes) {
   return absl::OkStatus();
 }
 
+proto::RngState Rng::ToProto() const {
+  proto::RngState state;
+  for (uint64_t word : s_) state.add_words(word);
+  state.set_seed(seed_);
+  state.set_has_spare(has_spare_);
+  state.set_spare(spare_);
+  return state;
+}
+
+absl::Status Rng::FromProto(const proto::RngState& state) {
+  if (state.words_size() != static_cast<int>(s_.size())) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "RNG state has ", state.words_size(), " words, expected ", s_.size()));
+  }
+  for (size_t i = 0; i < s_.size(); ++i) s_[i] = state.words(i);
+  seed_ = state.seed();
+  has_spare_ = state.has_spare();
+  spare_ = state.spare();
+  return absl::OkStatus();
+}
+
 }  // namespace shrinkrl

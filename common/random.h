@@ -10,6 +10,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "proto/checkpoint.pb.h"
 
 namespace shrinkrl {
 
@@ -35,6 +36,9 @@ class Rng {
   // Exact state round-trip, for checkpoints.
   std::string Serialize() const;
   absl::Status Deserialize(const std::string& bytes);
+  // The same state as a message; FromProto refuses one without four words.
+  proto::RngState ToProto() const;
+  absl::Status FromProto(const proto::RngState& state);
 
  private:
   std::array<uint64_t, 4> s_;

@@ -550,9 +550,62 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
   return out;
 }
 
+absl::StatusOr<proto::LearnerState> LearnerStateOf(const proto::Checkpoint& c) {
+  if (c.has_learner()) return c.learner();
+  // Commit ccfa45b and before: blobs.
+  auto blob = [&](const char* name) -> absl::StatusOr<std::string> {
+    auto it = c.blobs().find(name);
+    if (it == c.blobs().end()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("learner checkpoint has no '", name, "'"));
+    }
+    return it->second;
+  };
+  proto::LearnerState state;
+  ASSIGN_OR_RETURN(*state.mutable_env(), blob("env"));
+  ASSIGN_OR_RETURN(const std::string version, blob("version"));
+  int64_t v = 0;
+  if (!absl::SimpleAtoi(version, &v)) {
+    return absl::InvalidArgumentError("learner checkpoint: bad version");
+  }
+  state.set_version(v);
+  ASSIGN_OR_RETURN(const std::string rng_bytes, blob("learner_rng"));
+  Rng rng(0);
+  RETURN_IF_ERROR(rng.Deserialize(rng_bytes));
+  *state.mutable_rng() = rng.ToProto();
+  ASSIGN_OR_RETURN(const std::string sts, blob("sts_history"));
+  // The smoother's own bytes say its dimension; read them with one of it.
+  uint64_t dim = 0;
+  if (sts.size() >= 2 * sizeof(uint64_t)) {
+    std::memcpy(&dim, sts.data() + sizeof(uint64_t), sizeof(dim));
+  }
+  if (dim > sts.size()) {
+    return absl::InvalidArgumentError("learner checkpoint: bad sts_history");
+  }
+  GradientSmoother smoother(static_cast<int>(dim));
+  RETURN_IF_ERROR(smoother.Deserialize(sts));
+  *state.mutable_sts_history() = smoother.ToProto();
+  ASSIGN_OR_RETURN(const std::string streams, blob("reward_streams"));
+  constexpr size_t kEntry = 2 * sizeof(int) + sizeof(double);
+  if (streams.size() % kEntry != 0) {
+    return absl::InvalidArgumentError("learner checkpoint: bad reward streams");
+  }
+  for (size_t off = 0; off < streams.size(); off += kEntry) {
+    int a, e;
+    double r;
+    std::memcpy(&a, streams.data() + off, sizeof(int));
+    std::memcpy(&e, streams.data() + off + sizeof(int), sizeof(int));
+    std::memcpy(&r, streams.data() + off + 2 * sizeof(int), sizeof(double));
+    proto::RewardStream& stream = *state.add_reward_streams();
+    stream.set_actor_id(a);
+    stream.set_env_index(e);
+    stream.set_discounted_return(r);
+  }
+  return state;
+}
+
 void Learner::SaveTo(proto::Checkpoint* c) const {
   c->set_kind("learner");
-  (*c->mutable_blobs())["env"] = task_->spec().id;
   const Eigen::VectorXf policy = policy_.FlatParams();
   const Eigen::VectorXf& value = value_.params();
   internal::PutTensor<float>("policy", {policy.data(), size_t(policy.size())},
@@ -562,17 +615,17 @@ void Learner::SaveTo(proto::Checkpoint* c) const {
   *c->add_adam() = value_adam_.ToProto("value");
   (*c->mutable_normalizers())["obs"] = obs_normalizer_.ToProto();
   (*c->mutable_normalizers())["return"] = return_normalizer_.ToProto();
-  auto& blobs = *c->mutable_blobs();
-  blobs["sts_history"] = smoother_.Serialize();
-  blobs["learner_rng"] = rng_.Serialize();
-  std::string streams;
+  proto::LearnerState& state = *c->mutable_learner();
+  state.set_env(task_->spec().id);
+  state.set_version(version_);
+  *state.mutable_rng() = rng_.ToProto();
+  *state.mutable_sts_history() = smoother_.ToProto();
   for (const auto& [key, ret] : stream_returns_) {
-    streams.append(reinterpret_cast<const char*>(&key.first), sizeof(int));
-    streams.append(reinterpret_cast<const char*>(&key.second), sizeof(int));
-    streams.append(reinterpret_cast<const char*>(&ret), sizeof(double));
+    proto::RewardStream& stream = *state.add_reward_streams();
+    stream.set_actor_id(key.first);
+    stream.set_env_index(key.second);
+    stream.set_discounted_return(ret);
   }
-  blobs["reward_streams"] = streams;
-  blobs["version"] = absl::StrCat(version_);
 }
 
 absl::Status Learner::LoadFrom(const proto::Checkpoint& c) {
@@ -599,36 +652,19 @@ absl::Status Learner::LoadFrom(const proto::Checkpoint& c) {
         (std::string(name) == "obs" ? obs_normalizer_ : return_normalizer_)
             .FromProto(it->second));
   }
-  auto blob = [&](const char* name) -> absl::StatusOr<std::string> {
-    auto it = c.blobs().find(name);
-    if (it == c.blobs().end()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("learner checkpoint has no '", name, "'"));
-    }
-    return it->second;
-  };
-  ASSIGN_OR_RETURN(const std::string sts, blob("sts_history"));
-  RETURN_IF_ERROR(smoother_.Deserialize(sts));
-  ASSIGN_OR_RETURN(const std::string rng, blob("learner_rng"));
-  RETURN_IF_ERROR(rng_.Deserialize(rng));
-  ASSIGN_OR_RETURN(const std::string streams, blob("reward_streams"));
-  constexpr size_t kEntry = 2 * sizeof(int) + sizeof(double);
-  if (streams.size() % kEntry != 0) {
-    return absl::InvalidArgumentError("learner checkpoint: bad reward streams");
+  ASSIGN_OR_RETURN(const proto::LearnerState state, LearnerStateOf(c));
+  RETURN_IF_ERROR(smoother_.FromProto(state.sts_history()));
+  RETURN_IF_ERROR(rng_.FromProto(state.rng()));
+  if (state.version() < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "learner checkpoint: version ", state.version(), " is negative"));
   }
   stream_returns_.clear();
-  for (size_t off = 0; off < streams.size(); off += kEntry) {
-    int a, e;
-    double r;
-    std::memcpy(&a, streams.data() + off, sizeof(int));
-    std::memcpy(&e, streams.data() + off + sizeof(int), sizeof(int));
-    std::memcpy(&r, streams.data() + off + 2 * sizeof(int), sizeof(double));
-    stream_returns_[{a, e}] = r;
+  for (const proto::RewardStream& stream : state.reward_streams()) {
+    stream_returns_[{stream.actor_id(), stream.env_index()}] =
+        stream.discounted_return();
   }
-  ASSIGN_OR_RETURN(const std::string version, blob("version"));
-  if (!absl::SimpleAtoi(version, &version_) || version_ < 0) {
-    return absl::InvalidArgumentError("learner checkpoint: bad version");
-  }
+  version_ = state.version();
   policy_.SetFlatParams(
       Eigen::Map<const Eigen::VectorXd>(policy.data(), policy.size())
           .cast<float>());

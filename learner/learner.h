@@ -100,6 +100,12 @@ struct GradientProbe {
   std::optional<Eigen::VectorXd> target;
 };
 
+// The learner state of a learner checkpoint: its LearnerState, or the
+// blobs that commit ccfa45b and before wrote instead. INVALID_ARGUMENT
+// naming what is missing or malformed.
+absl::StatusOr<proto::LearnerState> LearnerStateOf(
+    const proto::Checkpoint& checkpoint);
+
 class Learner {
  public:
   static absl::StatusOr<std::unique_ptr<Learner>> Create(

@@ -28,6 +28,7 @@
 #include "common/status_macros.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/inputs.h"
+#include "learner/learner.h"
 #include "learner/run_dir.h"
 
 namespace shrinkrl::cli {
@@ -39,14 +40,12 @@ absl::StatusOr<PolicySnapshot> SnapshotFromCheckpoint(
   PolicySnapshot snapshot;
   snapshot.obs_dim = spec.obs_dim;
   snapshot.act_dim = spec.act_dim;
-  const auto& blobs = checkpoint.blobs();
-  if (auto it = blobs.find("version"); it != blobs.end()) {
-    if (!absl::SimpleAtoi(it->second, &snapshot.version)) {
-      return absl::InvalidArgumentError(absl::StrCat("checkpoint '", file,
-                                                     "': version '", it->second,
-                                                     "' is not an integer"));
-    }
+  absl::StatusOr<proto::LearnerState> state = LearnerStateOf(checkpoint);
+  if (!state.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint '", file, "': ", state.status().message()));
   }
+  snapshot.version = state->version();
   absl::StatusOr<std::span<const double>> params =
       internal::GetTensor(checkpoint, "policy", shape.num_params());
   if (!params.ok()) {
@@ -120,19 +119,19 @@ int RunEval(const EvalOptions& options) {
                      checkpoint->kind(), "', expected a learner checkpoint"),
         kExitUsage);
   }
-  auto env = checkpoint->blobs().find("env");
-  if (env == checkpoint->blobs().end()) {
-    return fail(
-        absl::StrCat("checkpoint '", *file, "' names no task (no 'env' entry)"),
-        kExitUsage);
+  const absl::StatusOr<proto::LearnerState> state = LearnerStateOf(*checkpoint);
+  if (!state.ok() || state->env().empty()) {
+    return fail(absl::StrCat("checkpoint '", *file,
+                             "' names no task: ", state.status().message()),
+                kExitUsage);
   }
-  if (absl::StatusOr<const Task*> task = FindTask(env->second); !task.ok()) {
+  if (absl::StatusOr<const Task*> task = FindTask(state->env()); !task.ok()) {
     return fail(
         absl::StrCat("checkpoint '", *file, "': ", task.status().message()),
         kExitUsage);
   }
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(env->second);
+      LoadedTask::Load(state->env());
   if (!task.ok()) {
     // The id is known: a missing or broken model file is an installation
     // problem, not the user's input.
@@ -150,7 +149,7 @@ int RunEval(const EvalOptions& options) {
   }
   std::printf(
       "checkpoint %s env %s version %lld iteration %lld env_steps %lld\n",
-      file->c_str(), env->second.c_str(),
+      file->c_str(), state->env().c_str(),
       static_cast<long long>(snapshot->version),
       static_cast<long long>(checkpoint->iteration()),
       static_cast<long long>(checkpoint->env_steps()));

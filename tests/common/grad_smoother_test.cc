@@ -168,5 +168,21 @@ TEST(GradientSmootherTest, DeserializeRejectsCorruptTagAndWeights) {
   EXPECT_EQ(restored.Target(), Vec({9, 9, 9}));
 }
 
+// The message form (checkpoints since ccfa45b) continues exactly and is
+// checked as the bytes are: another dim or impossible weights are refused
+// and leave the smoother as it was.
+TEST(GradientSmootherTest, ProtoRoundTripIsExactAndCheckedLikeTheBytes) {
+  GradientSmoother original = SmootherWithHistory();
+  GradientSmoother restored(3);
+  ASSERT_TRUE(restored.FromProto(original.ToProto()).ok());
+  EXPECT_EQ(restored.Serialize(), original.Serialize());
+  proto::SmootherState bad = original.ToProto();
+  bad.set_weight_sum(0.5);
+  EXPECT_FALSE(restored.FromProto(bad).ok());
+  GradientSmoother other(4);
+  EXPECT_FALSE(other.FromProto(original.ToProto()).ok());
+  EXPECT_EQ(restored.Target(), original.Target());
+}
+
 }  // namespace
 }  // namespace shrinkrl

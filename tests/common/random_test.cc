@@ -20,6 +20,17 @@ TEST(RngTest, SerializeRoundTripContinuesTheStreamExactly) {
   for (int i = 0; i < 10; ++i) EXPECT_EQ(a.Normal(), b.Normal());
 }
 
+TEST(RngTest, ProtoRoundTripContinuesTheStreamExactly) {
+  Rng a(7);
+  a.Normal();
+  Rng b(0);
+  ASSERT_TRUE(b.FromProto(a.ToProto()).ok());
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(a.Normal(), b.Normal());
+  proto::RngState short_state = a.ToProto();
+  short_state.mutable_words()->RemoveLast();
+  EXPECT_FALSE(b.FromProto(short_state).ok());
+}
+
 TEST(RngTest, DeserializeRejectsWrongSize) {
   Rng a(1);
   EXPECT_FALSE(a.Deserialize("short").ok());

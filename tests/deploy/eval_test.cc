@@ -169,7 +169,7 @@ TEST_F(EvalTest, CheckpointOfUnknownTaskExitsTwoNamingTheTask) {
   absl::StatusOr<proto::Checkpoint> checkpoint =
       ReadCheckpoint(NewestCheckpoint());
   ASSERT_TRUE(checkpoint.ok()) << checkpoint.status();
-  (*checkpoint->mutable_blobs())["env"] = "no_such_task";
+  checkpoint->mutable_learner()->set_env("no_such_task");
   const std::string path = testing::MakeTempDir("unknown") + "/x.ckpt";
   ASSERT_TRUE(WriteCheckpoint(path, *checkpoint).ok());
   const testing::RunResult run = RunShrinkrl("eval '" + path + "'");

@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
   (*learner)->SaveTo(&l);
   l.clear_tensors();
   l.clear_adam();
-  l.mutable_blobs()->erase("sts_history");
+  l.mutable_learner()->clear_sts_history();
   Write("checkpoint", "learner_no_tensors.ckpt", EncodeCheckpoint(l));
   Write("checkpoint", "learner_payload", l.SerializeAsString());
   proto::Checkpoint m;

@@ -139,6 +139,36 @@ TEST(LearnerTest, NonFiniteUpdateIsUndoneAndCounted) {
   EXPECT_NE(learner->Snapshot().params, before.params);
 }
 
+// A learner checkpoint holds the learner's own state as a LearnerState
+// message (no blobs), and a learner restored from it goes on exactly as
+// the one that wrote it: the same next update.
+TEST(LearnerTest, CheckpointHoldsTypedStateAndResumesTheSameUpdate) {
+  auto task = Load("hopper");
+  TrainConfig config = SmallConfig("hopper");
+  config.set_algo(TrainConfig::ppo_sts);
+  auto learner = *Learner::Create(config, task);
+  ActorCore actor(task, {.num_envs = 2, .seed = 6});
+  ASSERT_TRUE(learner->Update(Collect(actor, *learner, 200), nullptr).ok());
+  proto::Checkpoint checkpoint;
+  learner->SaveTo(&checkpoint);
+  EXPECT_TRUE(checkpoint.blobs().empty());
+  ASSERT_TRUE(checkpoint.has_learner());
+  EXPECT_EQ(checkpoint.learner().env(), "hopper");
+  EXPECT_EQ(checkpoint.learner().version(), 1);
+  EXPECT_EQ(checkpoint.learner().sts_history().count(), 1);
+  EXPECT_EQ(checkpoint.learner().reward_streams_size(), 2) << "2 envs";
+
+  auto restored = *Learner::Create(config, task);
+  ASSERT_TRUE(restored->LoadFrom(checkpoint).ok());
+  const std::vector<TrajectoryChunk> batch = Collect(actor, *learner, 200);
+  absl::StatusOr<IterationStats> a = learner->Update(batch, nullptr);
+  absl::StatusOr<IterationStats> b = restored->Update(batch, nullptr);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->policy_loss, b->policy_loss);
+  EXPECT_EQ(learner->Snapshot().params, restored->Snapshot().params);
+  EXPECT_EQ(learner->Snapshot().version, restored->Snapshot().version);
+}
+
 // learner/shrink_target.h: the targets each algorithm's inner steps shrink
 // towards, and what each feeds back into the STS history.
 TEST(ShrinkTargetTest, PpoHasNoTarget) {
