@@ -1,5 +1,5 @@
 // A run's stored config.json, as `--resume` reads it back
-// (learner/training_loop.h CheckSameConfig), against a resolved config.
+// (learner/config.h CheckSameConfig), against a resolved config.
 // The config's own JSON, whatever its step budget, must be accepted.
 #include <cstddef>
 #include <cstdint>
