@@ -1,9 +1,9 @@
 # shrinkrl::common: numerics, RL building blocks, the MuJoCo task layer,
 # checkpoint format and status helpers. Nothing here talks gRPC.
-file(GLOB _common_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
-list(FILTER _common_sources EXCLUDE REGEX ".*/cpu_check\\.cc$")
-
-add_library(shrinkrl_common ${_common_sources})
+add_library(shrinkrl_common
+  adam.cc checkpoint.cc crc32c.cc file_util.cc gae.cc gemm.cc grad_smoother.cc
+  gradient_study.cc metrics.cc metrics_http.cc normalizer.cc policy_snapshot.cc
+  ppo.cc random.cc shrinkage.cc state_codec.cc trajectory.cc wire.cc)
 add_library(shrinkrl::common ALIAS shrinkrl_common)
 target_include_directories(shrinkrl_common PUBLIC "${PROJECT_SOURCE_DIR}")
 # OpenBLAS (Debian's libopenblas-dev) for the large float products of

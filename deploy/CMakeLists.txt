@@ -1,11 +1,14 @@
 # The `shrinkrl` front end: a thin main that dispatches subcommands to the
 # libraries. One file per subcommand under cli/.
-file(GLOB _cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
-list(FILTER _cli_sources EXCLUDE REGEX ".*main\\.cc$")
-add_library(shrinkrl_cli ${_cli_sources})
+add_library(shrinkrl_cli
+  cli/commands.cc cli/credentials.cc cli/envs.cc cli/eval.cc
+  cli/gradient_study.cc cli/health.cc cli/launch.cc cli/metrics_flags.cc
+  cli/plot.cc cli/replay.cc cli/security_flags.cc cli/sweep.cc cli/train.cc
+  cli/train_flags.cc cli/version.cc)
 add_library(shrinkrl::cli ALIAS shrinkrl_cli)
 target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::learner_rpc
-                      shrinkrl::actor_rpc shrinkrl::model_server_rpc CLI11::CLI11
+                      shrinkrl::in_process shrinkrl::actor_rpc
+                      shrinkrl::model_server_rpc CLI11::CLI11
                       PRIVATE shrinkrl_warnings)
 target_compile_definitions(shrinkrl_cli PUBLIC SHRINKRL_VERSION="${PROJECT_VERSION}")
 

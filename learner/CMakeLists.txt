@@ -1,14 +1,19 @@
 # shrinkrl::learner: batch assembly, the PPO / PPO-STS / PPO-MBS inner loop,
 # evaluation, metrics and the run directory — with no knowledge of the
-# transport.
-file(GLOB _sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
-if(NOT _sources)  # Until the first source lands.
-  return()
-endif()
-add_library(shrinkrl_learner ${_sources})
+# transport, nor of the model server beyond common/imagine_types.h.
+add_library(shrinkrl_learner
+  config.cc learner.cc live_stats.cc mbs_data_path.cc provenance.cc
+  run_dir.cc run_log.cc shrink_target.cc training_loop.cc)
 add_library(shrinkrl::learner ALIAS shrinkrl_learner)
-target_link_libraries(shrinkrl_learner PUBLIC shrinkrl::actor shrinkrl::model_server
+target_link_libraries(shrinkrl_learner PUBLIC shrinkrl::actor
                       PRIVATE shrinkrl_warnings)
+
+# shrinkrl::in_process: the loop's two seams with every component in one
+# process (in_process.h): local actors and the model server's core.
+add_library(shrinkrl_in_process in_process.cc)
+add_library(shrinkrl::in_process ALIAS shrinkrl_in_process)
+target_link_libraries(shrinkrl_in_process PUBLIC shrinkrl::learner
+                      shrinkrl::model_server PRIVATE shrinkrl_warnings)
 
 # Provenance recorded in every run directory (learner/provenance.cc). The
 # commit is taken at every build, not at configure: a tree configured once

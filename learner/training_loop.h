@@ -23,10 +23,10 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "common/envs/env.h"
+#include "common/imagine_types.h"
 #include "common/policy_snapshot.h"
 #include "common/trajectory.h"
 #include "learner/config.h"
-#include "model_server/model_server.h"
 #include "proto/checkpoint.pb.h"
 
 namespace shrinkrl {

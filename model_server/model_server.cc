@@ -307,9 +307,8 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
   const int act_dim = spec.act_dim;
   const int horizon = request.horizon;
   const int num_rollouts = (request.num_steps + horizon - 1) / horizon;
-  // Reacher's episodes (50 steps) are too short for mid-episode starts.
   const int max_start_step =
-      spec.id == "reacher" ? 0 : spec.max_episode_steps - horizon;
+      spec.imagine_from_first_states ? 0 : spec.max_episode_steps - horizon;
 
   Rng rng(request.seed);
   std::shared_ptr<const Model> model;

@@ -39,7 +39,7 @@ if(SHRINKRL_BUILD_TESTS)
   # `shrinkrl` binary end to end.
   foreach(_entry "common=shrinkrl::common=unit" "common/envs=shrinkrl::envs=unit"
                  "actor=shrinkrl::actor=unit" "model_server=shrinkrl::model_server=unit"
-                 "learner=shrinkrl::learner=unit" "rpc=shrinkrl::cli=integration"
+                 "learner=shrinkrl::in_process=unit" "rpc=shrinkrl::cli=integration"
                  "deploy=shrinkrl::cli=integration")
     string(REPLACE "=" ";" _entry "${_entry}")
     list(GET _entry 0 _folder)

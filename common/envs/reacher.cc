@@ -36,6 +36,8 @@ class ReacherTask final : public Task {
     spec_.extra_dim = 0;
     spec_.frame_skip = 2;
     spec_.max_episode_steps = 50;
+    spec_.paper_batch_steps = 500;
+    spec_.imagine_from_first_states = true;
     spec_.default_reset_noise = kQposNoise;
     spec_.act_low = {-1.0, -1.0};
     spec_.act_high = {1.0, 1.0};

@@ -44,6 +44,11 @@ struct TaskSpec {
   // Whether the reward is computed from the state before the step (Reacher,
   // Pusher) rather than from the transition.
   bool reward_before_step = false;
+  // The paper's batch size for the task (its Table 1: 500 for Reacher).
+  int paper_batch_steps = 5000;
+  // PPO-MBS imagines only from episodes' first states: the episodes are too
+  // short for mid-episode starts (the paper's A.3.2, Reacher).
+  bool imagine_from_first_states = false;
 
   int model_state_dim() const { return obs_dim + extra_dim; }
 };

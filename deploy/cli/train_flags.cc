@@ -76,9 +76,8 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   absl::StatusOr<const Task*> task = FindTask(c.env());
   if (!task.ok()) return task.status();
   c.set_env((*task)->spec().id);
-  if (c.env() == "reacher" && !given("--batch-steps") &&
-      c.preset() == "paper") {
-    c.set_batch_steps(500);  // Table 1 of the paper.
+  if (!given("--batch-steps") && c.preset() == "paper") {
+    c.set_batch_steps((*task)->spec().paper_batch_steps);
   }
   if (f.fixed_alpha >= 0.0) c.set_fixed_alpha(f.fixed_alpha);
   if (absl::Status s = ValidateConfig(c); !s.ok()) {
