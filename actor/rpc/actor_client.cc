@@ -20,9 +20,6 @@ namespace {
 // Long-lived streams carry a deadline too; when it passes the actor simply
 // reconnects (no backoff).
 constexpr absl::Duration kStreamDeadline = absl::Hours(1);
-// At most this many steps per Collect, so that a stop or a new version is
-// noticed within a fraction of a second.
-constexpr int64_t kMaxStepsPerCollect = 16384;
 
 }  // namespace
 
@@ -100,10 +97,7 @@ absl::Status ActorClient::Run() {
 
 absl::Status ActorClient::RunSession(Session& session) {
   const TaskSpec& spec = task_->spec();
-  // The learner's grants belong to one Subscribe stream: a new stream owes
-  // nothing of an earlier one, and its first update sets the quota.
-  version_ = -1;
-  quota_ = 0;
+  quota_.NewSession();
   proto::SubscribeRequest request;
   request.set_actor_id(summary_.actor_id);
   request.set_env_id(spec.id);
@@ -140,7 +134,7 @@ absl::Status ActorClient::RunSession(Session& session) {
     {
       absl::MutexLock lock(&session.mu);
       if (session.updates.empty() && !session.ended &&
-          (quota_ == 0 || core_ == nullptr)) {
+          (quota_.owed() == 0 || core_ == nullptr)) {
         session.cv.WaitWithTimeout(&session.mu, absl::Milliseconds(100));
       }
       while (!session.updates.empty() && result.ok()) {
@@ -150,8 +144,6 @@ absl::Status ActorClient::RunSession(Session& session) {
           finished_ = true;
           break;
         }
-        const bool fresh =
-            u.run_id() != run_id_ || u.policy().version() != version_;
         if (core_ == nullptr) {
           summary_.actor_id = u.actor_id();
           core_ = std::make_unique<ActorCore>(
@@ -163,22 +155,17 @@ absl::Status ActorClient::RunSession(Session& session) {
                            .chunk_length = options_.chunk_length});
           rpc::SetLogName(absl::StrCat("actor-", u.actor_id()));
         }
-        if (fresh) {
+        if (quota_.Apply(u.run_id(), u.policy().version(), u.grant_steps())) {
           if (absl::Status s = core_->SetPolicy(FromProto(u.policy()));
               !s.ok()) {
             result = absl::InvalidArgumentError(absl::StrCat(
                 "the learner's policy does not fit this actor: ", s.message()));
             break;
           }
-          run_id_ = u.run_id();
-          version_ = u.policy().version();
-          quota_ = u.grant_steps();
-        } else if (quota_ >= 0) {
-          quota_ = u.grant_steps() < 0 ? -1 : quota_ + u.grant_steps();
         }
       }
       ended = session.ended && session.updates.empty();
-      summary_.policy_version = version_;
+      summary_.policy_version = quota_.version();
       absl::MutexLock live(&live_mu_);
       live_ = summary_;
       if (ended && result.ok()) {
@@ -192,12 +179,13 @@ absl::Status ActorClient::RunSession(Session& session) {
     // Nothing is pushed before this session's first version: the push
     // stream's header carries the run id, and the one of an earlier session
     // (a learner since restarted) would make every chunk stale.
-    if (core_ == nullptr || version_ < 0) continue;
+    if (core_ == nullptr || quota_.version() < 0) continue;
     if (!counted) {
       ++summary_.connections;
       counted = true;
       rpc::Log("connected to the learner at %s (run %s, version %lld)",
-               options_.learner, run_id_, static_cast<long long>(version_));
+               options_.learner, quota_.run_id(),
+               static_cast<long long>(quota_.version()));
     }
     if (writer == nullptr) {
       writer = session.stub->PushTrajectories(&push_context, &push_summary);
@@ -205,22 +193,19 @@ absl::Status ActorClient::RunSession(Session& session) {
       header.mutable_header()->set_actor_id(summary_.actor_id);
       header.mutable_header()->set_env_id(spec.id);
       header.mutable_header()->set_spec_hash(task_->spec_hash());
-      header.mutable_header()->set_run_id(run_id_);
+      header.mutable_header()->set_run_id(quota_.run_id());
       if (!writer->Write(header)) {
         result = absl::UnavailableError("the push stream closed");
         break;
       }
     }
-    if (quota_ == 0) continue;
-    const int64_t want =
-        quota_ < 0 ? int64_t{options_.chunk_length} * options_.num_envs
-                   : std::min(quota_, kMaxStepsPerCollect);
     const int per_env =
-        static_cast<int>((want + options_.num_envs - 1) / options_.num_envs);
+        quota_.NextRoundPerEnv(options_.num_envs, options_.chunk_length);
+    if (per_env == 0) continue;
     const std::vector<TrajectoryChunk> chunks = core_->Collect(per_env);
     const int64_t steps = int64_t{per_env} * options_.num_envs;
     summary_.steps += steps;
-    if (quota_ > 0) quota_ = std::max<int64_t>(0, quota_ - steps);
+    quota_.Collected(steps);
     proto::PushRequest message;
     bool written = true;
     for (const TrajectoryChunk& c : chunks) {

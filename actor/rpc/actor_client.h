@@ -18,6 +18,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "actor/actor_core.h"
+#include "actor/grant_quota.h"
 #include "common/envs/env.h"
 #include "common/rpc/security.h"
 
@@ -67,9 +68,7 @@ class ActorClient {
   std::shared_ptr<const LoadedTask> task_;
   ActorClientOptions options_;
   std::unique_ptr<ActorCore> core_;  // Made once the id is known.
-  std::string run_id_;
-  int64_t version_ = -1;
-  int64_t quota_ = 0;  // Steps still owed for version_; -1: unbounded.
+  GrantQuota quota_;                 // Of the current session.
   bool finished_ = false;
   ActorRunSummary summary_;
   mutable absl::Mutex live_mu_;
