@@ -444,6 +444,15 @@ TEST(DistributedRunTest, ASubscriberThatNeverPushesDoesNotStallTheRun) {
       "--inner-iters 2 --eval-steps 0 --actors 1 --grant-timeout 2 --name s "
       "--listen 127.0.0.1:0 --port-file port",
       dir, "learner.log");
+  // An assertion that fails below must not leave the learner running.
+  struct KillOnExit {
+    ~KillOnExit() {
+      for (int pid : pids) {
+        if (kill(pid, SIGKILL) == 0) testing::WaitFor(pid);
+      }
+    }
+    std::vector<int> pids;
+  } running{{learner}};
   const int port = WaitForPortFile(dir + "/port");
   ASSERT_GT(port, 0);
   const std::string address = absl::StrCat("127.0.0.1:", port);
@@ -464,6 +473,7 @@ TEST(DistributedRunTest, ASubscriberThatNeverPushesDoesNotStallTheRun) {
   const int actor = testing::StartProgram(
       "shrinkrl-actor", absl::StrCat("--env hopper --learner ", address), dir,
       "actor.log");
+  running.pids.push_back(actor);
   const std::string metrics = dir + "/runs/s/metrics.csv";
   EXPECT_TRUE(WaitUntil([&] { return ReadCsv(metrics).size() >= 3; }, 60))
       << ReadTextFile(dir + "/learner.log") << ReadTextFile(dir + "/actor.log");
@@ -471,6 +481,7 @@ TEST(DistributedRunTest, ASubscriberThatNeverPushesDoesNotStallTheRun) {
   EXPECT_EQ(testing::WaitFor(learner), 0);
   kill(actor, SIGTERM);
   testing::WaitFor(actor);
+  running.pids.clear();
   context.TryCancel();
   while (reader->Read(&update)) {
   }
