@@ -3,7 +3,8 @@
 add_library(shrinkrl_common
   adam.cc checkpoint.cc crc32c.cc file_util.cc gae.cc gemm.cc grad_smoother.cc
   gradient_study.cc metrics.cc metrics_http.cc normalizer.cc policy_snapshot.cc
-  ppo.cc random.cc shrinkage.cc state_codec.cc trajectory.cc wire.cc)
+  ppo.cc random.cc shrinkage.cc state_codec.cc trajectory.cc wire.cc
+  fork_join_pool.cc)
 add_library(shrinkrl::common ALIAS shrinkrl_common)
 target_include_directories(shrinkrl_common PUBLIC "${PROJECT_SOURCE_DIR}")
 # OpenBLAS (Debian's libopenblas-dev) for the large float products of

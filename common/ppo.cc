@@ -72,58 +72,74 @@ double PpoPolicyLoss(const GaussianPolicy<Scalar>& policy,
 }
 
 template <typename Scalar>
-PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
-                                      const PpoBatch<Scalar>& batch,
-                                      const PpoOptions& options,
-                                      int num_subbatches,
-                                      PpoWorkspace<Scalar>* workspace) {
+PolicyGradientTasks<Scalar>::PolicyGradientTasks(
+    const GaussianPolicy<Scalar>& policy, const PpoBatch<Scalar>& batch,
+    const PpoOptions& options, int num_subbatches,
+    std::span<PpoWorkspace<Scalar>> workspaces)
+    : policy_(policy),
+      batch_(batch),
+      options_(options),
+      workspaces_(workspaces),
+      out_(workspaces[0]),
+      bounds_(SubBatchBounds(batch.size(), num_subbatches)) {
   SHRINKRL_CHECK(batch.size() > 0, "empty PPO batch");
-  PpoWorkspace<Scalar> local;
-  PpoWorkspace<Scalar>& w = workspace != nullptr ? *workspace : local;
-  typename Mlp<Scalar>::Workspace& ws = w.mlp;
-  SurrogateTerms terms;
-  const int n = batch.size();
-  const int p = policy.num_params();
-  const std::vector<int> bounds = SubBatchBounds(n, num_subbatches);
-  const int k = static_cast<int>(bounds.size()) - 1;
+  out_.sub_gradients.resize(bounds_.size() - 1, policy.num_params());
+  out_.row_ratio.resize(batch.size());
+  out_.row_loss.resize(batch.size());
+}
 
+// Sub-batch j's gradient of its share of the mean loss (weights 1/N),
+// scaled by K: the K scaled gradients average to the full gradient. A
+// sub-batch goes through the networks in blocks of at most kPpoRowBlock
+// rows, so that a block's activations stay in cache.
+template <typename Scalar>
+void PolicyGradientTasks<Scalar>::RunSubBatch(int j, int worker) {
+  PpoWorkspace<Scalar>& w = workspaces_[worker];
+  const int n = batch_.size();
+  const int k = num_subbatches();
+  SurrogateTerms terms;
+  Vector<Scalar>& chunk = w.chunk;
+  chunk.setZero(policy_.num_params());
+  for (int begin = bounds_[j]; begin < bounds_[j + 1]; begin += kPpoRowBlock) {
+    const int rows = std::min(kPpoRowBlock, bounds_[j + 1] - begin);
+    Surrogate(policy_, batch_, begin, rows, options_, &w.mlp, &terms);
+    out_.row_ratio.segment(begin, rows) = terms.ratio;
+    out_.row_loss.segment(begin, rows) = terms.loss;
+    const Vector<Scalar> weights =
+        (terms.dloss_dlogp * (static_cast<double>(k) / n))
+            .template cast<Scalar>();
+    policy_.LogProbBackward(w.mlp.output(),
+                            batch_.actions.middleRows(begin, rows), weights,
+                            &w.grad_mean, chunk.tail(policy_.act_dim()));
+    policy_.mean_net().Backward(&w.mlp, 0, rows, w.grad_mean,
+                                chunk.head(policy_.mean_net().num_params()));
+  }
+  out_.sub_gradients.row(j) = chunk.template cast<double>().transpose();
+}
+
+// The first and second halves of the sub-batches also make the
+// cross-fitted null (K even, >= 4).
+template <typename Scalar>
+PolicyGradientStats PolicyGradientTasks<Scalar>::Finish() const {
+  const int n = batch_.size();
+  const int k = num_subbatches();
+  const int p = policy_.num_params();
+  const double eps = options_.clip_epsilon;
   PolicyGradientStats stats;
   stats.num_subbatches = k;
-  const double eps = options.clip_epsilon;
-
-  // Each sub-batch's gradient of its share of the mean loss (weights 1/N),
-  // scaled by K: the K scaled gradients average to the full gradient. The
-  // first and second halves of the sub-batches also make the cross-fitted
-  // null (K even, >= 4). A sub-batch goes through the networks in blocks of
-  // at most kPpoRowBlock rows, so that a block's activations stay in cache.
+  for (int i = 0; i < n; ++i) {
+    const double r = out_.row_ratio(i);
+    stats.loss += out_.row_loss(i);
+    stats.approx_kl += (r - 1.0) - std::log(r);
+    stats.clip_fraction += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
+    stats.max_ratio_deviation =
+        std::max(stats.max_ratio_deviation, std::abs(r - 1.0));
+  }
   SubBatchMoments all(p);
   const bool halves = k >= 4 && k % 2 == 0;
   SubBatchMoments first(halves ? p : 0), second(halves ? p : 0);
-  Vector<Scalar>& chunk = w.chunk;
-  chunk.resize(p);
-  RowMatrix<Scalar>& grad_mean = w.grad_mean;
   for (int j = 0; j < k; ++j) {
-    chunk.setZero();
-    for (int begin = bounds[j]; begin < bounds[j + 1]; begin += kPpoRowBlock) {
-      const int rows = std::min(kPpoRowBlock, bounds[j + 1] - begin);
-      Surrogate(policy, batch, begin, rows, options, &ws, &terms);
-      for (int i = 0; i < rows; ++i) {
-        const double r = terms.ratio(i);
-        stats.loss += terms.loss(i);
-        stats.approx_kl += (r - 1.0) - std::log(r);
-        stats.clip_fraction += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
-        stats.max_ratio_deviation =
-            std::max(stats.max_ratio_deviation, std::abs(r - 1.0));
-      }
-      const Vector<Scalar> weights =
-          (terms.dloss_dlogp * (static_cast<double>(k) / n))
-              .template cast<Scalar>();
-      policy.LogProbBackward(ws.output(), batch.actions.middleRows(begin, rows),
-                             weights, &grad_mean, chunk.tail(policy.act_dim()));
-      policy.mean_net().Backward(&ws, 0, rows, grad_mean,
-                                 chunk.head(policy.mean_net().num_params()));
-    }
-    const Eigen::VectorXd g = chunk.template cast<double>();
+    const Eigen::VectorXd g = out_.sub_gradients.row(j).transpose();
     all.Add(g);
     if (halves) (j < k / 2 ? first : second).Add(g);
   }
@@ -134,6 +150,21 @@ PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
   stats.variance = all.VarianceOfMean();
   if (halves) stats.null_ell = CrossFittedNullEll(first, second);
   return stats;
+}
+
+template <typename Scalar>
+PolicyGradientStats PpoPolicyGradient(const GaussianPolicy<Scalar>& policy,
+                                      const PpoBatch<Scalar>& batch,
+                                      const PpoOptions& options,
+                                      int num_subbatches,
+                                      PpoWorkspace<Scalar>* workspace) {
+  PpoWorkspace<Scalar> local;
+  PolicyGradientTasks<Scalar> tasks(
+      policy, batch, options, num_subbatches,
+      std::span<PpoWorkspace<Scalar>>(workspace != nullptr ? workspace : &local,
+                                      1));
+  for (int j = 0; j < tasks.num_subbatches(); ++j) tasks.RunSubBatch(j, 0);
+  return tasks.Finish();
 }
 
 template <typename Scalar>
@@ -231,6 +262,7 @@ void NormalizeAdvantages(std::span<double> advantages) {
 }
 
 #define SHRINKRL_INSTANTIATE_PPO(Scalar)                                   \
+  template class PolicyGradientTasks<Scalar>;                              \
   template PolicyGradientStats PpoPolicyGradient<Scalar>(                  \
       const GaussianPolicy<Scalar>&, const PpoBatch<Scalar>&,              \
       const PpoOptions&, int, PpoWorkspace<Scalar>*);                      \

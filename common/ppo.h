@@ -64,6 +64,9 @@ struct PpoWorkspace {
   typename Mlp<Scalar>::Workspace mlp;
   RowMatrix<Scalar> grad_mean;
   Vector<Scalar> chunk;
+  // A PolicyGradientTasks call's outputs, kept in its first workspace.
+  RowMatrix<double> sub_gradients;  // K x P.
+  Eigen::VectorXd row_ratio, row_loss;
 };
 
 // PpoPolicyGradient runs a sub-batch through the networks in blocks of at
@@ -88,6 +91,32 @@ PolicyGradientStats PpoPolicyGradient(
     const GaussianPolicy<Scalar>& policy, const PpoBatch<Scalar>& batch,
     const PpoOptions& options, int num_subbatches,
     PpoWorkspace<Scalar>* workspace = nullptr);
+
+// PpoPolicyGradient in pieces, for a ForkJoinPool (common/fork_join_pool.h):
+// RunSubBatch(j, w) computes sub-batch j with workspaces[w]; Finish() then
+// reduces the pieces in sub-batch and row order, so the result is
+// PpoPolicyGradient's bit for bit however the sub-batches were spread.
+// RunSubBatch is thread-safe for distinct j and w. The policy, batch and
+// workspaces must outlive the object and stay unchanged until Finish.
+template <typename Scalar>
+class PolicyGradientTasks {
+ public:
+  PolicyGradientTasks(const GaussianPolicy<Scalar>& policy,
+                      const PpoBatch<Scalar>& batch, const PpoOptions& options,
+                      int num_subbatches,
+                      std::span<PpoWorkspace<Scalar>> workspaces);
+  int num_subbatches() const { return static_cast<int>(bounds_.size()) - 1; }
+  void RunSubBatch(int j, int worker);
+  PolicyGradientStats Finish() const;
+
+ private:
+  const GaussianPolicy<Scalar>& policy_;
+  const PpoBatch<Scalar>& batch_;
+  const PpoOptions options_;
+  const std::span<PpoWorkspace<Scalar>> workspaces_;
+  PpoWorkspace<Scalar>& out_;  // workspaces_[0]: the pieces.
+  const std::vector<int> bounds_;
+};
 
 // Only the clipped-surrogate loss (for finite differences and diagnostics).
 template <typename Scalar>

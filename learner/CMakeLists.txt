@@ -2,7 +2,7 @@
 # evaluation, metrics and the run directory — with no knowledge of the
 # transport, nor of the model server beyond common/imagine_types.h.
 add_library(shrinkrl_learner
-  config.cc learner.cc live_stats.cc mbs_data_path.cc provenance.cc
+  config.cc evaluator.cc learner.cc live_stats.cc mbs_data_path.cc provenance.cc
   run_dir.cc run_log.cc shrink_target.cc training_loop.cc)
 add_library(shrinkrl::learner ALIAS shrinkrl_learner)
 target_link_libraries(shrinkrl_learner PUBLIC shrinkrl::actor

@@ -1,6 +1,7 @@
 #include "learner/config.h"
 
 #include <cmath>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -154,6 +155,12 @@ absl::Status ValidateConfig(const TrainConfig& c) {
                             "three), got ",
                             c.keep_checkpoint_every()));
   }
+  if (c.learner_threads() < 0 || c.learner_threads() > 256) {
+    return Bad("--learner-threads",
+               absl::StrCat("must be in [0, 256] (0: the machine's hardware "
+                            "threads), got ",
+                            c.learner_threads()));
+  }
   if (c.max_grad_norm() < 0)
     return Bad("--max-grad-norm", "must be >= 0 (0 = off)");
   if (c.entropy_coef() < 0) return Bad("--entropy-coef", "must be >= 0");
@@ -219,20 +226,20 @@ namespace {
 // with every field that has a default set, so that it is written (proto2
 // writes only the fields that are set) and compared as a value.
 TrainConfig Stored(const TrainConfig& c) {
+  // How one process runs, not what the run computes (train_config.proto).
+  const std::set<std::string> kOfOneProcess = {
+      "out", "resume", "keep_checkpoint_every", "learner_threads"};
   TrainConfig stored = c;
-  stored.clear_out();
-  stored.clear_resume();
-  stored.clear_keep_checkpoint_every();
   using google::protobuf::FieldDescriptor;
   const google::protobuf::Reflection* r = stored.GetReflection();
   const google::protobuf::Descriptor* d = stored.GetDescriptor();
   for (int i = 0; i < d->field_count(); ++i) {
     const FieldDescriptor* f = d->field(i);
-    if (r->HasField(stored, f) || !f->has_default_value() ||
-        f->name() == "out" || f->name() == "resume" ||
-        f->name() == "keep_checkpoint_every") {
+    if (kOfOneProcess.contains(f->name())) {
+      r->ClearField(&stored, f);
       continue;
     }
+    if (r->HasField(stored, f) || !f->has_default_value()) continue;
     switch (f->cpp_type()) {
       case FieldDescriptor::CPPTYPE_INT32:
         r->SetInt32(&stored, f, r->GetInt32(stored, f));

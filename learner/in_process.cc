@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "actor/actor_core.h"
 #include "common/checkpoint.h"
+#include "common/fork_join_pool.h"
 #include "common/status_macros.h"
 #include "learner/run_dir.h"
 #include "learner/training_loop.h"
@@ -17,11 +18,13 @@ namespace shrinkrl {
 namespace {
 
 // The actors as components: each collects its quota of ⌈B / N⌉ steps per
-// version (docs/design.md §4 flow control), actor by actor.
+// version (docs/design.md §4 flow control), the actors side by side on
+// --learner-threads threads; the batch holds their chunks in actor order,
+// whichever thread stepped them.
 class LocalActors final : public BatchSource {
  public:
   LocalActors(const TrainConfig& config, std::shared_ptr<const LoadedTask> task)
-      : config_(config) {
+      : config_(config), pool_(ResolveThreads(config.learner_threads())) {
     for (int a = 0; a < config.actors(); ++a) {
       actors_.push_back(std::make_unique<ActorCore>(
           task, ActorOptions{.actor_id = a,
@@ -38,12 +41,17 @@ class LocalActors final : public BatchSource {
         (config_.batch_steps() + config_.actors() - 1) / config_.actors();
     const int per_env =
         (per_actor + config_.envs_per_actor() - 1) / config_.envs_per_actor();
+    std::vector<absl::StatusOr<std::vector<TrajectoryChunk>>> parts(
+        actors_.size());
+    pool_.Run(static_cast<int>(actors_.size()), [&](int a, int) {
+      const absl::Status set = actors_[a]->SetPolicy(snapshot);
+      parts[a] = set.ok() ? actors_[a]->Collect(per_env)
+                          : absl::StatusOr<std::vector<TrajectoryChunk>>(set);
+    });
     CollectedBatch batch;
-    for (auto& actor : actors_) {
-      RETURN_IF_ERROR(actor->SetPolicy(snapshot));
-      for (TrajectoryChunk& c : actor->Collect(per_env)) {
-        batch.chunks.push_back(std::move(c));
-      }
+    for (absl::StatusOr<std::vector<TrajectoryChunk>>& part : parts) {
+      RETURN_IF_ERROR(part.status());
+      for (TrajectoryChunk& c : *part) batch.chunks.push_back(std::move(c));
     }
     return batch;
   }
@@ -63,6 +71,7 @@ class LocalActors final : public BatchSource {
 
  private:
   const TrainConfig config_;
+  ForkJoinPool pool_;
   std::vector<std::unique_ptr<ActorCore>> actors_;
 };
 

@@ -82,7 +82,10 @@ Learner::Learner(const TrainConfig& config,
       obs_normalizer_(task_->spec().obs_dim),
       return_normalizer_(1),
       smoother_(policy_.num_params()),
-      rng_(Rng(config.seed()).Fork(0x1EA7)) {
+      rng_(Rng(config.seed()).Fork(0x1EA7)),
+      pool_(std::make_shared<ForkJoinPool>(
+          ResolveThreads(config.learner_threads()))),
+      workspaces_(pool_->size()) {
   Rng init = Rng(config.seed()).Fork(0x1417);
   policy_.Init(init);
   value_.OrthogonalInit(init, std::sqrt(2.0), 1.0);
@@ -381,9 +384,24 @@ absl::StatusOr<GradientProbe> Learner::ProbeFirstInnerStep(
   const Prepared& view = copy.Minibatch(real, order, 0, &sub);
   GradientProbe probe;
   probe.stats = PpoPolicyGradient(policy_, view.batch, ppo,
-                                  config_.subbatches(), &copy.workspace_);
+                                  config_.subbatches(), &copy.workspaces_[0]);
   probe.target = copy.MakeTarget(real, imagined, nullptr)->ForStep(policy_);
   return probe;
+}
+
+PolicyGradientStats Learner::StepGradients(const Prepared& view,
+                                           const PpoOptions& ppo,
+                                           ValueLoss* value) {
+  PolicyGradientTasks<float> tasks(policy_, view.batch, ppo,
+                                   config_.subbatches(), workspaces_);
+  pool_->Run(tasks.num_subbatches() + 1, [&](int task, int worker) {
+    if (task > 0) return tasks.RunSubBatch(task - 1, worker);
+    *value =
+        ValueLossAndGradient(value_, view.batch.obs, view.returns,
+                             config_.value_clip() ? &view.old_values : nullptr,
+                             config_.clip_epsilon());
+  });
+  return tasks.Finish();
 }
 
 PpoOptions Learner::ppo_options() const {
@@ -459,8 +477,8 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
     ShuffleForEpoch(order);
     for (int m = 0; m < mb; ++m) {
       const Prepared* view = &Minibatch(real, order, m, &sub);
-      const PolicyGradientStats stats = PpoPolicyGradient(
-          policy_, view->batch, ppo, config_.subbatches(), &workspace_);
+      ValueLoss vl;
+      const PolicyGradientStats stats = StepGradients(*view, ppo, &vl);
       if (inner_steps == 0) {
         out.ratio_dev_first = stats.max_ratio_deviation;
         out.clip_frac_first = stats.clip_fraction;
@@ -487,10 +505,6 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
       }
       // The value loss does not depend on the policy: both gradients are
       // taken at the step's parameters, then (CleanRL) clipped together.
-      ValueLoss vl = ValueLossAndGradient(
-          value_, view->batch.obs, view->returns,
-          config_.value_clip() ? &view->old_values : nullptr,
-          config_.clip_epsilon());
       step.value_loss = vl.loss;
       vl.gradient *= config_.value_loss_coef();
       if (config_.joint_grad_clip() && config_.max_grad_norm() > 0) {

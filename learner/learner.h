@@ -17,6 +17,7 @@
 #include "absl/status/statusor.h"
 #include "common/adam.h"
 #include "common/envs/env.h"
+#include "common/fork_join_pool.h"
 #include "common/gaussian_policy.h"
 #include "common/grad_smoother.h"
 #include "common/mlp.h"
@@ -170,6 +171,12 @@ class Learner {
   std::unique_ptr<ShrinkTarget> MakeTarget(
       const Prepared& real, const std::vector<TrajectoryChunk>* imagined,
       IterationStats* out);
+  // One inner step's policy gradient (with its sub-batch statistics) and
+  // value loss on `view`, spread over the pool: the value loss is one task
+  // beside the sub-batches', and each is what one thread computes, bit for
+  // bit (PolicyGradientTasks).
+  PolicyGradientStats StepGradients(const Prepared& view, const PpoOptions& ppo,
+                                    ValueLoss* value);
   // Refuses an empty batch or chunks of versions outside the lag window;
   // orders the chunks by (actor, env).
   absl::Status CheckAndOrder(std::vector<TrajectoryChunk>& batch) const;
@@ -192,7 +199,9 @@ class Learner {
   std::map<std::pair<int, int>, double> stream_returns_;
   Rng rng_;  // Minibatch shuffling.
   int64_t version_ = 0;
-  PpoWorkspace<float> workspace_;
+  // The update's threads, shared by the copies Update makes to undo.
+  std::shared_ptr<ForkJoinPool> pool_;
+  std::vector<PpoWorkspace<float>> workspaces_;  // One per worker.
   // Parameter tensors of the policy, small ones merged (--js-blockwise).
   std::vector<ShrinkageBlock> blocks_;
 };

@@ -166,13 +166,17 @@ absl::Status TruncateCsv(const std::string& path, int64_t last) {
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<RunLog>> RunLog::Open(
-    const std::string& dir, std::optional<int64_t> after) {
+    const std::string& dir, std::optional<ResumePoint> resumed) {
   const std::string metrics = dir + "/metrics.csv", inner = dir + "/inner.csv",
                     evals = dir + "/eval.csv";
-  if (after) {
-    for (const std::string& path : {metrics, evals, inner}) {
-      RETURN_IF_ERROR(TruncateCsv(path, *after));
-    }
+  if (resumed) {
+    RETURN_IF_ERROR(TruncateCsv(metrics, resumed->iteration));
+    RETURN_IF_ERROR(TruncateCsv(inner, resumed->iteration));
+    RETURN_IF_ERROR(TruncateCsv(
+        evals,
+        std::min(
+            resumed->iteration,
+            resumed->first_pending_eval.value_or(resumed->iteration + 1) - 1)));
   }
   ASSIGN_OR_RETURN(auto m, CsvWriter::Open(metrics, Names(kMetrics)));
   ASSIGN_OR_RETURN(auto i, CsvWriter::Open(inner, Names(kInner)));

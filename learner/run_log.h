@@ -48,11 +48,19 @@ struct EvalRow {
 
 class RunLog {
  public:
+  // Where a resumed run goes on from: its checkpoint's iteration and the
+  // first of the evaluations the checkpoint holds as pending.
+  struct ResumePoint {
+    int64_t iteration = 0;
+    std::optional<int64_t> first_pending_eval;
+  };
+
   // Opens the three files of `dir` for appending (writing their headers
-  // when new). With `after` set (a resumed run), first drops the rows of
-  // iterations after it, which a killed process wrote past its checkpoint.
+  // when new). With `resumed` set, first drops the rows that a killed
+  // process wrote past its checkpoint: those of later iterations, and the
+  // evaluations from the first pending one on, which the run redoes.
   static absl::StatusOr<std::unique_ptr<RunLog>> Open(
-      const std::string& dir, std::optional<int64_t> after);
+      const std::string& dir, std::optional<ResumePoint> resumed);
 
   // metrics.csv's row and inner.csv's rows of one iteration.
   absl::Status AppendIteration(const IterationRow& row);

@@ -20,6 +20,8 @@
 #include "common/file_util.h"
 #include "common/state_codec.h"
 #include "common/status_macros.h"
+#include "common/wire.h"
+#include "learner/evaluator.h"
 #include "learner/learner.h"
 #include "learner/live_stats.h"
 #include "learner/mbs_data_path.h"
@@ -45,7 +47,31 @@ struct RunnerState {
   int64_t next_eval = 0;
   int64_t fallbacks = 0;
   double wall_offset_s = 0.0;  // Wall time of earlier processes of the run.
+  // Submitted evaluations not yet in eval.csv, in order.
+  std::vector<EvalJob> pending_evals;
 };
+
+std::vector<EvalJob> PendingEvalsOf(const proto::RunnerState& runner) {
+  std::vector<EvalJob> jobs;
+  for (const proto::PendingEval& p : runner.pending_evals()) {
+    jobs.push_back({.iteration = p.iteration(),
+                    .env_steps = p.env_steps(),
+                    .seed = p.seed(),
+                    .policy = FromProto(p.policy())});
+  }
+  return jobs;
+}
+
+void SetPendingEvals(const std::vector<EvalJob>& jobs,
+                     proto::RunnerState* runner) {
+  for (const EvalJob& job : jobs) {
+    proto::PendingEval& p = *runner->add_pending_evals();
+    p.set_iteration(job.iteration);
+    p.set_env_steps(job.env_steps);
+    p.set_seed(job.seed);
+    ToProto(job.policy, p.mutable_policy());
+  }
+}
 
 // The counters a main checkpoint holds: its RunnerState, or the blobs that
 // commit ccfa45b and earlier ones wrote instead.
@@ -55,7 +81,8 @@ absl::StatusOr<RunnerState> RunnerStateOf(const proto::Checkpoint& c) {
                        .env_steps = c.env_steps(),
                        .next_eval = c.runner().next_eval(),
                        .fallbacks = c.runner().fallbacks(),
-                       .wall_offset_s = c.runner().wall_s()};
+                       .wall_offset_s = c.runner().wall_s(),
+                       .pending_evals = PendingEvalsOf(c.runner())};
   }
   ASSIGN_OR_RETURN(const std::vector<int64_t> words,
                    internal::GetWords(c, "runner", 4));
@@ -65,7 +92,8 @@ absl::StatusOr<RunnerState> RunnerStateOf(const proto::Checkpoint& c) {
                      .env_steps = words[1],
                      .next_eval = words[2],
                      .fallbacks = words[3],
-                     .wall_offset_s = wall[0]};
+                     .wall_offset_s = wall[0],
+                     .pending_evals = {}};
 }
 
 // The newest readable main checkpoint of the run, or NOT_FOUND. Each
@@ -133,9 +161,13 @@ class TrainingRun {
   // Removes what a process killed mid-write left, checks the stored
   // config.json and restores every component from the newest checkpoint.
   absl::Status Resume();
-  // Evaluates the new policy when the period or the run's end has come.
-  absl::StatusOr<std::optional<EvalResult>> MaybeEvaluate(int64_t iteration,
-                                                          bool last);
+  // Submits the new policy's evaluation when the period or the run's end
+  // has come; returns the seconds it waited for the evaluator.
+  double MaybeEvaluate(int64_t iteration, bool last);
+  // Appends the finished evaluations to eval.csv (with `last`, all of them,
+  // waiting); the newest's return, if any, and the seconds waited.
+  absl::StatusOr<std::optional<double>> WriteFinishedEvals(bool last,
+                                                           double* waited);
   // The model server's state, then the main file, which commits the
   // iteration; the newest three of each are kept. Its seconds, or nullopt
   // when the period says none.
@@ -159,6 +191,7 @@ class TrainingRun {
   std::unique_ptr<Learner> learner_;
   std::unique_ptr<MbsDataPath> mbs_;  // With model_.
   std::unique_ptr<RunLog> log_;
+  std::unique_ptr<BackgroundEvaluator> evaluator_;  // When eval_steps > 0.
   RunnerState state_;
   Clock::time_point start_;
   int64_t first_steps_ = 0;  // Of this process.
@@ -185,11 +218,23 @@ absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
       WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
   RETURN_IF_ERROR(
       WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
-  ASSIGN_OR_RETURN(
-      run->log_,
-      RunLog::Open(dir, config.resume()
-                            ? std::optional<int64_t>(run->state_.iteration - 1)
-                            : std::nullopt));
+  std::optional<RunLog::ResumePoint> resumed;
+  if (config.resume()) {
+    const std::vector<EvalJob>& pending = run->state_.pending_evals;
+    resumed = {.iteration = run->state_.iteration - 1,
+               .first_pending_eval = pending.empty()
+                                         ? std::nullopt
+                                         : std::optional(pending[0].iteration)};
+  }
+  ASSIGN_OR_RETURN(run->log_, RunLog::Open(dir, resumed));
+  if (resolved.eval_steps() > 0) {
+    run->evaluator_ =
+        std::make_unique<BackgroundEvaluator>(task, resolved.eval_steps());
+    for (EvalJob& job : run->state_.pending_evals) {
+      run->evaluator_->Submit(std::move(job));
+    }
+  }
+  run->state_.pending_evals.clear();
   run->start_ = Clock::now();
   run->first_steps_ = run->state_.env_steps;
   return run;
@@ -218,7 +263,8 @@ absl::Status TrainingRun::Resume() {
     RETURN_IF_ERROR(CheckSameConfig(stored, config_));
   }
   ASSIGN_OR_RETURN(learner_, Learner::Create(config_, task_));
-  state_ = {.next_eval = config_.eval_every_steps()};
+  state_ = RunnerState();
+  state_.next_eval = config_.eval_every_steps();
   if (!config_.resume()) return absl::OkStatus();
   ASSIGN_OR_RETURN(const proto::Checkpoint c,
                    LatestCheckpoint(dir_, progress_));
@@ -270,10 +316,11 @@ absl::Status TrainingRun::Iterate() {
     ++alpha0_count_;
   }
   const bool last = Done();
-  t = Clock::now();
-  ASSIGN_OR_RETURN(const std::optional<EvalResult> eval,
-                   MaybeEvaluate(iteration, last));
-  row.eval_s = eval ? Seconds(t) : 0.0;
+  row.eval_s = MaybeEvaluate(iteration, last);
+  double eval_wait_s = 0.0;
+  ASSIGN_OR_RETURN(const std::optional<double> eval_return,
+                   WriteFinishedEvals(last, &eval_wait_s));
+  row.eval_s += eval_wait_s;
   row.wall_s = WallSeconds();
   RETURN_IF_ERROR(log_->AppendIteration(row));
   if (stats.skipped && progress_ != nullptr) {
@@ -282,8 +329,6 @@ absl::Status TrainingRun::Iterate() {
                  "it was undone (update_skipped in metrics.csv)\n",
                  static_cast<long long>(iteration));
   }
-  const std::optional<double> eval_return =
-      eval ? std::optional<double>(eval->return_mean) : std::nullopt;
   Publish(row, eval_return);
   ASSIGN_OR_RETURN(prev_checkpoint_s_, MaybeCheckpoint(iteration, last));
   PrintProgress(row, eval_return);
@@ -291,24 +336,39 @@ absl::Status TrainingRun::Iterate() {
   return absl::OkStatus();
 }
 
-absl::StatusOr<std::optional<EvalResult>> TrainingRun::MaybeEvaluate(
-    int64_t iteration, bool last) {
-  if (config_.eval_steps() <= 0 ||
-      (state_.env_steps < state_.next_eval && !last)) {
-    return std::nullopt;
+double TrainingRun::MaybeEvaluate(int64_t iteration, bool last) {
+  if (evaluator_ == nullptr || (state_.env_steps < state_.next_eval && !last)) {
+    return 0.0;
   }
   while (state_.next_eval <= state_.env_steps) {
     state_.next_eval += config_.eval_every_steps();
   }
-  const uint64_t seed = Rng(config_.seed()).Fork(1'000'000 + iteration).Next();
-  ASSIGN_OR_RETURN(
-      const EvalResult eval,
-      EvaluatePolicy(task_, learner_->Snapshot(), config_.eval_steps(), seed));
-  RETURN_IF_ERROR(log_->AppendEval({.iteration = iteration,
-                                    .env_steps = state_.env_steps,
-                                    .wall_s = WallSeconds(),
-                                    .eval = eval}));
-  return eval;
+  return evaluator_->Submit(
+      {.iteration = iteration,
+       .env_steps = state_.env_steps,
+       .seed = Rng(config_.seed()).Fork(1'000'000 + iteration).Next(),
+       .policy = learner_->Snapshot()});
+}
+
+absl::StatusOr<std::optional<double>> TrainingRun::WriteFinishedEvals(
+    bool last, double* waited) {
+  *waited = 0.0;
+  if (evaluator_ == nullptr) return std::nullopt;
+  std::optional<double> newest;
+  for (FinishedEval& f : evaluator_->Take(last, waited)) {
+    if (!f.result.ok()) {
+      return absl::Status(
+          f.result.status().code(),
+          absl::StrCat("evaluation of iteration ", f.job.iteration, ": ",
+                       f.result.status().message()));
+    }
+    RETURN_IF_ERROR(log_->AppendEval({.iteration = f.job.iteration,
+                                      .env_steps = f.job.env_steps,
+                                      .wall_s = WallSeconds(),
+                                      .eval = *f.result}));
+    newest = f.result->return_mean;
+  }
+  return newest;
 }
 
 absl::StatusOr<std::optional<double>> TrainingRun::MaybeCheckpoint(
@@ -328,6 +388,7 @@ absl::StatusOr<std::optional<double>> TrainingRun::MaybeCheckpoint(
   runner.set_next_eval(state_.next_eval);
   runner.set_fallbacks(state_.fallbacks);
   runner.set_wall_s(WallSeconds());
+  if (evaluator_ != nullptr) SetPendingEvals(evaluator_->NotTaken(), &runner);
   RETURN_IF_ERROR(WriteCheckpoint(CheckpointPath(dir_, "ckpt", iteration), c));
   PruneCheckpoints(dir_ + "/checkpoints", "ckpt", kKeep,
                    config_.keep_checkpoint_every());

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <vector>
 
+#include "common/fork_join_pool.h"
 #include "gtest/gtest.h"
 #include "tests/support/finite_difference.h"
 
@@ -50,6 +51,33 @@ Eigen::VectorXd NumericPolicyGradient(Fixture& f, const PpoOptions& options) {
         return PpoPolicyLoss(probe, f.batch, options);
       },
       flat);
+}
+
+// Sub-batches spread over a pool's workers in any order reduce to
+// PpoPolicyGradient's result bit for bit: gradient, variance, null and the
+// per-row statistics.
+TEST(PpoTest, PolicyGradientTasksOnAPoolEqualOneThreadBitForBit) {
+  Fixture f = MakeFixture(3000, 0.05, 9);
+  const PpoOptions options;
+  const PolicyGradientStats serial =
+      PpoPolicyGradient(f.policy, f.batch, options, 16);
+  ForkJoinPool pool(3);
+  std::vector<PpoWorkspace<double>> workspaces(pool.size());
+  for (int repeat = 0; repeat < 3; ++repeat) {
+    PolicyGradientTasks<double> tasks(f.policy, f.batch, options, 16,
+                                      workspaces);
+    ASSERT_EQ(tasks.num_subbatches(), 16);
+    pool.Run(16, [&](int j, int worker) { tasks.RunSubBatch(j, worker); });
+    const PolicyGradientStats spread = tasks.Finish();
+    EXPECT_TRUE((spread.gradient.array() == serial.gradient.array()).all());
+    EXPECT_TRUE((spread.variance.array() == serial.variance.array()).all());
+    ASSERT_TRUE(spread.null_ell && serial.null_ell);
+    EXPECT_EQ(*spread.null_ell, *serial.null_ell);
+    EXPECT_EQ(spread.loss, serial.loss);
+    EXPECT_EQ(spread.approx_kl, serial.approx_kl);
+    EXPECT_EQ(spread.clip_fraction, serial.clip_fraction);
+    EXPECT_EQ(spread.max_ratio_deviation, serial.max_ratio_deviation);
+  }
 }
 
 TEST(PpoTest, ClippedLossGradientMatchesFiniteDifferencesInsideClipRegion) {

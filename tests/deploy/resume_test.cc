@@ -39,6 +39,22 @@ int Rows(const std::string& path) {
 
 class ResumeTest : public ::testing::TestWithParam<const char*> {};
 
+// Starts `shrinkrl <args> --name cut` in `dir` and kills it with SIGKILL
+// once its metrics.csv has `rows` rows (or after 120 s); where exactly it
+// dies (mid-update, mid-checkpoint) is up to the race. False if it could
+// not be started or did not die of the signal.
+bool KillAfterRows(const std::string& args, const std::string& dir, int rows) {
+  const int pid = testing::StartShrinkrl(args + " --name cut", dir, "cut.log");
+  if (pid <= 0) return false;
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (Rows(dir + "/runs/cut/metrics.csv") < rows &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return kill(pid, SIGKILL) == 0 && testing::WaitFor(pid) == -1;
+}
+
 TEST_P(ResumeTest, KilledAndResumedRunMatchesUninterruptedRun) {
   const std::string dir = testing::MakeTempDir("resume");
   const std::string args = absl::StrCat(
@@ -47,18 +63,7 @@ TEST_P(ResumeTest, KilledAndResumedRunMatchesUninterruptedRun) {
       "--eval-every-steps 1500 --eval-steps 300 --mbs-horizon 10 --seed 4");
   ASSERT_EQ(testing::RunShrinkrl(args + " --name full", "", dir).exit_code, 0);
 
-  // Kill the second run with SIGKILL once it has written 4 iterations;
-  // where exactly it dies (mid-update, mid-checkpoint) is up to the race.
-  const int pid = testing::StartShrinkrl(args + " --name cut", dir, "cut.log");
-  ASSERT_GT(pid, 0);
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (Rows(dir + "/runs/cut/metrics.csv") < 4 &&
-         std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_EQ(kill(pid, SIGKILL), 0);
-  EXPECT_EQ(testing::WaitFor(pid), -1);  // It died of the signal.
+  ASSERT_TRUE(KillAfterRows(args, dir, 4));
   ASSERT_LT(Rows(dir + "/runs/cut/metrics.csv"), 14)
       << "finished before the kill";
 
@@ -73,6 +78,29 @@ TEST_P(ResumeTest, KilledAndResumedRunMatchesUninterruptedRun) {
     EXPECT_EQ(WithoutWallClock(ReadTextFile(dir + "/runs/cut/" + file)), full)
         << file;
   }
+}
+
+// Evaluations far longer than an iteration: the evaluator is always
+// behind, so the kill finds evaluations submitted and not yet in eval.csv,
+// which the checkpoint keeps and the resumed run redoes.
+TEST(ResumeEvalTest, EvaluationsInFlightAtAKillAreRedoneOnResume) {
+  const std::string dir = testing::MakeTempDir("resume_eval");
+  const std::string args =
+      "train --in-process --env hopper --algo ppo --steps 4000 "
+      "--batch-steps 200 --inner-iters 2 --subbatches 2 "
+      "--eval-every-steps 200 --eval-steps 5000 --seed 6";
+  ASSERT_EQ(testing::RunShrinkrl(args + " --name full", "", dir).exit_code, 0);
+  ASSERT_TRUE(KillAfterRows(args, dir, 6));
+  const int iterations = Rows(dir + "/runs/cut/metrics.csv");
+  ASSERT_LT(iterations, 20) << "finished before the kill";
+  EXPECT_LT(Rows(dir + "/runs/cut/eval.csv"), iterations)
+      << "no evaluation was in flight at the kill";
+  const testing::RunResult resumed =
+      testing::RunShrinkrl(args + " --name cut --resume", "", dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err << resumed.out;
+  EXPECT_EQ(Rows(dir + "/runs/cut/eval.csv"), 20);
+  EXPECT_EQ(WithoutWallClock(ReadTextFile(dir + "/runs/cut/eval.csv")),
+            WithoutWallClock(ReadTextFile(dir + "/runs/full/eval.csv")));
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryAlgorithm, ResumeTest,

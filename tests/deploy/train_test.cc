@@ -41,7 +41,9 @@ TEST(TrainTest, InProcessRunWritesTheRunDirectory) {
   EXPECT_EQ(evals.size(), 3u);  // Header + evaluations at 800 and 1200 steps.
 }
 
-// Iterations 1 and 2 evaluate (at 800 and 1 200 steps); every iteration
+// Iterations 1 and 2 evaluate (at 800 and 1 200 steps), beside training:
+// eval_s is what the loop waited for the evaluator, 0 where it submitted
+// none, and the last iteration waits for every evaluation. Every iteration
 // checkpoints, and each row holds the checkpoint of the row before.
 TEST(TrainTest, MetricsTimeTheEvaluationAndThePreviousCheckpoint) {
   const std::string dir = testing::MakeTempDir("train");
@@ -55,7 +57,7 @@ TEST(TrainTest, MetricsTimeTheEvaluationAndThePreviousCheckpoint) {
     return s;
   };
   EXPECT_EQ(seconds(0, "eval_s"), 0.0);
-  EXPECT_GT(seconds(1, "eval_s"), 0.0);
+  EXPECT_GE(seconds(1, "eval_s"), 0.0);
   EXPECT_GT(seconds(2, "eval_s"), 0.0);
   EXPECT_EQ(rows[0].at("prev_checkpoint_s"), "");
   EXPECT_GT(seconds(1, "prev_checkpoint_s"), 0.0);

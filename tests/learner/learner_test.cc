@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "actor/actor_core.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "gtest/gtest.h"
 
 namespace shrinkrl {
@@ -167,6 +168,42 @@ TEST(LearnerTest, CheckpointHoldsTypedStateAndResumesTheSameUpdate) {
   EXPECT_EQ(a->policy_loss, b->policy_loss);
   EXPECT_EQ(learner->Snapshot().params, restored->Snapshot().params);
   EXPECT_EQ(learner->Snapshot().version, restored->Snapshot().version);
+}
+
+// The update's tasks (the value loss, each sub-batch's gradient) are
+// reduced in one order whatever ran them: --learner-threads does not
+// change a bit of what an update computes, PPO-STS's statistics included.
+TEST(LearnerTest, UpdatesOnOneAndOnThreeThreadsAreIdentical) {
+  auto task = Load("hopper");
+  TrainConfig config = SmallConfig("hopper");
+  config.set_algo(TrainConfig::ppo_sts);
+  config.set_subbatches(8);
+  config.set_learner_threads(1);
+  auto one = *Learner::Create(config, task);
+  config.set_learner_threads(3);
+  auto three = *Learner::Create(config, task);
+  ActorCore actor(task, {.num_envs = 2, .seed = 8});
+  for (int i = 0; i < 2; ++i) {
+    const std::vector<TrajectoryChunk> batch = Collect(actor, *one, 200);
+    absl::StatusOr<IterationStats> a = one->Update(batch, nullptr);
+    absl::StatusOr<IterationStats> b = three->Update(batch, nullptr);
+    ASSERT_TRUE(a.ok() && b.ok());
+    ASSERT_EQ(a->inner.size(), b->inner.size());
+    for (size_t k = 0; k < a->inner.size(); ++k) {
+      EXPECT_EQ(a->inner[k].policy_loss, b->inner[k].policy_loss);
+      EXPECT_EQ(a->inner[k].value_loss, b->inner[k].value_loss);
+      ASSERT_EQ(a->inner[k].shrink.has_value(), b->inner[k].shrink.has_value());
+      if (a->inner[k].shrink) {
+        EXPECT_EQ(a->inner[k].shrink->alpha, b->inner[k].shrink->alpha);
+      }
+    }
+    EXPECT_EQ(one->Snapshot().params, three->Snapshot().params)
+        << "update " << i;
+  }
+  proto::Checkpoint a, b;
+  one->SaveTo(&a);
+  three->SaveTo(&b);
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(a, b));
 }
 
 // learner/shrink_target.h: the targets each algorithm's inner steps shrink
