@@ -9,6 +9,17 @@
 
 namespace shrinkrl {
 
+namespace {
+
+// `status` with "<where>: " before its message.
+absl::Status Prefixed(const std::string& where, absl::Status status) {
+  if (status.ok()) return status;
+  return absl::Status(status.code(),
+                      absl::StrCat(where, ": ", status.message()));
+}
+
+}  // namespace
+
 ActorCore::ActorCore(std::shared_ptr<const LoadedTask> task,
                      ActorOptions options)
     : task_(std::move(task)),
@@ -147,24 +158,63 @@ std::vector<TrajectoryChunk> ActorCore::Collect(int steps_per_env) {
 
 void ActorCore::SaveTo(const std::string& prefix,
                        proto::Checkpoint* checkpoint) const {
-  auto& blobs = *checkpoint->mutable_blobs();
-  const int64_t header[3] = {version_, failed_steps_, num_envs()};
-  blobs[prefix + "/header"] = internal::EncodeWords(header);
-  for (int e = 0; e < num_envs(); ++e) {
-    const Slot& slot = slots_[e];
+  proto::ActorState& s = (*checkpoint->mutable_actors())[prefix];
+  s.Clear();
+  s.set_policy_version(version_);
+  s.set_failed_steps(failed_steps_);
+  for (const Slot& slot : slots_) {
     SHRINKRL_CHECK(slot.chunk.length() == 0 && pending_.empty(),
                    "ActorCore::SaveTo between Collect calls only");
-    const std::string p = absl::StrCat(prefix, "/env", e);
-    blobs[p + "/sim"] = slot.env->SaveState();
-    blobs[p + "/noise"] = slot.noise.Serialize();
-    blobs[p + "/state"] = internal::EncodeDoubles(slot.state);
-    const double episode_return[1] = {slot.episode_return};
-    blobs[p + "/return"] = internal::EncodeDoubles(episode_return);
+    proto::ActorEnvState& e = *s.add_envs();
+    *e.mutable_sim() = slot.env->SaveState();
+    *e.mutable_noise() = slot.noise.ToProto();
+    e.mutable_state()->Add(slot.state.begin(), slot.state.end());
+    e.set_episode_return(slot.episode_return);
   }
 }
 
 absl::Status ActorCore::LoadFrom(const std::string& prefix,
                                  const proto::Checkpoint& checkpoint) {
+  const auto it = checkpoint.actors().find(prefix);
+  RETURN_IF_ERROR(it != checkpoint.actors().end()
+                      ? LoadState(prefix, it->second)
+                      : LoadLegacyBlobs(prefix, checkpoint));
+  pending_.clear();
+  for (int e = 0; e < num_envs(); ++e) OpenChunk(slots_[e], e);
+  return absl::OkStatus();
+}
+
+absl::Status ActorCore::LoadState(const std::string& prefix,
+                                  const proto::ActorState& s) {
+  if (s.envs_size() != num_envs()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(prefix, " has ", s.envs_size(), " environments, expected ",
+                     num_envs()));
+  }
+  const int sd = task_->spec().model_state_dim();
+  for (int e = 0; e < num_envs(); ++e) {
+    if (s.envs(e).state_size() != sd) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(prefix, "/env", e, ": state has ",
+                       s.envs(e).state_size(), " entries, expected ", sd));
+    }
+  }
+  for (int e = 0; e < num_envs(); ++e) {
+    const proto::ActorEnvState& from = s.envs(e);
+    Slot& slot = slots_[e];
+    const std::string p = absl::StrCat(prefix, "/env", e);
+    RETURN_IF_ERROR(Prefixed(p, slot.env->RestoreState(from.sim())));
+    RETURN_IF_ERROR(Prefixed(p, slot.noise.FromProto(from.noise())));
+    slot.state.assign(from.state().begin(), from.state().end());
+    slot.episode_return = from.episode_return();
+  }
+  version_ = s.policy_version();
+  failed_steps_ = s.failed_steps();
+  return absl::OkStatus();
+}
+
+absl::Status ActorCore::LoadLegacyBlobs(const std::string& prefix,
+                                        const proto::Checkpoint& checkpoint) {
   ASSIGN_OR_RETURN(const std::vector<int64_t> header,
                    internal::GetWords(checkpoint, prefix + "/header", 3));
   if (header[2] != num_envs()) {
@@ -177,7 +227,7 @@ absl::Status ActorCore::LoadFrom(const std::string& prefix,
     const std::string p = absl::StrCat(prefix, "/env", e);
     ASSIGN_OR_RETURN(const std::string sim,
                      internal::GetBlob(checkpoint, p + "/sim"));
-    RETURN_IF_ERROR(slot.env->RestoreState(sim));
+    RETURN_IF_ERROR(slot.env->RestoreLegacyState(sim));
     ASSIGN_OR_RETURN(const std::string noise,
                      internal::GetBlob(checkpoint, p + "/noise"));
     RETURN_IF_ERROR(slot.noise.Deserialize(noise));
@@ -189,8 +239,6 @@ absl::Status ActorCore::LoadFrom(const std::string& prefix,
   }
   version_ = header[0];
   failed_steps_ = header[1];
-  pending_.clear();
-  for (int e = 0; e < num_envs(); ++e) OpenChunk(slots_[e], e);
   return absl::OkStatus();
 }
 

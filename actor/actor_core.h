@@ -50,9 +50,11 @@ class ActorCore {
   std::vector<TrajectoryChunk> Collect(int steps_per_env);
 
   // Exact state between Collect calls (environments, RNG streams, current
-  // states, episode returns, version), as blobs named "<prefix>/..." in
-  // `checkpoint`; an ActorCore of the same task and options restored from it
-  // continues bit for bit. Errors name the missing or malformed entry.
+  // states, episode returns, version), as the proto::ActorState
+  // checkpoint->actors()[prefix] (LoadFrom also reads the blobs
+  // "<prefix>/..." that commit ccfa45b and before wrote); an ActorCore of
+  // the same task and options restored from it continues bit for bit.
+  // Errors name the missing or malformed entry.
   void SaveTo(const std::string& prefix, proto::Checkpoint* checkpoint) const;
   absl::Status LoadFrom(const std::string& prefix,
                         const proto::Checkpoint& checkpoint);
@@ -71,6 +73,11 @@ class ActorCore {
     double episode_return = 0.0;
   };
 
+  // LoadFrom's two sources: the typed state, and the blobs of commit
+  // ccfa45b and before.
+  absl::Status LoadState(const std::string& prefix, const proto::ActorState& s);
+  absl::Status LoadLegacyBlobs(const std::string& prefix,
+                               const proto::Checkpoint& checkpoint);
   void StartEpisode(Slot& slot);
   void OpenChunk(Slot& slot, int env_index);
   // Moves the slot's chunk to `out` if it has steps.

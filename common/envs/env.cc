@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -90,13 +91,7 @@ Env::~Env() { mj_deleteData(data_); }
 
 namespace {
 
-// Appends / reads raw bytes of trivially copyable values.
-template <typename T>
-void Put(std::string& out, const T* values, size_t n) {
-  // An empty range may come with a null pointer (e.g. act when na == 0).
-  if (n > 0) out.append(reinterpret_cast<const char*>(values), n * sizeof(T));
-}
-
+// Reads raw bytes of trivially copyable values (the legacy state form).
 template <typename T>
 bool Get(const std::string& in, size_t& offset, T* values, size_t n) {
   const size_t bytes = n * sizeof(T);
@@ -108,29 +103,71 @@ bool Get(const std::string& in, size_t& offset, T* values, size_t n) {
 
 }  // namespace
 
-std::string Env::SaveState() const {
+proto::EnvState Env::SaveState() const {
   const mjModel* m = task_->model();
-  std::string out;
-  const int32_t sizes[4] = {m->nq, m->nv, m->na, m->nu};
-  Put(out, sizes, 4);
-  Put(out, data_->qpos, m->nq);
-  Put(out, data_->qvel, m->nv);
-  Put(out, data_->act, m->na);
-  Put(out, data_->qacc_warmstart, m->nv);
-  Put(out, data_->ctrl, m->nu);
-  Put(out, &data_->time, 1);
-  const int32_t counters[2] = {elapsed_steps_, needs_reset_ ? 1 : 0};
-  Put(out, counters, 2);
-  // The model state the next step's reward starts from (it may hold
-  // quantities as the last mj_step left them, which mj_forward would not
-  // reproduce).
-  Put(out, state_before_.data(), state_before_.size());
-  const std::string rng = rng_.Serialize();
-  out += rng;
-  return out;
+  proto::EnvState s;
+  s.set_nq(m->nq);
+  s.set_nv(m->nv);
+  s.set_na(m->na);
+  s.set_nu(m->nu);
+  s.mutable_qpos()->Add(data_->qpos, data_->qpos + m->nq);
+  s.mutable_qvel()->Add(data_->qvel, data_->qvel + m->nv);
+  s.mutable_act()->Add(data_->act, data_->act + m->na);
+  s.mutable_qacc_warmstart()->Add(data_->qacc_warmstart,
+                                  data_->qacc_warmstart + m->nv);
+  s.mutable_ctrl()->Add(data_->ctrl, data_->ctrl + m->nu);
+  s.set_time(data_->time);
+  s.set_elapsed_steps(elapsed_steps_);
+  s.set_needs_reset(needs_reset_);
+  s.mutable_state_before()->Add(state_before_.begin(), state_before_.end());
+  *s.mutable_rng() = rng_.ToProto();
+  return s;
 }
 
-absl::Status Env::RestoreState(const std::string& bytes) {
+absl::Status Env::RestoreState(const proto::EnvState& s) {
+  const mjModel* m = task_->model();
+  if (s.nq() != m->nq || s.nv() != m->nv || s.na() != m->na ||
+      s.nu() != m->nu) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("environment state does not fit task '", spec().id, "'"));
+  }
+  for (const auto& [name, size, expected] :
+       {std::tuple{"qpos", s.qpos_size(), m->nq},
+        std::tuple{"qvel", s.qvel_size(), m->nv},
+        std::tuple{"act", s.act_size(), m->na},
+        std::tuple{"qacc_warmstart", s.qacc_warmstart_size(), m->nv},
+        std::tuple{"ctrl", s.ctrl_size(), m->nu},
+        std::tuple{"state_before", s.state_before_size(),
+                   static_cast<int>(state_before_.size())}}) {
+    if (size != expected) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("environment state: ", name, " has ", size,
+                       " entries, expected ", expected));
+    }
+  }
+  Rng rng;
+  RETURN_IF_ERROR(rng.FromProto(s.rng()));
+  std::copy(s.qpos().begin(), s.qpos().end(), data_->qpos);
+  std::copy(s.qvel().begin(), s.qvel().end(), data_->qvel);
+  std::copy(s.act().begin(), s.act().end(), data_->act);
+  std::copy(s.qacc_warmstart().begin(), s.qacc_warmstart().end(),
+            data_->qacc_warmstart);
+  std::copy(s.ctrl().begin(), s.ctrl().end(), data_->ctrl);
+  data_->time = s.time();
+  elapsed_steps_ = s.elapsed_steps();
+  needs_reset_ = s.needs_reset();
+  rng_ = rng;
+  state_before_.assign(s.state_before().begin(), s.state_before().end());
+  // Derived quantities (positions, contacts) for readers of data(); the
+  // next mj_step recomputes them from the restored state anyway. mj_forward
+  // may touch the warm start, so it is restored again afterwards.
+  mj_forward(m, data_);
+  std::copy(s.qacc_warmstart().begin(), s.qacc_warmstart().end(),
+            data_->qacc_warmstart);
+  return absl::OkStatus();
+}
+
+absl::Status Env::RestoreLegacyState(const std::string& bytes) {
   const mjModel* m = task_->model();
   size_t offset = 0;
   int32_t sizes[4];
@@ -139,38 +176,34 @@ absl::Status Env::RestoreState(const std::string& bytes) {
     return absl::InvalidArgumentError(
         absl::StrCat("environment state does not fit task '", spec().id, "'"));
   }
-  std::vector<mjtNum> qpos(m->nq), qvel(m->nv), act(m->na), warm(m->nv),
-      ctrl(m->nu);
-  mjtNum time;
+  proto::EnvState s;
+  s.set_nq(sizes[0]);
+  s.set_nv(sizes[1]);
+  s.set_na(sizes[2]);
+  s.set_nu(sizes[3]);
+  const auto doubles = [&](int n,
+                           google::protobuf::RepeatedField<double>* out) {
+    out->Resize(n, 0.0);
+    return Get(bytes, offset, out->mutable_data(), static_cast<size_t>(n));
+  };
+  double time = 0.0;
   int32_t counters[2];
-  std::vector<double> before(state_before_.size());
-  if (!Get(bytes, offset, qpos.data(), qpos.size()) ||
-      !Get(bytes, offset, qvel.data(), qvel.size()) ||
-      !Get(bytes, offset, act.data(), act.size()) ||
-      !Get(bytes, offset, warm.data(), warm.size()) ||
-      !Get(bytes, offset, ctrl.data(), ctrl.size()) ||
-      !Get(bytes, offset, &time, 1) || !Get(bytes, offset, counters, 2) ||
-      !Get(bytes, offset, before.data(), before.size())) {
+  if (!doubles(m->nq, s.mutable_qpos()) || !doubles(m->nv, s.mutable_qvel()) ||
+      !doubles(m->na, s.mutable_act()) ||
+      !doubles(m->nv, s.mutable_qacc_warmstart()) ||
+      !doubles(m->nu, s.mutable_ctrl()) || !Get(bytes, offset, &time, 1) ||
+      !Get(bytes, offset, counters, 2) ||
+      !doubles(static_cast<int>(state_before_.size()),
+               s.mutable_state_before())) {
     return absl::InvalidArgumentError("environment state is truncated");
   }
+  s.set_time(time);
+  s.set_elapsed_steps(counters[0]);
+  s.set_needs_reset(counters[1] != 0);
   Rng rng;
   RETURN_IF_ERROR(rng.Deserialize(bytes.substr(offset)));
-  std::copy(qpos.begin(), qpos.end(), data_->qpos);
-  std::copy(qvel.begin(), qvel.end(), data_->qvel);
-  std::copy(act.begin(), act.end(), data_->act);
-  std::copy(warm.begin(), warm.end(), data_->qacc_warmstart);
-  std::copy(ctrl.begin(), ctrl.end(), data_->ctrl);
-  data_->time = time;
-  elapsed_steps_ = counters[0];
-  needs_reset_ = counters[1] != 0;
-  rng_ = rng;
-  state_before_ = std::move(before);
-  // Derived quantities (positions, contacts) for readers of data(); the
-  // next mj_step recomputes them from the restored state anyway. mj_forward
-  // may touch the warm start, so it is restored again afterwards.
-  mj_forward(m, data_);
-  std::copy(warm.begin(), warm.end(), data_->qacc_warmstart);
-  return absl::OkStatus();
+  *s.mutable_rng() = rng.ToProto();
+  return RestoreState(s);
 }
 
 void Env::Reset(std::span<double> state) {

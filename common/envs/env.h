@@ -25,6 +25,7 @@
 #include "absl/status/statusor.h"
 #include "common/envs/task.h"
 #include "common/random.h"
+#include "proto/checkpoint.pb.h"
 
 namespace shrinkrl {
 
@@ -89,9 +90,13 @@ class Env {
 
   // The simulator and episode state (qpos, qvel, act, warm start, time,
   // ctrl, RNG, step counter), for checkpoints: an Env restored from it
-  // continues bit for bit. Restore rejects state of another model's shape.
-  std::string SaveState() const;
-  absl::Status RestoreState(const std::string& bytes);
+  // continues bit for bit. Restore rejects state of another model's shape
+  // (INVALID_ARGUMENT naming the field) and then changes nothing.
+  proto::EnvState SaveState() const;
+  absl::Status RestoreState(const proto::EnvState& state);
+  // The same state in the bytes that checkpoints of commit ccfa45b and
+  // before hold.
+  absl::Status RestoreLegacyState(const std::string& bytes);
 
   const LoadedTask& loaded_task() const { return *task_; }
   const TaskSpec& spec() const { return task_->spec(); }

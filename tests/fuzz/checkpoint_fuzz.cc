@@ -46,6 +46,8 @@ Checkpoint Overlay(const Checkpoint& base, const Checkpoint& patch) {
     (*c.mutable_normalizers())[name] = n;
   }
   for (const auto& [name, b] : patch.blobs()) (*c.mutable_blobs())[name] = b;
+  for (const auto& [name, a] : patch.actors()) (*c.mutable_actors())[name] = a;
+  if (patch.has_learner()) *c.mutable_learner() = patch.learner();
   return c;
 }
 

@@ -61,9 +61,23 @@ TEST(EnvStateTest, StateOfAnotherTaskIsRejected) {
   a.Reset(s);
   EXPECT_EQ(b.RestoreState(a.SaveState()).code(),
             absl::StatusCode::kInvalidArgument);
-  EXPECT_FALSE(b.RestoreState("").ok());
-  const std::string state = a.SaveState();
-  EXPECT_FALSE(a.RestoreState(state.substr(0, state.size() - 3)).ok());
+  EXPECT_FALSE(b.RestoreState(proto::EnvState()).ok());
+  EXPECT_FALSE(b.RestoreLegacyState("").ok());
+}
+
+TEST(EnvStateTest, StateWithAMissingEntryIsRejectedNamingItAndChangesNothing) {
+  auto hopper = LoadedTask::Load("hopper");
+  ASSERT_TRUE(hopper.ok());
+  Env a(*hopper, 1, 1.0);
+  std::vector<double> s(a.spec().model_state_dim());
+  a.Reset(s);
+  const proto::EnvState before = a.SaveState();
+  proto::EnvState cut = before;
+  cut.mutable_qvel()->RemoveLast();
+  const absl::Status status = a.RestoreState(cut);
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("qvel"), absl::string_view::npos) << status;
+  EXPECT_EQ(a.SaveState().SerializeAsString(), before.SerializeAsString());
 }
 
 }  // namespace
