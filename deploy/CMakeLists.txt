@@ -3,7 +3,8 @@
 add_library(shrinkrl_cli
   cli/commands.cc cli/credentials.cc cli/envs.cc cli/eval.cc
   cli/gradient_study.cc cli/health.cc cli/launch.cc cli/metrics_flags.cc
-  cli/plot.cc cli/replay.cc cli/security_flags.cc cli/sweep.cc cli/train.cc
+  cli/plot.cc cli/process_flags.cc cli/replay.cc cli/security_flags.cc
+  cli/sweep.cc cli/train.cc
   cli/train_flags.cc cli/version.cc)
 add_library(shrinkrl::cli ALIAS shrinkrl_cli)
 target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::learner_rpc

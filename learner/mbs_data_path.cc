@@ -189,7 +189,7 @@ absl::Status MbsDataPath::Save(int64_t iteration, proto::Checkpoint* main) {
   if (!saved.ok() && !Unreachable(saved)) return saved;
   if (!saved.ok()) {
     OutageBegins(iteration, saved);
-    (*main->mutable_blobs())[kNoModelStateBlob] = "1";
+    main->mutable_model_server()->set_not_answering(true);
   }
   return absl::OkStatus();
 }

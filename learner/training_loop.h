@@ -57,11 +57,6 @@ class BatchSource {
   virtual void Finish() {}
 };
 
-// The main checkpoint's blob that marks a checkpoint written while the
-// model server did not answer: it holds no model state, and Restore keeps
-// the server's own.
-inline constexpr char kNoModelStateBlob[] = "no_model_state";
-
 class ModelClient {
  public:
   virtual ~ModelClient() = default;
@@ -70,7 +65,8 @@ class ModelClient {
   // PPO for the iteration on either (and on an empty answer). Any call may
   // be UNAVAILABLE or DEADLINE_EXCEEDED when the server does not answer:
   // the loop then trains with PPO and checkpoints without model state
-  // (kNoModelStateBlob) until a later iteration's AddIteration succeeds.
+  // (ModelServerRef.not_answering) until a later iteration's AddIteration
+  // succeeds.
   virtual absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
       const ImagineRequest& request) = 0;
   // Iteration `iteration`'s real transitions, then its scheduled training.

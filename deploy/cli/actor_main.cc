@@ -14,43 +14,15 @@
 #include "common/envs/tasks.h"
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/process_flags.h"
 
 int main(int argc, char** argv) {
   using namespace shrinkrl;
   CLI::App app{
       "shrinkrl-actor: steps environments and streams trajectories to a "
       "learner"};
-  std::string env;
-  ActorClientOptions options;
-  double give_up_s = 0.0;
-  rpc::SecurityFiles security;
-  std::string metrics_listen;
-  app.add_option("--env", env, "Task id (see `shrinkrl envs`)")->required();
-  app.add_option("--learner", options.learner, "HOST:PORT of the learner")
-      ->capture_default_str();
-  app.add_option("--actor-id", options.actor_id,
-                 "This actor's id (-1: the learner assigns one)")
-      ->check(CLI::Range(-1, 1 << 20))
-      ->capture_default_str();
-  app.add_option("--envs-per-actor", options.num_envs, "Environments")
-      ->check(CLI::Range(1, 4096))
-      ->capture_default_str();
-  app.add_option("--seed", options.seed, "Seed of the environment streams")
-      ->capture_default_str();
-  app.add_option("--reset-noise", options.reset_noise_scale,
-                 "Scale of the reset distribution")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app.add_option("--chunk-length", options.chunk_length,
-                 "Steps per trajectory chunk at most")
-      ->check(CLI::Range(1, 100000))
-      ->capture_default_str();
-  app.add_option("--give-up-after", give_up_s,
-                 "Exit 1 after this many seconds without a learner (0: never)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  cli::AddSecurityFlags(&app, &security, false, true);
-  cli::AddMetricsFlag(&app, &metrics_listen);
+  cli::ActorFlags flags;
+  flags.Register(&app);
   if (const std::optional<int> code = cli::ParseCommandLine(app, argc, argv)) {
     return *code;
   }
@@ -59,17 +31,24 @@ int main(int argc, char** argv) {
                  std::string(s.message()).c_str());
     return code;
   };
+  ActorClientOptions options;
+  options.learner = flags.learner;
+  options.actor_id = flags.actor_id;
+  options.num_envs = flags.envs_per_actor;
+  options.seed = flags.seed;
+  options.reset_noise_scale = flags.reset_noise;
+  options.chunk_length = flags.chunk_length;
   if (absl::Status s = rpc::CheckAddress("--learner", options.learner, false);
       !s.ok()) {
     return fail(s, cli::kExitUsage);
   }
-  absl::StatusOr<rpc::Security> loaded = rpc::LoadSecurity(security);
+  absl::StatusOr<rpc::Security> loaded = rpc::LoadSecurity(flags.security);
   if (!loaded.ok()) return fail(loaded.status(), cli::kExitUsage);
   options.security = *std::move(loaded);
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(env);
+      LoadedTask::Load(flags.env);
   if (!task.ok()) return fail(task.status(), cli::kExitUsage);
-  options.give_up_after = absl::Seconds(give_up_s);
+  options.give_up_after = absl::Seconds(flags.give_up_after_s);
   rpc::SetLogName(options.actor_id >= 0
                       ? absl::StrCat("actor-", options.actor_id)
                       : std::string("actor"));
@@ -78,7 +57,7 @@ int main(int argc, char** argv) {
   metrics::Registry registry;
   AddActorMetrics(&registry, &client);
   absl::StatusOr<std::unique_ptr<metrics::HttpServer>> metrics_server =
-      cli::StartMetrics(metrics_listen, "actor", &registry);
+      cli::StartMetrics(flags.metrics_listen, "actor", &registry);
   if (!metrics_server.ok()) {
     return fail(metrics_server.status(), cli::kExitFailure);
   }

@@ -26,6 +26,7 @@
 #include "common/rpc/rpc.h"
 #include "common/rpc/security.h"
 #include "common/status_macros.h"
+#include "deploy/cli/process_flags.h"
 #include "learner/run_dir.h"
 #include "learner/training_loop.h"
 
@@ -334,120 +335,14 @@ absl::StatusOr<pid_t> SpawnProcess(const std::vector<std::string>& argv,
   return pid;
 }
 
-absl::Status LaunchLocal(const TrainConfig& config,
-                         const std::vector<std::string>& train_args,
-                         bool secure, int metrics_port_base) {
-  const std::string dir = RunDirectory(config);
-  if (metrics_port_base > 0 &&
-      metrics_port_base + 1 + config.actors() > 65535) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--metrics-port-base ", metrics_port_base, ": the ",
-                     config.actors(), " actors' ports would pass 65535"));
-  }
-  // The --metrics-listen flags of the process `offset` ports past the base.
-  const auto metrics_flags = [&](int offset) {
-    return metrics_port_base > 0
-               ? std::vector<std::string>{"--metrics-listen",
-                                          absl::StrCat(
-                                              "127.0.0.1:",
-                                              metrics_port_base + offset)}
-               : std::vector<std::string>{};
-  };
-  // The learner prepares the directory; the logs need it first.
-  RETURN_IF_ERROR(CheckRunDirectory(dir, config.resume()));
-  std::error_code ec;
-  std::filesystem::create_directories(dir + "/logs", ec);
-  if (ec) {
-    return absl::InternalError(
-        absl::StrCat("cannot create '", dir, "/logs': ", ec.message()));
-  }
-  for (const char* f : {"learner.port", "model-server.port"}) {
-    std::filesystem::remove(absl::StrCat(dir, "/logs/", f), ec);
-  }
-  // With `secure`, the flags each side of a channel gets.
-  std::vector<std::string> server_flags, client_flags;
-  if (secure) {
-    ASSIGN_OR_RETURN(const rpc::SecurityFiles tls,
-                     rpc::WriteLoopbackCredentials(dir + "/tls"));
-    server_flags = {"--tls-cert",        tls.tls_cert,       "--tls-key",
-                    tls.tls_key,         "--tls-client-ca",  tls.tls_client_ca,
-                    "--auth-token-file", tls.auth_token_file};
-    client_flags = {"--tls-cert",        tls.tls_cert,       "--tls-key",
-                    tls.tls_key,         "--tls-ca",         tls.tls_ca,
-                    "--auth-token-file", tls.auth_token_file};
-  }
-  rpc::InstallStopHandler();
-  Launcher launcher(dir);
-  std::vector<std::string> learner_args = train_args;
-  learner_args.insert(
-      learner_args.end(),
-      {"--listen", "127.0.0.1:0", "--port-file", dir + "/logs/learner.port"});
-  learner_args.insert(learner_args.end(), server_flags.begin(),
-                      server_flags.end());
-  for (std::string& flag : metrics_flags(0)) learner_args.push_back(flag);
-  if (secure) {
-    // The learner's certificate and token serve both sides; it adds the CA
-    // that the model server's certificate is checked against.
-    learner_args.insert(learner_args.end(), {"--tls-ca", dir + "/tls/ca.pem"});
-  }
-  int model_server_port = 0;
-  if (config.algo() == TrainConfig::ppo_mbs) {
-    std::vector<std::string> args = {
-        "--env",       config.env(),
-        "--listen",    "127.0.0.1:0",
-        "--port-file", dir + "/logs/model-server.port",
-        "--state-dir", dir + "/checkpoints",
-        "--seed",      absl::StrCat(config.seed())};
-    if (config.sync_model()) args.push_back("--sync-model");
-    if (config.keep_checkpoint_every() > 0) {
-      args.insert(args.end(), {"--keep-checkpoint-every",
-                               absl::StrCat(config.keep_checkpoint_every())});
-    }
-    for (std::string& flag : metrics_flags(1)) args.push_back(flag);
-    args.insert(args.end(), server_flags.begin(), server_flags.end());
-    RETURN_IF_ERROR(
-        launcher.Start("model-server", "model-server", args, false));
-    ASSIGN_OR_RETURN(
-        model_server_port,
-        launcher.WaitForPort("model-server", dir + "/logs/model-server.port"));
-    learner_args.insert(
-        learner_args.end(),
-        {"--model-server", absl::StrCat("127.0.0.1:", model_server_port)});
-  }
-  RETURN_IF_ERROR(launcher.Start("learner", "learner", learner_args, true));
-  ASSIGN_OR_RETURN(const int learner_port,
-                   launcher.WaitForPort("learner", dir + "/logs/learner.port"));
-  for (int a = 0; a < config.actors(); ++a) {
-    std::vector<std::string> args = {"--env",
-                                     config.env(),
-                                     "--learner",
-                                     absl::StrCat("127.0.0.1:", learner_port),
-                                     "--actor-id",
-                                     absl::StrCat(a),
-                                     "--seed",
-                                     absl::StrCat(config.seed()),
-                                     "--envs-per-actor",
-                                     absl::StrCat(config.envs_per_actor()),
-                                     "--reset-noise",
-                                     absl::StrCat(config.reset_noise()),
-                                     "--chunk-length",
-                                     absl::StrCat(config.chunk_length())};
-    args.insert(args.end(), client_flags.begin(), client_flags.end());
-    for (std::string& flag : metrics_flags(2 + a)) args.push_back(flag);
-    RETURN_IF_ERROR(launcher.Start(absl::StrCat("actor-", a), "actor",
-                                   std::move(args), false));
-  }
-  std::printf("run %s: learner on 127.0.0.1:%d, %d actor(s); logs in %s/logs\n",
-              dir.c_str(), learner_port, config.actors(), dir.c_str());
-  if (metrics_port_base > 0) {
-    std::printf(
-        "metrics: http://127.0.0.1:%d/metrics (learner); model server on "
-        "port %d; actor i on port %d + i\n",
-        metrics_port_base, metrics_port_base + 1, metrics_port_base + 2);
-  }
-  std::fflush(stdout);
+namespace {
 
-  // Until the learner exits (done), a child fails, or a stop is requested.
+// Until the learner exits (done), a child fails, or a stop is requested:
+// restarts a failed actor or model server (the latter on its old port,
+// which the learner knows), stops everything at the end.
+absl::Status Supervise(Launcher& launcher, const std::string& dir,
+                       int model_server_port) {
+  std::error_code ec;
   for (;;) {
     launcher.PumpProgress(absl::Milliseconds(200));
     if (rpc::StopRequested()) {
@@ -493,6 +388,124 @@ absl::Status LaunchLocal(const TrainConfig& config,
       return restarted;
     }
   }
+}
+
+}  // namespace
+
+absl::Status LaunchLocal(const TrainConfig& config,
+                         const std::vector<std::string>& train_args,
+                         bool secure, int metrics_port_base) {
+  const std::string dir = RunDirectory(config);
+  if (metrics_port_base > 0 &&
+      metrics_port_base + 1 + config.actors() > 65535) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--metrics-port-base ", metrics_port_base, ": the ",
+                     config.actors(), " actors' ports would pass 65535"));
+  }
+  // The --metrics-listen address of the process `offset` ports past the
+  // base ("": none).
+  const auto metrics_listen = [&](int offset) {
+    return metrics_port_base > 0
+               ? absl::StrCat("127.0.0.1:", metrics_port_base + offset)
+               : std::string();
+  };
+  // The learner prepares the directory; the logs need it first.
+  RETURN_IF_ERROR(CheckRunDirectory(dir, config.resume()));
+  std::error_code ec;
+  std::filesystem::create_directories(dir + "/logs", ec);
+  if (ec) {
+    return absl::InternalError(
+        absl::StrCat("cannot create '", dir, "/logs': ", ec.message()));
+  }
+  for (const char* f : {"learner.port", "model-server.port"}) {
+    std::filesystem::remove(absl::StrCat(dir, "/logs/", f), ec);
+  }
+  // With `secure`, the files each side of a channel gets.
+  rpc::SecurityFiles server_tls, client_tls;
+  if (secure) {
+    ASSIGN_OR_RETURN(const rpc::SecurityFiles tls,
+                     rpc::WriteLoopbackCredentials(dir + "/tls"));
+    server_tls = {.tls_cert = tls.tls_cert,
+                  .tls_key = tls.tls_key,
+                  .tls_ca = "",
+                  .tls_client_ca = tls.tls_client_ca,
+                  .tls_server_name = "",
+                  .auth_token_file = tls.auth_token_file,
+                  .refuse_insecure = false};
+    client_tls = {.tls_cert = tls.tls_cert,
+                  .tls_key = tls.tls_key,
+                  .tls_ca = tls.tls_ca,
+                  .tls_client_ca = "",
+                  .tls_server_name = "",
+                  .auth_token_file = tls.auth_token_file,
+                  .refuse_insecure = false};
+  }
+  const std::vector<std::string> server_flags = SecurityArgs(server_tls);
+  rpc::InstallStopHandler();
+  Launcher launcher(dir);
+  std::vector<std::string> learner_args = train_args;
+  learner_args.insert(
+      learner_args.end(),
+      {"--listen", "127.0.0.1:0", "--port-file", dir + "/logs/learner.port"});
+  learner_args.insert(learner_args.end(), server_flags.begin(),
+                      server_flags.end());
+  if (metrics_port_base > 0) {
+    learner_args.insert(learner_args.end(),
+                        {"--metrics-listen", metrics_listen(0)});
+  }
+  if (secure) {
+    // The learner's certificate and token serve both sides; it adds the CA
+    // that the model server's certificate is checked against.
+    learner_args.insert(learner_args.end(), {"--tls-ca", dir + "/tls/ca.pem"});
+  }
+  int model_server_port = 0;
+  if (config.algo() == TrainConfig::ppo_mbs) {
+    const ModelServerFlags model_server{
+        .env = config.env(),
+        .listen = "127.0.0.1:0",
+        .port_file = dir + "/logs/model-server.port",
+        .state_dir = dir + "/checkpoints",
+        .seed = config.seed(),
+        .sync_model = config.sync_model(),
+        .keep_checkpoint_every = config.keep_checkpoint_every(),
+        .security = server_tls,
+        .metrics_listen = metrics_listen(1)};
+    RETURN_IF_ERROR(launcher.Start("model-server", "model-server",
+                                   model_server.ToArgs(), false));
+    ASSIGN_OR_RETURN(
+        model_server_port,
+        launcher.WaitForPort("model-server", dir + "/logs/model-server.port"));
+    learner_args.insert(
+        learner_args.end(),
+        {"--model-server", absl::StrCat("127.0.0.1:", model_server_port)});
+  }
+  RETURN_IF_ERROR(launcher.Start("learner", "learner", learner_args, true));
+  ASSIGN_OR_RETURN(const int learner_port,
+                   launcher.WaitForPort("learner", dir + "/logs/learner.port"));
+  for (int a = 0; a < config.actors(); ++a) {
+    const ActorFlags actor{.env = config.env(),
+                           .learner = absl::StrCat("127.0.0.1:", learner_port),
+                           .actor_id = a,
+                           .envs_per_actor = config.envs_per_actor(),
+                           .seed = config.seed(),
+                           .reset_noise = config.reset_noise(),
+                           .chunk_length = config.chunk_length(),
+                           .give_up_after_s = 0.0,
+                           .security = client_tls,
+                           .metrics_listen = metrics_listen(2 + a)};
+    RETURN_IF_ERROR(launcher.Start(absl::StrCat("actor-", a), "actor",
+                                   actor.ToArgs(), false));
+  }
+  std::printf("run %s: learner on 127.0.0.1:%d, %d actor(s); logs in %s/logs\n",
+              dir.c_str(), learner_port, config.actors(), dir.c_str());
+  if (metrics_port_base > 0) {
+    std::printf(
+        "metrics: http://127.0.0.1:%d/metrics (learner); model server on "
+        "port %d; actor i on port %d + i\n",
+        metrics_port_base, metrics_port_base + 1, metrics_port_base + 2);
+  }
+  std::fflush(stdout);
+  return Supervise(launcher, dir, model_server_port);
 }
 
 }  // namespace shrinkrl::cli

@@ -21,6 +21,7 @@
 #include "common/random.h"
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/process_flags.h"
 #include "model_server/model_server.h"
 #include "model_server/model_server_metrics.h"
 #include "model_server/rpc/model_service.h"
@@ -28,17 +29,7 @@
 namespace shrinkrl::cli {
 namespace {
 
-struct Flags {
-  std::string env;
-  std::string listen = "127.0.0.1:50052";
-  std::string port_file;
-  std::string state_dir = "model-server-state";
-  uint64_t seed = 0;
-  bool sync_model = false;
-  int64_t keep_checkpoint_every = 0;
-  rpc::SecurityFiles security;
-  std::string metrics_listen;
-};
+using Flags = ModelServerFlags;
 
 // Creates the state directory and proves it writable now rather than at
 // the first snapshot, hours into a run.
@@ -163,34 +154,11 @@ int main(int argc, char** argv) {
   using shrinkrl::cli::kExitOk;
   using shrinkrl::cli::kExitUsage;
   shrinkrl::rpc::SetLogName("model-server");
-  shrinkrl::cli::Flags flags;
+  shrinkrl::cli::ModelServerFlags flags;
   CLI::App app{
       "shrinkrl-model-server: replay buffer, dynamics model and imaginary "
       "rollouts for PPO-MBS learners"};
-  app.add_option("--env", flags.env, "Task id (see `shrinkrl envs`)")
-      ->required();
-  app.add_option("--listen", flags.listen,
-                 "HOST:PORT to serve on (port 0 picks a free one)")
-      ->capture_default_str();
-  app.add_option("--port-file", flags.port_file,
-                 "Write the bound port to this file (for --listen HOST:0)");
-  app.add_option("--state-dir", flags.state_dir,
-                 "Folder of the server's snapshots (created); the newest "
-                 "is restored at start, so a new run needs an empty one")
-      ->capture_default_str();
-  app.add_option("--seed", flags.seed,
-                 "Run seed (as `shrinkrl train --seed`; the server derives "
-                 "its own stream)")
-      ->capture_default_str();
-  app.add_flag("--sync-model", flags.sync_model,
-               "Train inside AddTransitions (deterministic runs)");
-  app.add_option("--keep-checkpoint-every", flags.keep_checkpoint_every,
-                 "Besides the newest three, keep the snapshots of every "
-                 "N-th iteration (as `shrinkrl train`'s flag); 0 = none")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  shrinkrl::cli::AddSecurityFlags(&app, &flags.security, true, false);
-  shrinkrl::cli::AddMetricsFlag(&app, &flags.metrics_listen);
+  flags.Register(&app);
   if (const std::optional<int> code =
           shrinkrl::cli::ParseCommandLine(app, argc, argv)) {
     return *code;

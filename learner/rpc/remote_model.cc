@@ -190,12 +190,25 @@ absl::Status RemoteModel::Save(int64_t iteration, proto::Checkpoint* main) {
       Call("Snapshot", kTrainingDeadline, [&](grpc::ClientContext* context) {
         return stub_->Snapshot(context, request, &reply);
       }));
-  (*main->mutable_blobs())[kModelSnapshotBlob] = reply.id();
+  main->mutable_model_server()->set_snapshot_id(reply.id());
   return absl::OkStatus();
 }
 
+proto::ModelServerRef ModelServerRefOf(const proto::Checkpoint& main) {
+  if (main.has_model_server()) return main.model_server();
+  proto::ModelServerRef ref;
+  if (main.blobs().contains("no_model_state")) {
+    ref.set_not_answering(true);
+  } else if (const auto it = main.blobs().find("model_snapshot");
+             it != main.blobs().end()) {
+    ref.set_snapshot_id(it->second);
+  }
+  return ref;
+}
+
 absl::Status RemoteModel::Restore(const proto::Checkpoint& main) {
-  if (main.blobs().contains(kNoModelStateBlob)) {
+  const proto::ModelServerRef ref = ModelServerRefOf(main);
+  if (ref.has_not_answering()) {
     rpc::Log(
         "the checkpoint of iteration %d was written while the model server "
         "did not answer: it holds no model state, and the model server at "
@@ -203,17 +216,16 @@ absl::Status RemoteModel::Restore(const proto::Checkpoint& main) {
         main.iteration(), address_);
     return absl::OkStatus();
   }
-  const auto it = main.blobs().find(kModelSnapshotBlob);
-  if (it == main.blobs().end()) {
+  if (!ref.has_snapshot_id()) {
     return absl::FailedPreconditionError(absl::StrCat(
         "the checkpoint of iteration ", main.iteration(),
-        " records no model server snapshot (blob '", kModelSnapshotBlob,
-        "'): it was not written by a run with a model server at "
-        "--model-server, so there is no model state to restore at ",
+        " records no model server snapshot: it was not written by a run "
+        "with a model server at --model-server, so there is no model state "
+        "to restore at ",
         address_));
   }
   proto::RestoreRequest request;
-  request.set_id(it->second);
+  request.set_id(ref.snapshot_id());
   return Call("Restore", kTrainingDeadline, [&](grpc::ClientContext* context) {
     proto::RestoreReply reply;
     return stub_->Restore(context, request, &reply);

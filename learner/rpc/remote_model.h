@@ -24,9 +24,10 @@
 
 namespace shrinkrl {
 
-// The key of the main checkpoint's blob that holds the model server's
-// snapshot id.
-inline constexpr char kModelSnapshotBlob[] = "model_snapshot";
+// The main checkpoint's ModelServerRef, or what the blobs of commit
+// ccfa45b and before ("model_snapshot", "no_model_state") said; unset
+// (STATE_NOT_SET) when it holds neither.
+proto::ModelServerRef ModelServerRefOf(const proto::Checkpoint& main);
 
 class RemoteModel final : public ModelClient {
  public:
@@ -47,7 +48,7 @@ class RemoteModel final : public ModelClient {
   absl::Status AddIteration(
       int64_t iteration, const std::vector<TrajectoryChunk>& chunks) override;
   absl::StatusOr<ModelServerStatus> Status() override;
-  // Snapshot RPC; the id goes to main->blobs()[kModelSnapshotBlob].
+  // Snapshot RPC; the id goes to main->model_server().snapshot_id().
   absl::Status Save(int64_t iteration, proto::Checkpoint* main) override;
   absl::Status Restore(const proto::Checkpoint& main) override;
 

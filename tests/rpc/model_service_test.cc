@@ -152,7 +152,7 @@ void ExpectSameStatus(const ModelServerStatus& a, const ModelServerStatus& b) {
 
 proto::Checkpoint WithSnapshotId(const std::string& id) {
   proto::Checkpoint main;
-  (*main.mutable_blobs())[kModelSnapshotBlob] = id;
+  main.mutable_model_server()->set_snapshot_id(id);
   return main;
 }
 
@@ -215,6 +215,20 @@ class ModelServiceTest : public ::testing::Test {
 // common/rpc/security.h: with a token, every RPC refuses a call without it
 // (or with another) as UNAUTHENTICATED before reading the request: nothing
 // is added, trained, snapshotted or restored.
+// Checkpoints of commit ccfa45b and before name the model server's state
+// in blobs; they read as the typed reference, and the typed one wins.
+TEST(ModelServerRefTest, BlobsOfCommitCcfa45bReadAsTheTypedReference) {
+  proto::Checkpoint snapshot, silent, none;
+  (*snapshot.mutable_blobs())["model_snapshot"] = "model-000007";
+  (*silent.mutable_blobs())["no_model_state"] = "1";
+  EXPECT_EQ(ModelServerRefOf(snapshot).snapshot_id(), "model-000007");
+  EXPECT_TRUE(ModelServerRefOf(silent).not_answering());
+  EXPECT_EQ(ModelServerRefOf(none).state_case(),
+            proto::ModelServerRef::STATE_NOT_SET);
+  snapshot.mutable_model_server()->set_snapshot_id("model-000008");
+  EXPECT_EQ(ModelServerRefOf(snapshot).snapshot_id(), "model-000008");
+}
+
 TEST_F(ModelServiceTest, CallsWithoutTheTokenAreRefusedAndChangeNothing) {
   const std::string token = "0123456789abcdef-model";
   Served served(hopper_, state_dir_, token);
@@ -642,7 +656,7 @@ TEST_F(ModelServiceTest, SnapshotRestoredIntoAFreshServerServesTheSame) {
     ASSERT_TRUE(model->AddIteration(0, data_).ok());
     ASSERT_TRUE(model->AddIteration(1, {data_[0]}).ok());
     ASSERT_TRUE(model->Save(1, &main).ok());
-    EXPECT_EQ(main.blobs().at(kModelSnapshotBlob), "model-000001");
+    EXPECT_EQ(main.model_server().snapshot_id(), "model-000001");
     auto status = model->Status();
     auto rollouts = model->Imagine(request);
     ASSERT_TRUE(status.ok() && rollouts.ok());
@@ -714,7 +728,7 @@ TEST_F(ModelServiceTest, SnapshotAfterARestartTakesTheLearnersIteration) {
     ASSERT_TRUE(restarted.service().RestoreNewest().ok());
     auto model = Connect(restarted.address());
     ASSERT_TRUE(model->Save(4, &main).ok());
-    EXPECT_EQ(main.blobs().at(kModelSnapshotBlob), "model-000004");
+    EXPECT_EQ(main.model_server().snapshot_id(), "model-000004");
     EXPECT_EQ(model->AddIteration(6, {data_[1]}).code(),
               absl::StatusCode::kInvalidArgument);
   }
