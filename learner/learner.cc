@@ -111,6 +111,37 @@ PolicySnapshot Learner::Snapshot() const {
   return MakeSnapshot(version_, policy_, obs_normalizer_);
 }
 
+void Learner::ShapeRewards(const std::vector<TrajectoryChunk>& chunks,
+                           bool update_reward_scaler,
+                           std::vector<double>& rewards) {
+  const int n = static_cast<int>(rewards.size());
+  // Reward scaling by the running std of the discounted return; imaginary
+  // rewards use the real batch's scale without updating it.
+  if (config_.scale_reward()) {
+    if (update_reward_scaler) {
+      int row = 0;
+      std::vector<double> discounted(n);
+      for (const TrajectoryChunk& c : chunks) {
+        double& ret = stream_returns_[{c.actor_id, c.env_index}];
+        for (int t = 0; t < c.length(); ++t, ++row) {
+          ret = ret * config_.gamma() + rewards[row];
+          discounted[row] = ret;
+        }
+        if (c.ends_episode()) ret = 0.0;
+      }
+      return_normalizer_.Update(discounted);
+    }
+    const double scale =
+        1.0 / std::sqrt(return_normalizer_.variance()(0) + 1e-8);
+    for (double& r : rewards) r *= scale;
+  }
+  if (config_.reward_clip() > 0) {
+    for (double& r : rewards) {
+      r = std::clamp(r, -config_.reward_clip(), config_.reward_clip());
+    }
+  }
+}
+
 Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
                                    bool update_reward_scaler,
                                    const Prepared* real) {
@@ -159,31 +190,7 @@ Learner::Prepared Learner::Prepare(const std::vector<TrajectoryChunk>& chunks,
     obs_normalizer_.Normalize<float>(
         std::span<float>(all_obs.data(), all_obs.size()));
   }
-  // Reward scaling by the running std of the discounted return; imaginary
-  // rewards use the real batch's scale without updating it.
-  if (config_.scale_reward()) {
-    if (update_reward_scaler) {
-      int row = 0;
-      std::vector<double> discounted(n);
-      for (const TrajectoryChunk& c : chunks) {
-        double& ret = stream_returns_[{c.actor_id, c.env_index}];
-        for (int t = 0; t < c.length(); ++t, ++row) {
-          ret = ret * config_.gamma() + rewards[row];
-          discounted[row] = ret;
-        }
-        if (c.ends_episode()) ret = 0.0;
-      }
-      return_normalizer_.Update(discounted);
-    }
-    const double scale =
-        1.0 / std::sqrt(return_normalizer_.variance()(0) + 1e-8);
-    for (double& r : rewards) r *= scale;
-  }
-  if (config_.reward_clip() > 0) {
-    for (double& r : rewards) {
-      r = std::clamp(r, -config_.reward_clip(), config_.reward_clip());
-    }
-  }
+  ShapeRewards(chunks, update_reward_scaler, rewards);
   // Values of every state, then GAE chunk by chunk.
   Mlp<float>::Workspace ws;
   value_.Forward(all_obs, &ws);
@@ -431,6 +438,51 @@ std::unique_ptr<ShrinkTarget> Learner::MakeTarget(
   return MakeNoTarget();
 }
 
+namespace {
+
+// The iteration's means over its inner steps: of the losses, KL, clip
+// fraction and entropy (summed into `out` by the caller) over all of them,
+// and of each shrinkage field over the steps that have it.
+void SummarizeInnerSteps(int inner_steps, IterationStats* out_ptr) {
+  IterationStats& out = *out_ptr;
+  for (const InnerStepStats& st : out.inner) {
+    out.approx_kl += st.approx_kl / inner_steps;
+    out.clip_frac += st.clip_frac / inner_steps;
+    out.policy_loss += st.policy_loss / inner_steps;
+    out.value_loss += st.value_loss / inner_steps;
+  }
+  out.entropy /= inner_steps;
+  // Over the steps that shrank (`js_only`: and measured the JS statistics).
+  // The mean of a field over the inner steps that have it (a measured one
+  // with js_only; an optional field only where it is set).
+  auto mean = [&](auto ShrinkStep::*field,
+                  bool js_only = false) -> std::optional<double> {
+    double sum = 0.0;
+    int count = 0;
+    for (const InnerStepStats& st : out.inner) {
+      if (!st.shrink || (js_only && !st.shrink->measured)) continue;
+      const std::optional<double> value = (*st.shrink).*field;
+      if (!value) continue;
+      sum += *value;
+      ++count;
+    }
+    if (count == 0) return std::nullopt;
+    return sum / count;
+  };
+  out.alpha = mean(&ShrinkStep::alpha);
+  out.ell_over_p = mean(&ShrinkStep::ell_over_p, true);
+  out.js_c = mean(&ShrinkStep::js_c, true);
+  out.p_tilde = mean(&ShrinkStep::p_tilde, true);
+  out.alpha0 = mean(&ShrinkStep::alpha0, true);
+  out.ell_null_over_p = mean(&ShrinkStep::ell_null_over_p);
+  out.clamped_low_frac = mean(&ShrinkStep::clamped_low, true);
+  out.clamped_high_frac = mean(&ShrinkStep::clamped_high, true);
+  out.relative_change = mean(&ShrinkStep::relative_change);
+  out.distance = mean(&ShrinkStep::distance);
+}
+
+}  // namespace
+
 absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
     std::vector<TrajectoryChunk> batch,
     const std::vector<TrajectoryChunk>* imagined) {
@@ -524,41 +576,7 @@ absl::StatusOr<IterationStats> Learner::UpdateOrPoison(
     }
   }
   target->AfterUpdate(inner_steps);
-  // Means over the inner steps (JS fields: over the steps that shrank).
-  for (const InnerStepStats& st : out.inner) {
-    out.approx_kl += st.approx_kl / inner_steps;
-    out.clip_frac += st.clip_frac / inner_steps;
-    out.policy_loss += st.policy_loss / inner_steps;
-    out.value_loss += st.value_loss / inner_steps;
-  }
-  out.entropy /= inner_steps;
-  // Over the steps that shrank (`js_only`: and measured the JS statistics).
-  // The mean of a field over the inner steps that have it (a measured one
-  // with js_only; an optional field only where it is set).
-  auto mean = [&](auto ShrinkStep::*field,
-                  bool js_only = false) -> std::optional<double> {
-    double sum = 0.0;
-    int count = 0;
-    for (const InnerStepStats& st : out.inner) {
-      if (!st.shrink || (js_only && !st.shrink->measured)) continue;
-      const std::optional<double> value = (*st.shrink).*field;
-      if (!value) continue;
-      sum += *value;
-      ++count;
-    }
-    if (count == 0) return std::nullopt;
-    return sum / count;
-  };
-  out.alpha = mean(&ShrinkStep::alpha);
-  out.ell_over_p = mean(&ShrinkStep::ell_over_p, true);
-  out.js_c = mean(&ShrinkStep::js_c, true);
-  out.p_tilde = mean(&ShrinkStep::p_tilde, true);
-  out.alpha0 = mean(&ShrinkStep::alpha0, true);
-  out.ell_null_over_p = mean(&ShrinkStep::ell_null_over_p);
-  out.clamped_low_frac = mean(&ShrinkStep::clamped_low, true);
-  out.clamped_high_frac = mean(&ShrinkStep::clamped_high, true);
-  out.relative_change = mean(&ShrinkStep::relative_change);
-  out.distance = mean(&ShrinkStep::distance);
+  SummarizeInnerSteps(inner_steps, &out);
   if (config_.normalize_obs()) obs_normalizer_.Update(real.raw_obs);
   ++version_;
   return out;

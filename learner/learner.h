@@ -163,6 +163,11 @@ class Learner {
 
   Prepared Prepare(const std::vector<TrajectoryChunk>& chunks,
                    bool update_reward_scaler, const Prepared* real);
+  // Scales the batch's `rewards` (in chunk order) by the running std of the
+  // discounted return (updating it with `update_reward_scaler`), then
+  // clips them, as the config says.
+  void ShapeRewards(const std::vector<TrajectoryChunk>& chunks,
+                    bool update_reward_scaler, std::vector<double>& rewards);
   // The clipped surrogate, or the plain one under --ppo-form kl.
   PpoOptions ppo_options() const;
   // The algorithm's shrinkage target for one update on `real` (PPO-MBS:
