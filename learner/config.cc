@@ -84,6 +84,32 @@ absl::Status ApplyPreset(const std::string& preset, TrainConfig* config) {
              absl::StrCat("must be paper or cleanrl, got '", preset, "'"));
 }
 
+namespace {
+
+// The checks of the fields that say how the run's processes work: the
+// checkpoint periods and the update's threads.
+absl::Status ValidateProcessFields(const TrainConfig& c) {
+  if (c.checkpoint_every() < 1) {
+    return Bad("--checkpoint-every",
+               absl::StrCat("must be at least 1, got ", c.checkpoint_every()));
+  }
+  if (c.keep_checkpoint_every() < 0) {
+    return Bad("--keep-checkpoint-every",
+               absl::StrCat("must be at least 0 (0: keep only the newest "
+                            "three), got ",
+                            c.keep_checkpoint_every()));
+  }
+  if (c.learner_threads() < 0 || c.learner_threads() > 256) {
+    return Bad("--learner-threads",
+               absl::StrCat("must be in [0, 256] (0: the machine's hardware "
+                            "threads), got ",
+                            c.learner_threads()));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 absl::Status ValidateConfig(const TrainConfig& c) {
   auto positive = [](const char* flag, double v) -> absl::Status {
     if (!(v > 0) || !std::isfinite(v)) {
@@ -145,22 +171,7 @@ absl::Status ValidateConfig(const TrainConfig& c) {
                             " (the model server's limit per request), got ",
                             c.mbs_imagined_steps()));
   }
-  if (c.checkpoint_every() < 1) {
-    return Bad("--checkpoint-every",
-               absl::StrCat("must be at least 1, got ", c.checkpoint_every()));
-  }
-  if (c.keep_checkpoint_every() < 0) {
-    return Bad("--keep-checkpoint-every",
-               absl::StrCat("must be at least 0 (0: keep only the newest "
-                            "three), got ",
-                            c.keep_checkpoint_every()));
-  }
-  if (c.learner_threads() < 0 || c.learner_threads() > 256) {
-    return Bad("--learner-threads",
-               absl::StrCat("must be in [0, 256] (0: the machine's hardware "
-                            "threads), got ",
-                            c.learner_threads()));
-  }
+  RETURN_IF_ERROR(ValidateProcessFields(c));
   if (c.max_grad_norm() < 0)
     return Bad("--max-grad-norm", "must be >= 0 (0 = off)");
   if (c.entropy_coef() < 0) return Bad("--entropy-coef", "must be >= 0");

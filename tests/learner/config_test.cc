@@ -43,6 +43,23 @@ TEST(ConfigTest, CalibratedNeedsAnEvenNumberOfAtLeastFourSubbatches) {
 
 // Every minibatch must have rows for K pieces (cleanrl's 64-row
 // minibatches allow K up to 64).
+// How the processes run: refused values name their flag; config.json
+// holds none of them, so a resume may change them.
+TEST(ConfigTest, LearnerThreadsOutOfRangeAreRefusedAndNotInConfigJson) {
+  TrainConfig c;
+  c.set_learner_threads(-1);
+  const absl::Status s = ValidateConfig(c);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("--learner-threads"), absl::string_view::npos)
+      << s;
+  c.set_learner_threads(3);
+  EXPECT_TRUE(ValidateConfig(c).ok());
+  EXPECT_EQ(ConfigToJson(c).find("learner_threads"), std::string::npos);
+  TrainConfig other = c;
+  other.set_learner_threads(1);
+  EXPECT_TRUE(CheckSameConfig(ConfigToJson(c), other).ok());
+}
+
 TEST(ConfigTest, CalibratedNeedsKRowsPerMinibatch) {
   TrainConfig c = Calibrated(16);
   c.set_batch_steps(200);
