@@ -254,8 +254,9 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
            "Besides the newest three, keep the checkpoints of every "
            "N-th iteration (for gradient-study); 0 = none");
   AddField(cmd, "--learner-threads", c, "learner_threads",
-           "Threads of the update; 0 = the machine's hardware threads "
-           "(results do not depend on it)");
+           "Threads of the update (in-process also of the actors' "
+           "stepping); 0 = the machine's hardware threads (results do "
+           "not depend on it)");
   AddField(cmd, "--reset-noise", c, "reset_noise",
            "Scale of the reset distribution");
 }
