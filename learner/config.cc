@@ -316,8 +316,22 @@ absl::Status CheckSameConfig(const std::string& stored,
     return absl::FailedPreconditionError(
         absl::StrCat("--resume: ", was.status().message()));
   }
+  if (was->has_task_hash() && config.has_task_hash() &&
+      was->task_hash() != config.task_hash()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "--resume: the task is not the run's: its content hash is ",
+        absl::Hex(config.task_hash(), absl::kZeroPad8), ", config.json has ",
+        absl::Hex(was->task_hash(), absl::kZeroPad8), " (task '", was->env(),
+        "'",
+        was->task_file().empty() ? "" : ", file '" + was->task_file() + "'",
+        "); the task file or its MJCF file changed since the run began"));
+  }
   google::protobuf::util::MessageDifferencer differ;
+  // Runs that predate task_hash were of built-in tasks, named by `env`.
+  differ.IgnoreField(TrainConfig::descriptor()->FindFieldByName("task_hash"));
   differ.IgnoreField(TrainConfig::descriptor()->FindFieldByName("steps"));
+  // The content counts (task_hash), not where the file lies.
+  differ.IgnoreField(TrainConfig::descriptor()->FindFieldByName("task_file"));
   std::string differences;
   differ.ReportDifferencesToString(&differences);
   if (differ.Compare(Stored(*was), Stored(config))) return absl::OkStatus();

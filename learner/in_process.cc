@@ -140,7 +140,7 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
         "for); --in-process runs fall back to PPO until the first model");
   }
   ASSIGN_OR_RETURN(std::shared_ptr<const LoadedTask> task,
-                   LoadedTask::Load(config.env()));
+                   LoadedTask::LoadEnvOrFile(config.env(), config.task_file()));
   std::unique_ptr<BatchSource> actors = MakeLocalActors(config, task);
   std::unique_ptr<LocalModel> model;
   if (config.algo() == TrainConfig::ppo_mbs) {

@@ -33,7 +33,7 @@ std::string CpuModel() {
 
 }  // namespace
 
-std::string ProvenanceJson() {
+std::string ProvenanceJson(const std::string& task, uint32_t task_hash) {
   std::string j = "{\n";
   auto add = [&](const char* key, const std::string& value, bool last = false) {
     absl::StrAppend(&j, "  ", JsonQuote(key), ": ", JsonQuote(value),
@@ -50,7 +50,9 @@ std::string ProvenanceJson() {
   add("protobuf",
       google::protobuf::internal::VersionString(GOOGLE_PROTOBUF_VERSION));
   add("abseil", absl::StrCat(ABSL_LTS_RELEASE_VERSION));
-  add("grpc", grpc::Version(), /*last=*/true);
+  add("grpc", grpc::Version());
+  add("task", task);
+  add("task_hash", absl::StrFormat("%08x", task_hash), /*last=*/true);
   return j + "}\n";
 }
 

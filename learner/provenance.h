@@ -4,6 +4,7 @@
 #ifndef SHRINKRL_LEARNER_PROVENANCE_H_
 #define SHRINKRL_LEARNER_PROVENANCE_H_
 
+#include <cstdint>
 #include <string>
 
 namespace shrinkrl {
@@ -11,8 +12,9 @@ namespace shrinkrl {
 // A JSON object with keys git_commit (the source tree's HEAD commit when the
 // binary was built, "-dirty" after it if tracked files differed, "unknown"
 // outside git), build_type, cxx_flags, compiler, cpu, mujoco, eigen,
-// protobuf, abseil, grpc.
-std::string ProvenanceJson();
+// protobuf, abseil, grpc, and the run's task and task_hash (its content
+// hash, LoadedTask::spec_hash, as 8 hex digits).
+std::string ProvenanceJson(const std::string& task, uint32_t task_hash);
 
 }  // namespace shrinkrl
 

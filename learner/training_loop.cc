@@ -209,6 +209,7 @@ absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
   TrainConfig resolved = config;
   resolved.set_name(config.name().empty() ? DefaultRunName(config)
                                           : config.name());
+  resolved.set_task_hash(task->spec_hash());
   std::unique_ptr<TrainingRun> run(
       new TrainingRun(resolved, task, source, model, progress, live));
   RETURN_IF_ERROR(PrepareRunDirectory(run->dir_, config.resume()));
@@ -217,7 +218,8 @@ absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
   RETURN_IF_ERROR(
       WriteFileAtomically(dir + "/config.json", ConfigToJson(resolved)));
   RETURN_IF_ERROR(
-      WriteFileAtomically(dir + "/provenance.json", ProvenanceJson()));
+      WriteFileAtomically(dir + "/provenance.json",
+                          ProvenanceJson(task->spec().id, task->spec_hash())));
   std::optional<RunLog::ResumePoint> resumed;
   if (config.resume()) {
     const std::vector<EvalJob>& pending = run->state_.pending_evals;

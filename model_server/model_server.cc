@@ -6,6 +6,7 @@
 #include <string>
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "common/check.h"
@@ -132,8 +133,10 @@ void ModelServer::JoinTrainer() {
 
 absl::Status ModelServer::AddTransitions(const TrajectoryChunk& chunk) {
   const TaskSpec& spec = task_->spec();
-  auto chunk_task = FindTask(chunk.env_id);
-  if (!chunk_task.ok() || (*chunk_task)->spec().id != spec.id) {
+  // Our id or the Gym id, in any case (as `--env` takes them).
+  if (!absl::EqualsIgnoreCase(chunk.env_id, spec.id) &&
+      (spec.gym_id.empty() ||
+       !absl::EqualsIgnoreCase(chunk.env_id, spec.gym_id))) {
     return absl::InvalidArgumentError(
         absl::StrCat("chunk of env '", chunk.env_id,
                      "' sent to the model server of task '", spec.id, "'"));

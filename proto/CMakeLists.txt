@@ -6,6 +6,7 @@ set(SHRINKRL_PROTOS
   messages.proto
   learner.proto
   model_server.proto
+  task.proto
   train_config.proto
 )
 

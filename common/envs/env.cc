@@ -4,7 +4,9 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <string>
+#include <system_error>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -23,15 +25,54 @@ namespace shrinkrl {
 
 absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::Load(
     std::string_view id) {
-  ASSIGN_OR_RETURN(const Task* task, FindTask(id));
-  ASSIGN_OR_RETURN(const std::string path, FindAsset(task->spec().model_file));
-  return LoadFromFile(task, path);
+  ASSIGN_OR_RETURN(const BuiltinTask* builtin, FindBuiltinTask(id));
+  ASSIGN_OR_RETURN(const std::string path,
+                   FindAsset(builtin->file.task.mjcf()));
+  return Compile(builtin->file, path);
 }
 
-absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadFromFile(
-    const Task* task, const std::string& model_path) {
-  SHRINKRL_CHECK(task != nullptr, "LoadFromFile needs a task");
-  const TaskSpec& spec = task->spec();
+absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadWithModel(
+    std::string_view id, const std::string& model_path) {
+  ASSIGN_OR_RETURN(const BuiltinTask* builtin, FindBuiltinTask(id));
+  return Compile(builtin->file, model_path);
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadEnvOrFile(
+    const std::string& env, const std::string& task_file) {
+  if (env.empty() && task_file.empty()) {
+    return absl::InvalidArgumentError(
+        "no task: give --env ID (see `shrinkrl envs`) or --task FILE");
+  }
+  return task_file.empty() ? Load(env) : LoadTaskFile(task_file);
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadTaskFile(
+    const std::string& path) {
+  absl::StatusOr<std::string> text = ReadFile(path);
+  if (!text.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cannot read task file '", path, "': ", text.status().message()));
+  }
+  ASSIGN_OR_RETURN(const ParsedTaskFile file, ParseTaskFile(*text, path));
+  if (file.task.mjcf().empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path,
+                     ": mjcf: missing: expected the MJCF model file's path, "
+                     "relative to the task file"));
+  }
+  const std::filesystem::path model_path =
+      std::filesystem::path(path).parent_path() / file.task.mjcf();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(model_path, ec)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": mjcf: no model file '", model_path.string(),
+                     "' (the path is relative to the task file's folder)"));
+  }
+  return Compile(file, model_path.string());
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::Compile(
+    const ParsedTaskFile& file, const std::string& model_path) {
   std::array<char, 1024> error{};
   mjModel* model = nullptr;
   const absl::Status status = CallMujoco("loading a model", [&] {
@@ -41,29 +82,26 @@ absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadFromFile(
   if (model == nullptr) {
     const std::string reason =
         error[0] != '\0' ? std::string(error.data()) : status.ToString();
-    return absl::InvalidArgumentError(absl::StrCat("cannot load model file '",
-                                                   model_path, "' for task '",
-                                                   spec.id, "': ", reason));
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot load model file '", model_path, "' of task file '",
+                     file.file_name, "': ", reason));
   }
-  // The task's code indexes qpos/qvel/ctrl by the layout it was written
-  // for; a model of another shape is a wrong file, not a crash.
-  if (model->nu != spec.act_dim) {
-    const int nu = model->nu;
-    mj_deleteModel(model);
-    return absl::InvalidArgumentError(absl::StrCat(
-        "model file '", model_path, "' has ", nu, " actuators; task '", spec.id,
-        "' expects ", spec.act_dim));
-  }
-  absl::StatusOr<std::string> bytes = ReadFile(model_path);
+  absl::StatusOr<std::unique_ptr<FileTask>> task =
+      FileTask::Create(file, model, model_path);
+  absl::StatusOr<std::string> bytes =
+      task.ok() ? ReadFile(model_path) : task.status();
   if (!bytes.ok()) {
     mj_deleteModel(model);
     return bytes.status();
   }
-  const std::string identity = absl::StrCat(
-      spec.id, "|", spec.obs_dim, "|", spec.act_dim, "|", spec.extra_dim, "|",
-      spec.frame_skip, "|", spec.max_episode_steps, "|", *bytes);
+  const TaskSpec& spec = (*task)->spec();
+  const std::string identity =
+      absl::StrCat(spec.id, "|", spec.obs_dim, "|", spec.act_dim, "|",
+                   spec.extra_dim, "|", spec.frame_skip, "|",
+                   spec.max_episode_steps, "|", *bytes, "|task|", file.text);
+  const uint32_t hash = Crc32c(identity);
   return std::shared_ptr<const LoadedTask>(
-      new LoadedTask(task, model, Crc32c(identity)));
+      new LoadedTask(*std::move(task), model, hash));
 }
 
 LoadedTask::~LoadedTask() { mj_deleteModel(model_); }
@@ -288,8 +326,9 @@ StepResult Env::Step(std::span<const double> action,
   result.reward =
       task.Reward(state_before_, clipped_action_, next_state, task_->dt());
   result.terminated = task.Terminated(next_state);
-  result.truncated =
-      !result.terminated && elapsed_steps_ >= spec.max_episode_steps;
+  if (!result.terminated && elapsed_steps_ >= spec.max_episode_steps) {
+    (spec.time_limit_terminates ? result.terminated : result.truncated) = true;
+  }
   std::copy(next_state.begin(), next_state.end(), state_before_.begin());
   return result;
 }

@@ -19,10 +19,12 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "common/envs/file_task.h"
 #include "common/envs/task.h"
 #include "common/random.h"
 #include "proto/checkpoint.pb.h"
@@ -32,13 +34,23 @@ namespace shrinkrl {
 // A task with its compiled model. Immutable after Load; thread-safe.
 class LoadedTask {
  public:
-  // Finds the task by id (common/envs/tasks.h) and compiles its model file
+  // The built-in task `id` (common/envs/tasks.h: our id or Gym id, any case):
+  // its task file and its MJCF file from the asset directory
   // (common/envs/assets.h). Errors name the id or the file and what is wrong.
   static absl::StatusOr<std::shared_ptr<const LoadedTask>> Load(
       std::string_view id);
-  // Same, from an explicit model file path (tests, other model variants).
-  static absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadFromFile(
-      const Task* task, const std::string& model_path);
+  // The task file at `path` (docs/tasks.md), with its MJCF file relative to
+  // the task file's folder. Errors name the file, the line and the field.
+  static absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadTaskFile(
+      const std::string& path);
+  // The task file `task_file` when it is not empty, else the built-in task
+  // `env`: what `--task FILE` and `--env ID` select (INVALID_ARGUMENT when
+  // both are empty).
+  static absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadEnvOrFile(
+      const std::string& env, const std::string& task_file);
+  // The built-in task `id` on another model file (tests, model variants).
+  static absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadWithModel(
+      std::string_view id, const std::string& model_path);
 
   ~LoadedTask();
   LoadedTask(const LoadedTask&) = delete;
@@ -49,14 +61,18 @@ class LoadedTask {
   const mjModel* model() const { return model_; }
   // Control step: frame_skip * timestep.
   double dt() const;
-  // CRC-32C of the spec and the model file's bytes: processes exchanging
-  // chunks check they simulate the same task (docs/design.md §2).
+  // CRC-32C of the spec, the task file's bytes and the model file's bytes:
+  // processes exchanging chunks check they simulate the same task
+  // (docs/design.md §2). Paths do not enter it.
   uint32_t spec_hash() const { return spec_hash_; }
 
  private:
-  LoadedTask(const Task* task, mjModel* model, uint32_t spec_hash)
-      : task_(task), model_(model), spec_hash_(spec_hash) {}
-  const Task* task_;
+  static absl::StatusOr<std::shared_ptr<const LoadedTask>> Compile(
+      const ParsedTaskFile& file, const std::string& model_path);
+  LoadedTask(std::unique_ptr<const Task> task, mjModel* model,
+             uint32_t spec_hash)
+      : task_(std::move(task)), model_(model), spec_hash_(spec_hash) {}
+  std::unique_ptr<const Task> task_;
   mjModel* model_;
   uint32_t spec_hash_;
 };

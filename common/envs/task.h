@@ -27,23 +27,22 @@ namespace shrinkrl {
 
 struct TaskSpec {
   std::string id;          // Our id, e.g. "hopper" (docs/design.md §8).
-  std::string gym_id;      // e.g. "Hopper-v3".
-  std::string model_file;  // File name under the asset directory.
+  std::string gym_id;      // e.g. "Hopper-v3"; may be empty.
+  std::string model_file;  // The MJCF file's path.
   int obs_dim = 0;
   int act_dim = 0;
   int extra_dim = 0;  // Model-state entries beyond the observation.
   int frame_skip = 1;
   int max_episode_steps = 1000;
-  double default_reset_noise = 0.0;  // Scale of the reset distribution.
-  std::vector<double> act_low;       // Action range (actions are clipped).
+  // Whether the step that reaches max_episode_steps terminates (no
+  // bootstrap) rather than truncates.
+  bool time_limit_terminates = false;
+  std::vector<double> act_low;  // Action range (actions are clipped).
   std::vector<double> act_high;
   // Indices into the model state of translation coordinates (absolute root
   // x, ...): the dynamics model predicts their change but never sees them as
   // inputs.
   std::vector<int> translation_indices;
-  // Whether the reward is computed from the state before the step (Reacher,
-  // Pusher) rather than from the transition.
-  bool reward_before_step = false;
   // The paper's batch size for the task (its Table 1: 500 for Reacher).
   int paper_batch_steps = 5000;
   // PPO-MBS imagines only from episodes' first states: the episodes are too

@@ -5,7 +5,6 @@
 #include <cstddef>
 #include <span>
 
-#include "common/check.h"
 #include "common/random.h"
 
 namespace shrinkrl::internal {
@@ -49,13 +48,6 @@ bool AnyNonFinite(std::span<const double> v) {
     if (!std::isfinite(x)) return true;
   }
   return false;
-}
-
-int RequireObjectId(const mjModel* model, mjtObj type, const char* name,
-                    const char* message) {
-  const int id = mj_name2id(model, type, name);
-  SHRINKRL_CHECK(id >= 0, message);
-  return id;
 }
 
 }  // namespace shrinkrl::internal

@@ -1,8 +1,8 @@
-// Small helpers the built-in tasks (common/envs/<task>.cc) share: reset
-// noise, state encoding pieces and reward terms. Internal to the task layer
-// (owned with the task files); stateless functions, thread-safe.
-// Each helper does exactly what the tasks wrote inline before, in the same
-// order of RNG draws and floating-point operations.
+// Small helpers of the task layer (common/envs/file_task.cc): reset
+// noise, state encoding pieces and reward terms. Internal to the task
+// layer; stateless functions, thread-safe. Their order of RNG draws and
+// floating-point operations is part of the built-in tasks' trajectories
+// (tests/data/tasks/).
 #ifndef SHRINKRL_COMMON_ENVS_TASK_UTIL_H_
 #define SHRINKRL_COMMON_ENVS_TASK_UTIL_H_
 
@@ -37,11 +37,6 @@ double StepVelocity(std::span<const double> s, std::span<const double> s_next,
 
 // Whether any entry is NaN or infinite.
 bool AnyNonFinite(std::span<const double> v);
-
-// The id of the named object of `type`; SHRINKRL_CHECK-fails with `message`
-// when the model lacks it (a task/model mismatch, a programmer error).
-int RequireObjectId(const mjModel* model, mjtObj type, const char* name,
-                    const char* message);
 
 }  // namespace shrinkrl::internal
 

@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
   if (!loaded.ok()) return fail(loaded.status(), cli::kExitUsage);
   options.security = *std::move(loaded);
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(flags.env);
+      LoadedTask::LoadEnvOrFile(flags.env, flags.task_file);
   if (!task.ok()) return fail(task.status(), cli::kExitUsage);
   options.give_up_after = absl::Seconds(flags.give_up_after_s);
   rpc::SetLogName(options.actor_id >= 0

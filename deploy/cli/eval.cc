@@ -28,6 +28,7 @@
 #include "common/status_macros.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/inputs.h"
+#include "learner/config.h"
 #include "learner/learner.h"
 #include "learner/run_dir.h"
 
@@ -76,7 +77,20 @@ struct EvalOptions {
   int episodes = 10;
   uint64_t seed = 0;
   int steps_limit = 0;
+  std::string task_file;  // Empty: the run's (config.json) for a task file.
 };
+
+// The task file a run on one recorded in its config.json, beside the
+// checkpoints/ folder of `checkpoint`; "" when there is none.
+std::string RecordedTaskFile(const std::string& checkpoint) {
+  const std::filesystem::path run =
+      std::filesystem::path(checkpoint).parent_path().parent_path();
+  const absl::StatusOr<std::string> json = ReadFile(run / "config.json");
+  if (!json.ok()) return "";
+  const absl::StatusOr<TrainConfig> config =
+      ConfigFromJson(*json, (run / "config.json").string());
+  return config.ok() ? config->task_file() : "";
+}
 
 // The checkpoint file `path` names: itself, or a run directory's newest.
 absl::StatusOr<std::string> ResolveCheckpoint(const std::string& path) {
@@ -125,17 +139,30 @@ int RunEval(const EvalOptions& options) {
                              "' names no task: ", state.status().message()),
                 kExitUsage);
   }
-  if (absl::StatusOr<const Task*> task = FindTask(state->env()); !task.ok()) {
-    return fail(
-        absl::StrCat("checkpoint '", *file, "': ", task.status().message()),
-        kExitUsage);
+  std::string task_file = options.task_file;
+  if (task_file.empty() && !FindBuiltinTask(state->env()).ok()) {
+    task_file = RecordedTaskFile(*file);
+    if (task_file.empty()) {
+      return fail(
+          absl::StrCat("checkpoint '", *file, "' is of task '", state->env(),
+                       "', which is not built in, and its run's "
+                       "config.json names no task file: give --task"),
+          kExitUsage);
+    }
   }
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(state->env());
+      LoadedTask::LoadEnvOrFile(state->env(), task_file);
   if (!task.ok()) {
-    // The id is known: a missing or broken model file is an installation
-    // problem, not the user's input.
-    return fail(std::string(task.status().message()), kExitFailure);
+    // A bad task file is the user's input; a missing or broken model file
+    // of a built-in task is an installation problem.
+    return fail(std::string(task.status().message()),
+                task_file.empty() ? kExitFailure : kExitUsage);
+  }
+  if ((*task)->spec().id != state->env()) {
+    return fail(absl::StrCat("checkpoint '", *file, "' is of task '",
+                             state->env(), "', the task file '", task_file,
+                             "' is of task '", (*task)->spec().id, "'"),
+                kExitUsage);
   }
   absl::StatusOr<PolicySnapshot> snapshot =
       SnapshotFromCheckpoint(*checkpoint, (*task)->spec(), *file);
@@ -178,6 +205,9 @@ void AddEvalCommand(CLI::App& app, int* exit_code) {
                   "A run directory (uses its newest checkpoint) or a "
                   "checkpoint file")
       ->required();
+  cmd->add_option("--task", options->task_file,
+                  "The run's task file (default: the one its config.json "
+                  "names, for a run on a task file)");
   cmd->add_option("--episodes", options->episodes, "Episodes to run")
       ->check(CLI::Range(1, 1'000'000))
       ->capture_default_str();

@@ -314,7 +314,7 @@ std::optional<Failure> RunStudy(const StudyOptions& options) {
       ChooseCheckpoints(options.run, options.checkpoints);
   if (!files.ok()) return Failure{std::string(files.status().message())};
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(config->env());
+      LoadedTask::LoadEnvOrFile(config->env(), config->task_file());
   if (!task.ok()) {
     return Failure{std::string(task.status().message()), kExitFailure};
   }

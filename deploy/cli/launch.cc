@@ -462,6 +462,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
   if (config.algo() == TrainConfig::ppo_mbs) {
     const ModelServerFlags model_server{
         .env = config.env(),
+        .task_file = config.task_file(),
         .listen = "127.0.0.1:0",
         .port_file = dir + "/logs/model-server.port",
         .state_dir = dir + "/checkpoints",
@@ -484,6 +485,7 @@ absl::Status LaunchLocal(const TrainConfig& config,
                    launcher.WaitForPort("learner", dir + "/logs/learner.port"));
   for (int a = 0; a < config.actors(); ++a) {
     const ActorFlags actor{.env = config.env(),
+                           .task_file = config.task_file(),
                            .learner = absl::StrCat("127.0.0.1:", learner_port),
                            .actor_id = a,
                            .envs_per_actor = config.envs_per_actor(),

@@ -58,7 +58,7 @@ int Run(LearnerFlags& f) {
   absl::StatusOr<rpc::Security> security = rpc::LoadSecurity(f.security);
   if (!security.ok()) return fail(security.status());
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(config->env());
+      LoadedTask::LoadEnvOrFile(config->env(), config->task_file());
   if (!task.ok()) return fail(task.status());
   rpc::SetLogName("learner");
   rpc::InstallStopHandler();

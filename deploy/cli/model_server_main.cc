@@ -60,7 +60,7 @@ int Run(const Flags& f) {
     return fail(s, kExitUsage);
   }
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::Load(f.env);
+      LoadedTask::LoadEnvOrFile(f.env, f.task_file);
   if (!task.ok()) {
     return fail(absl::InvalidArgumentError(
                     absl::StrCat("--env: ", task.status().message())),

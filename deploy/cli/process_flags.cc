@@ -32,8 +32,17 @@ std::vector<std::string> SecurityArgs(const rpc::SecurityFiles& files) {
   return args;
 }
 
+void AddTaskFlags(CLI::App* app, std::string* env, std::string* task_file) {
+  CLI::Option* id =
+      app->add_option("--env", *env, "Built-in task id (see `shrinkrl envs`)");
+  CLI::Option* file = app->add_option(
+      "--task", *task_file, "Task file (docs/tasks.md) instead of --env");
+  id->excludes(file);
+  file->excludes(id);
+}
+
 void ActorFlags::Register(CLI::App* app) {
-  app->add_option("--env", env, "Task id (see `shrinkrl envs`)")->required();
+  AddTaskFlags(app, &env, &task_file);
   app->add_option("--learner", learner, "HOST:PORT of the learner")
       ->capture_default_str();
   app->add_option("--actor-id", actor_id,
@@ -63,7 +72,8 @@ void ActorFlags::Register(CLI::App* app) {
 
 std::vector<std::string> ActorFlags::ToArgs() const {
   std::vector<std::string> args;
-  Add(args, "--env", env);
+  Add(args, task_file.empty() ? "--env" : "--task",
+      task_file.empty() ? env : task_file);
   Add(args, "--learner", learner);
   Add(args, "--actor-id", absl::StrCat(actor_id));
   Add(args, "--envs-per-actor", absl::StrCat(envs_per_actor));
@@ -77,7 +87,7 @@ std::vector<std::string> ActorFlags::ToArgs() const {
 }
 
 void ModelServerFlags::Register(CLI::App* app) {
-  app->add_option("--env", env, "Task id (see `shrinkrl envs`)")->required();
+  AddTaskFlags(app, &env, &task_file);
   app->add_option("--listen", listen,
                   "HOST:PORT to serve on (port 0 picks a free one)")
       ->capture_default_str();
@@ -104,7 +114,8 @@ void ModelServerFlags::Register(CLI::App* app) {
 
 std::vector<std::string> ModelServerFlags::ToArgs() const {
   std::vector<std::string> args;
-  Add(args, "--env", env);
+  Add(args, task_file.empty() ? "--env" : "--task",
+      task_file.empty() ? env : task_file);
   Add(args, "--listen", listen);
   Add(args, "--port-file", port_file);
   Add(args, "--state-dir", state_dir);

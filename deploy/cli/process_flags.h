@@ -14,8 +14,13 @@
 
 namespace shrinkrl::cli {
 
+// --env ID or --task FILE, as every process takes the task; they exclude
+// each other, and LoadedTask::LoadEnvOrFile refuses neither.
+void AddTaskFlags(CLI::App* app, std::string* env, std::string* task_file);
+
 struct ActorFlags {
   std::string env;
+  std::string task_file;
   std::string learner = "127.0.0.1:50051";
   int actor_id = -1;  // -1: the learner assigns one.
   int envs_per_actor = 1;
@@ -33,6 +38,7 @@ struct ActorFlags {
 
 struct ModelServerFlags {
   std::string env;
+  std::string task_file;
   std::string listen = "127.0.0.1:50052";
   std::string port_file;
   std::string state_dir = "model-server-state";

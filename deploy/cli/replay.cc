@@ -16,9 +16,9 @@
 #include "absl/strings/string_view.h"
 #include "absl/strings/strip.h"
 #include "common/envs/env.h"
-#include "common/envs/tasks.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/inputs.h"
+#include "deploy/cli/process_flags.h"
 
 namespace shrinkrl::cli {
 
@@ -50,18 +50,19 @@ namespace {
 
 struct ReplayOptions {
   std::string env;
+  std::string task_file;
   double reset_noise = 0.0;
   uint64_t seed = 0;
 };
 
 int RunReplay(const ReplayOptions& options) {
-  auto loaded = LoadedTask::Load(options.env);
+  auto loaded = LoadedTask::LoadEnvOrFile(options.env, options.task_file);
   if (!loaded.ok()) {
     std::fprintf(stderr, "shrinkrl replay: %s\n",
                  std::string(loaded.status().message()).c_str());
-    // The id was validated while parsing: what is left is a missing or
-    // broken model file, an installation problem rather than a usage error.
-    return kExitFailure;
+    // An unknown id or a bad task file is the user's; a missing model file
+    // of a built-in task is the installation's.
+    return absl::IsInvalidArgument(loaded.status()) ? kExitUsage : kExitFailure;
   }
   Env env(*loaded, options.seed, options.reset_noise);
   const TaskSpec& spec = env.spec();
@@ -79,7 +80,7 @@ int RunReplay(const ReplayOptions& options) {
     const std::string error = ParseAction(text, spec.act_dim, action);
     if (!error.empty()) {
       std::fflush(stdout);
-      std::fprintf(stderr, "shrinkrl replay: stdin line %d: %s for --env %s\n",
+      std::fprintf(stderr, "shrinkrl replay: stdin line %d: %s for task %s\n",
                    line_number, error.c_str(), spec.id.c_str());
       return kExitUsage;
     }
@@ -109,14 +110,7 @@ void AddReplayCommand(CLI::App& app, int* exit_code) {
       "line, clipped to the action range) and print "
       "`step,reward,terminated,obs_0,...` per step (%.17g, no header). Stops "
       "after the terminating step or at the episode limit.");
-  cmd->add_option("--env", options->env, "Task id (see `shrinkrl envs`)")
-      ->required()
-      ->check(CLI::Validator(
-          [](std::string& id) -> std::string {
-            const auto task = FindTask(id);
-            return task.ok() ? "" : std::string(task.status().message());
-          },
-          "TASK"));
+  AddTaskFlags(cmd, &options->env, &options->task_file);
   cmd->add_option("--reset-noise", options->reset_noise,
                   "Scale of the reset noise (1 = the Gym default "
                   "distribution); default 0: the model's qpos0 and zero "

@@ -8,7 +8,7 @@
 #include "absl/strings/str_replace.h"
 #include "absl/time/clock.h"
 #include "common/check.h"
-#include "common/envs/tasks.h"
+#include "common/envs/env.h"
 #include "deploy/cli/commands.h"
 #include "learner/training_loop.h"
 
@@ -73,9 +73,14 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   c.set_joint_grad_clip(preset.joint_grad_clip());
   c.set_value_loss_coef(preset.value_loss_coef());
 
-  absl::StatusOr<const Task*> task = FindTask(c.env());
+  if (!c.task_file().empty()) {
+    c.set_task_file(std::filesystem::absolute(c.task_file()).string());
+  }
+  absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
+      LoadedTask::LoadEnvOrFile(c.env(), c.task_file());
   if (!task.ok()) return task.status();
   c.set_env((*task)->spec().id);
+  c.set_task_hash((*task)->spec_hash());
   if (!given("--batch-steps") && c.preset() == "paper") {
     c.set_batch_steps((*task)->spec().paper_batch_steps);
   }
@@ -163,7 +168,11 @@ CLI::Option* AddField(CLI::App* cmd, const std::string& flag, TrainConfig* c,
 
 void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   TrainConfig* c = &flags->config;
-  AddField(cmd, "--env", c, "env", "Task id (see `shrinkrl envs`)");
+  CLI::Option* env = AddField(cmd, "--env", c, "env",
+                              "Built-in task id (see `shrinkrl envs`)");
+  AddField(cmd, "--task", c, "task_file",
+           "Task file (docs/tasks.md) instead of a built-in --env")
+      ->excludes(env);
   AddField(cmd, "--algo", c, "algo", "ppo | ppo-sts | ppo-mbs");
   AddField(cmd, "--preset", c, "preset",
            "paper | cleanrl (defaults the flags below)")

@@ -63,10 +63,11 @@ BatchBook::BatchBook(std::shared_ptr<const LoadedTask> task,
 absl::StatusOr<int> BatchBook::Subscribe(const proto::SubscribeRequest& r) {
   const TaskSpec& spec = task_->spec();
   if (r.env_id() != spec.id || r.spec_hash() != task_->spec_hash()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Subscribe: this learner trains '", spec.id, "' (spec hash ",
-        task_->spec_hash(), "); the actor runs '", rpc::PeerText(r.env_id()),
-        "' (", r.spec_hash(), "): give both the same --env and build"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Subscribe: this learner trains '", spec.id,
+                     "' (spec hash ", task_->spec_hash(), "); the actor runs '",
+                     rpc::PeerText(r.env_id()), "' (", r.spec_hash(),
+                     "): give both the same --env or task file, and build"));
   }
   int id = r.actor_id();
   if (id < 0) {

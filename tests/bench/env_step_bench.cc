@@ -209,10 +209,11 @@ class TableReporter : public benchmark::ConsoleReporter {
         "\n| task | frame_skip | raw mj_step/s | raw env steps/s | env "
         "steps/s | env/raw | actor steps/s | actor/raw |\n"
         "|---|---|---|---|---|---|---|---|\n");
-    for (const Task* task : AllTasks()) {
-      const TaskSpec& spec = task->spec();
-      const auto it = rows_.find("env_step/" + spec.id);
+    for (const BuiltinTask& builtin : BuiltinTasks()) {
+      const auto it = rows_.find("env_step/" + builtin.file.task.id());
       if (it == rows_.end()) continue;
+      const TaskSpec& spec =
+          (*LoadedTask::Load(builtin.file.task.id()))->spec();
       const auto& r = it->second;
       std::printf(
           "| %s | %d | %.0f | %.0f | %.0f | %.1f %% | %.0f | %.1f %% |\n",
@@ -231,8 +232,8 @@ class TableReporter : public benchmark::ConsoleReporter {
 }  // namespace shrinkrl
 
 int main(int argc, char** argv) {
-  for (const shrinkrl::Task* task : shrinkrl::AllTasks()) {
-    const std::string id = task->spec().id;
+  for (const shrinkrl::BuiltinTask& builtin : shrinkrl::BuiltinTasks()) {
+    const std::string id = builtin.file.task.id();
     benchmark::RegisterBenchmark(("env_step/" + id).c_str(),
                                  shrinkrl::BM_EnvStep, id);
   }

@@ -14,6 +14,7 @@
 namespace shrinkrl {
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 // `git rev-parse HEAD` of the source tree, or "unknown" outside git.
@@ -37,7 +38,14 @@ std::string SourceHead() {
 // binary built from this tree names the tree's HEAD (followed by "-dirty"
 // when files were edited but not committed).
 TEST(ProvenanceTest, NamesTheCommitTheBinaryWasBuiltFrom) {
-  EXPECT_THAT(ProvenanceJson(), HasSubstr("\"git_commit\": \"" + SourceHead()));
+  EXPECT_THAT(ProvenanceJson("hopper", 0x1234abcd),
+              HasSubstr("\"git_commit\": \"" + SourceHead()));
+}
+
+TEST(ProvenanceTest, NamesTheTaskAndItsContentHash) {
+  EXPECT_THAT(ProvenanceJson("point_reach", 0x0badf00d),
+              AllOf(HasSubstr("\"task\": \"point_reach\""),
+                    HasSubstr("\"task_hash\": \"0badf00d\"")));
 }
 
 }  // namespace

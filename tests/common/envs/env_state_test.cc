@@ -20,11 +20,11 @@ std::vector<double> Action(int t, int dim) {
 }
 
 TEST(EnvStateTest, RestoredEnvironmentContinuesBitForBitOnEveryTask) {
-  for (const Task* task : AllTasks()) {
-    SCOPED_TRACE(task->spec().id);
-    auto loaded = LoadedTask::Load(task->spec().id);
+  for (const BuiltinTask& builtin : BuiltinTasks()) {
+    SCOPED_TRACE(builtin.file.task.id());
+    auto loaded = LoadedTask::Load(builtin.file.task.id());
     ASSERT_TRUE(loaded.ok()) << loaded.status();
-    const TaskSpec& spec = task->spec();
+    const TaskSpec& spec = (*loaded)->spec();
     Env a(*loaded, 11, 1.0);
     std::vector<double> sa(spec.model_state_dim()), sb(sa.size());
     a.Reset(sa);

@@ -74,8 +74,7 @@ TEST(LoadedTaskTest, LoadUnknownIdFailsListingKnownIds) {
 }
 
 TEST(LoadedTaskTest, MissingModelFileFailsNamingTheFile) {
-  const Task* hopper = *FindTask("hopper");
-  auto loaded = LoadedTask::LoadFromFile(hopper, "/nonexistent/hopper.xml");
+  auto loaded = LoadedTask::LoadWithModel("hopper", "/nonexistent/hopper.xml");
   ASSERT_FALSE(loaded.ok());
   EXPECT_EQ(loaded.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(loaded.status().message(), HasSubstr("/nonexistent/hopper.xml"));
@@ -84,7 +83,7 @@ TEST(LoadedTaskTest, MissingModelFileFailsNamingTheFile) {
 TEST(LoadedTaskTest, MalformedModelFileFailsWithMujocosReason) {
   const std::string path =
       WriteTempModel("broken.xml", "<mujoco><worldbody><body></mujoco>");
-  auto loaded = LoadedTask::LoadFromFile(*FindTask("hopper"), path);
+  auto loaded = LoadedTask::LoadWithModel("hopper", path);
   ASSERT_FALSE(loaded.ok());
   EXPECT_THAT(loaded.status().message(), HasSubstr(path));
   EXPECT_THAT(loaded.status().message(), HasSubstr("XML"));
@@ -94,18 +93,19 @@ TEST(LoadedTaskTest, InvalidModelAttributeFailsWithMujocosReason) {
   // MuJoCo 2.2 requires ctrllimited with ctrlrange: the classic old-Gym slip.
   const std::string path = HopperVariant(
       R"(<motor ctrllimited="true" ctrlrange="-1 1"/>)", R"(<motor/>)");
-  auto loaded = LoadedTask::LoadFromFile(*FindTask("hopper"), path);
+  auto loaded = LoadedTask::LoadWithModel("hopper", path);
   ASSERT_FALSE(loaded.ok());
   EXPECT_THAT(loaded.status().message(), HasSubstr(path));
   EXPECT_THAT(loaded.status().message(), HasSubstr("ctrllimited"));
 }
 
-TEST(LoadedTaskTest, ModelWithOtherActuatorCountIsRejected) {
-  auto loaded =
-      LoadedTask::LoadFromFile(*FindTask("swimmer"), *FindAsset("hopper.xml"));
+TEST(LoadedTaskTest, ModelThatLacksWhatTheTaskReadsIsRejected) {
+  // Swimmer's observation reads qpos[2:]; Reacher's reads bodies Hopper's
+  // model lacks.
+  auto loaded = LoadedTask::LoadWithModel("reacher", *FindAsset("hopper.xml"));
   ASSERT_FALSE(loaded.ok());
-  EXPECT_THAT(loaded.status().message(), HasSubstr("3 actuators"));
-  EXPECT_THAT(loaded.status().message(), HasSubstr("expects 2"));
+  EXPECT_THAT(loaded.status().message(), HasSubstr("reacher.textproto"));
+  EXPECT_THAT(loaded.status().message(), HasSubstr("no body 'fingertip'"));
 }
 
 TEST(LoadedTaskTest, DtIsFrameSkipTimesTimestep) {
@@ -272,7 +272,7 @@ TEST(EnvTest, InstabilityGivesNonOkStatusAndResetRecovers) {
   // warns (bad qacc) instead of aborting, and the step reports it.
   const std::string path = HopperVariant(R"(joint="thigh_joint" gear="200")",
                                          R"(joint="thigh_joint" gear="1e30")");
-  auto loaded = LoadedTask::LoadFromFile(*FindTask("hopper"), path);
+  auto loaded = LoadedTask::LoadWithModel("hopper", path);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   Env env(*loaded, 0, 0.0);
   std::vector<double> s(18);

@@ -122,7 +122,8 @@ TEST(HopperTest, RewardAndTerminationMatchTheSimulator) {
 }
 
 TEST(HopperTest, DoneFiresOnEachUnhealthyCondition) {
-  const Task& hopper = **FindTask("hopper");
+  const auto loaded = *LoadedTask::Load("hopper");
+  const Task& hopper = loaded->task();
   std::vector<double> healthy(kStateDim, 0.0);
   healthy[0] = 1.25;
   EXPECT_FALSE(hopper.Terminated(healthy));

@@ -37,7 +37,6 @@ TEST(InvertedPendulumTest, SpecAndModelHaveGymDimensions) {
   EXPECT_EQ(spec.max_episode_steps, 1000);
   EXPECT_EQ(spec.act_low, std::vector<double>{-3.0});
   EXPECT_EQ(spec.act_high, std::vector<double>{3.0});
-  EXPECT_FALSE(spec.reward_before_step);
   EXPECT_TRUE(spec.translation_indices.empty());
   const mjModel* m = task->model();
   EXPECT_EQ(m->nq, 2);
@@ -52,7 +51,7 @@ TEST(InvertedPendulumTest, SpecAndModelHaveGymDimensions) {
 }
 
 TEST(InvertedPendulumTest, FindsTaskByGymIdInAnyCase) {
-  auto task = FindTask("invertedpendulum-V2");
+  auto task = LoadedTask::Load("invertedpendulum-V2");
   ASSERT_TRUE(task.ok()) << task.status();
   EXPECT_EQ((*task)->spec().id, "inverted_pendulum");
 }

@@ -40,7 +40,6 @@ TEST(PusherTest, SpecAndModelHaveGymDimensions) {
   EXPECT_EQ(spec.model_state_dim(), kStateDim);
   EXPECT_EQ(spec.frame_skip, 5);
   EXPECT_EQ(spec.max_episode_steps, 100);
-  EXPECT_TRUE(spec.reward_before_step);
   EXPECT_EQ(spec.act_low, std::vector<double>(7, -2.0));
   EXPECT_EQ(spec.act_high, std::vector<double>(7, 2.0));
   const mjModel* m = task->model();

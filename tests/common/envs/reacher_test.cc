@@ -36,7 +36,6 @@ TEST(ReacherTest, SpecAndModelHaveGymDimensions) {
   EXPECT_EQ(spec.model_state_dim(), kStateDim);
   EXPECT_EQ(spec.frame_skip, 2);
   EXPECT_EQ(spec.max_episode_steps, 50);
-  EXPECT_TRUE(spec.reward_before_step);
   EXPECT_EQ(spec.act_low, (std::vector<double>{-1.0, -1.0}));
   EXPECT_EQ(spec.act_high, (std::vector<double>{1.0, 1.0}));
   const mjModel* m = task->model();

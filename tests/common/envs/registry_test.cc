@@ -1,10 +1,9 @@
-// The task registry: docs/design.md §8 ids and order, Gym ids and any case
-// accepted, unknown ids rejected with the list; every task's spec is
-// consistent with its model file.
+// The built-in tasks: docs/design.md §8 ids and order, Gym ids and any case
+// accepted, unknown ids rejected with the list; every built-in task file
+// loads on its model and steps.
 #include <string>
 #include <vector>
 
-#include "common/envs/assets.h"
 #include "common/envs/env.h"
 #include "common/envs/tasks.h"
 #include "gmock/gmock.h"
@@ -21,7 +20,9 @@ const auto* const kMujocoGuard = testing::InstallMujocoGuard();
 
 TEST(RegistryTest, ListsTheTenTasksInDesignOrder) {
   std::vector<std::string> ids;
-  for (const Task* task : AllTasks()) ids.push_back(task->spec().id);
+  for (const BuiltinTask& task : BuiltinTasks()) {
+    ids.push_back(task.file.task.id());
+  }
   EXPECT_THAT(ids,
               ElementsAre("hopper", "walker2d", "halfcheetah", "swimmer",
                           "reacher", "ant", "humanoid", "pusher",
@@ -30,38 +31,35 @@ TEST(RegistryTest, ListsTheTenTasksInDesignOrder) {
 
 TEST(RegistryTest, FindsTasksByOurIdGymIdAndAnyCase) {
   for (const char* id : {"hopper", "Hopper-v3", "HOPPER", "hopper-V3"}) {
-    auto task = FindTask(id);
+    auto task = FindBuiltinTask(id);
     ASSERT_TRUE(task.ok()) << id << ": " << task.status();
-    EXPECT_EQ((*task)->spec().id, "hopper") << id;
+    EXPECT_EQ((*task)->file.task.id(), "hopper") << id;
   }
-  EXPECT_EQ((*FindTask("HalfCheetah-v3"))->spec().id, "halfcheetah");
-  EXPECT_EQ((*FindTask("Swimmer"))->spec().id, "swimmer");
-  EXPECT_EQ((*FindTask("walker2d-v3"))->spec().id, "walker2d");
+  EXPECT_EQ((*FindBuiltinTask("HalfCheetah-v3"))->file.task.id(),
+            "halfcheetah");
+  EXPECT_EQ((*FindBuiltinTask("Swimmer"))->file.task.id(), "swimmer");
+  EXPECT_EQ((*FindBuiltinTask("walker2d-v3"))->file.task.id(), "walker2d");
 }
 
 TEST(RegistryTest, UnknownIdIsInvalidArgumentListingKnownIds) {
-  auto task = FindTask("Hopper-v9");
+  auto task = FindBuiltinTask("Hopper-v9");
   ASSERT_FALSE(task.ok());
   EXPECT_EQ(task.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(task.status().message(), HasSubstr("'Hopper-v9'"));
   EXPECT_THAT(task.status().message(), HasSubstr("inverted_double_pendulum"));
+  EXPECT_THAT(task.status().message(), HasSubstr("--task FILE"));
 }
 
-TEST(RegistryTest, EveryTaskSpecMatchesItsModel) {
-  for (const Task* task : AllTasks()) {
-    const TaskSpec& spec = task->spec();
-    SCOPED_TRACE(spec.id);
-    ASSERT_TRUE(FindAsset(spec.model_file).ok());
-    auto loaded = LoadedTask::Load(spec.id);
+TEST(RegistryTest, EveryBuiltinTaskLoadsOnItsModelAndSteps) {
+  for (const BuiltinTask& builtin : BuiltinTasks()) {
+    SCOPED_TRACE(builtin.file.task.id());
+    auto loaded = LoadedTask::Load(builtin.file.task.id());
     ASSERT_TRUE(loaded.ok()) << loaded.status();
+    const TaskSpec& spec = (*loaded)->spec();
     EXPECT_EQ((*loaded)->model()->nu, spec.act_dim);
     EXPECT_EQ(static_cast<int>(spec.act_low.size()), spec.act_dim);
     EXPECT_EQ(static_cast<int>(spec.act_high.size()), spec.act_dim);
-    for (int i = 0; i < spec.act_dim; ++i) {
-      EXPECT_LT(spec.act_low[i], spec.act_high[i]);
-    }
     EXPECT_GE(spec.frame_skip, 1);
-    EXPECT_GE(spec.extra_dim, 0);
     for (int index : spec.translation_indices) {
       EXPECT_GE(index, 0);
       EXPECT_LT(index, spec.model_state_dim());

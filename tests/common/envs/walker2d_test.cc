@@ -112,7 +112,8 @@ TEST(Walker2dTest, RewardAndTerminationMatchTheSimulator) {
 }
 
 TEST(Walker2dTest, DoneFiresOnEachUnhealthyCondition) {
-  const Task& walker = **FindTask("walker2d");
+  const auto loaded = *LoadedTask::Load("walker2d");
+  const Task& walker = loaded->task();
   std::vector<double> healthy(kStateDim, 0.0);
   healthy[0] = 1.25;
   EXPECT_FALSE(walker.Terminated(healthy));
@@ -146,7 +147,7 @@ TEST(Walker2dTest, TruncatesAt1000StepsWhenItNeverFalls) {
   const std::string path =
       testing::MakeTempDir("walker2d_test") + "/walker2d_no_gravity.xml";
   std::ofstream(path) << text;
-  auto loaded = LoadedTask::LoadFromFile(*FindTask("walker2d"), path);
+  auto loaded = LoadedTask::LoadWithModel("walker2d", path);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   Env env(*loaded, 0, 0.0);
   std::vector<double> s(kStateDim);
