@@ -34,7 +34,8 @@ absl::Status SetSimulatorState(const LoadedTask& task, const mjModel* model,
         "the oracle knows the model-state layout of hopper only, not '",
         spec.id, "'"));
   }
-  // common/envs/assets/hopper.textproto: s = [qpos[1:6], clip(qvel), qpos[0], qvel].
+  // common/envs/assets/hopper.textproto: s = [qpos[1:6], clip(qvel), qpos[0],
+  // qvel].
   constexpr int kNq = 6, kNv = 6, kRootX = 11, kQvel = 12;
   if (model->nq != kNq || model->nv != kNv ||
       static_cast<int>(s.size()) != spec.model_state_dim()) {
