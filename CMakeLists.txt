@@ -70,6 +70,7 @@ find_package(gRPC CONFIG REQUIRED)
 find_package(absl CONFIG REQUIRED)
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(mujoco CONFIG REQUIRED)
+find_package(OpenGL REQUIRED COMPONENTS EGL)  # Headless `shrinkrl render`.
 find_package(CLI11 CONFIG REQUIRED)
 find_package(OpenSSL 3 REQUIRED)  # Certificates checks and throwaway ones.
 

@@ -15,7 +15,8 @@ namespace {
 template <typename Stop, typename Cut>
 absl::StatusOr<EvalResult> RunMeanPolicy(
     const std::shared_ptr<const LoadedTask>& task,
-    const PolicySnapshot& snapshot, uint64_t seed, Stop stop, Cut cut) {
+    const PolicySnapshot& snapshot, uint64_t seed, Stop stop, Cut cut,
+    const EpisodeObserver& observer = nullptr) {
   GaussianPolicy<float> policy(snapshot.obs_dim, snapshot.act_dim);
   RunningNormalizer normalizer(snapshot.obs_dim);
   RETURN_IF_ERROR(LoadSnapshot(snapshot, &policy, &normalizer));
@@ -43,6 +44,8 @@ absl::StatusOr<EvalResult> RunMeanPolicy(
     env.Reset(state);
   };
   while (!stop(result)) {
+    const int episode = static_cast<int>(result.returns.size());
+    if (observer && episode_steps == 0) observer(env, episode, 0, 0.0);
     for (int j = 0; j < spec.obs_dim; ++j) obs(0, j) = state[j];
     normalizer.Normalize<float>(std::span<float>(obs.data(), obs.size()));
     policy.Mean(obs, &ws);
@@ -57,6 +60,7 @@ absl::StatusOr<EvalResult> RunMeanPolicy(
     }
     episode_return += step.reward;
     state.swap(next);
+    if (observer) observer(env, episode, episode_steps, episode_return);
     if (step.terminated || step.truncated || cut(episode_steps)) end_episode();
   }
   if (result.returns.empty()) {
@@ -86,7 +90,8 @@ absl::StatusOr<EvalResult> EvaluatePolicy(
 
 absl::StatusOr<EvalResult> EvaluateEpisodes(
     std::shared_ptr<const LoadedTask> task, const PolicySnapshot& snapshot,
-    int num_episodes, uint64_t seed, int max_episode_steps) {
+    int num_episodes, uint64_t seed, int max_episode_steps,
+    const EpisodeObserver& observer) {
   if (num_episodes < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("episodes must be >= 1, got ", num_episodes));
@@ -98,7 +103,8 @@ absl::StatusOr<EvalResult> EvaluateEpisodes(
       },
       [max_episode_steps](int steps) {
         return max_episode_steps > 0 && steps >= max_episode_steps;
-      });
+      },
+      observer);
 }
 
 }  // namespace shrinkrl

@@ -6,6 +6,7 @@
 #define SHRINKRL_ACTOR_EVALUATE_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -32,6 +33,12 @@ absl::StatusOr<EvalResult> EvaluatePolicy(
     std::shared_ptr<const LoadedTask> task, const PolicySnapshot& snapshot,
     int64_t num_steps, uint64_t seed);
 
+// Sees the environment at the start of every episode (`step` 0, after the
+// reset) and after every step (`step` = steps so far, `episode_return` the
+// return so far); `episode` counts from 0. For watching: it changes nothing.
+using EpisodeObserver = std::function<void(const Env& env, int episode,
+                                           int step, double episode_return)>;
+
 // Runs exactly `num_episodes` (>= 1) whole episodes. An episode ends when the
 // task terminates or truncates it, on a simulator failure, or after
 // `max_episode_steps` steps when that is > 0 (it can only shorten the task's
@@ -39,7 +46,8 @@ absl::StatusOr<EvalResult> EvaluatePolicy(
 // (snapshot, seed).
 absl::StatusOr<EvalResult> EvaluateEpisodes(
     std::shared_ptr<const LoadedTask> task, const PolicySnapshot& snapshot,
-    int num_episodes, uint64_t seed, int max_episode_steps = 0);
+    int num_episodes, uint64_t seed, int max_episode_steps = 0,
+    const EpisodeObserver& observer = nullptr);
 
 }  // namespace shrinkrl
 

@@ -13,6 +13,14 @@ target_link_libraries(shrinkrl_cli PUBLIC shrinkrl::learner_rpc
                       PRIVATE shrinkrl_warnings)
 target_compile_definitions(shrinkrl_cli PUBLIC SHRINKRL_VERSION="${PROJECT_VERSION}")
 
+# `shrinkrl render` and `--video-every`: headless rendering (EGL) and
+# ffmpeg, in the front end and the learner only, so that actors and the
+# model server do not load libEGL.
+add_library(shrinkrl_render cli/render.cc render/eval_video.cc
+  render/frame_renderer.cc render/video_writer.cc)
+target_link_libraries(shrinkrl_render PUBLIC shrinkrl::cli OpenGL::EGL
+                      PRIVATE shrinkrl_warnings)
+
 # The front end and the three processes of docs/design.md §1, which `shrinkrl
 # train` starts as children (it finds them beside itself).
 set(SHRINKRL_BINARIES shrinkrl shrinkrl-actor shrinkrl-learner
@@ -24,6 +32,8 @@ add_executable(shrinkrl-model-server cli/model_server_main.cc)
 foreach(_binary IN LISTS SHRINKRL_BINARIES)
   target_link_libraries(${_binary} PRIVATE shrinkrl::cli shrinkrl_warnings)
 endforeach()
+target_link_libraries(shrinkrl PRIVATE shrinkrl_render)
+target_link_libraries(shrinkrl-learner PRIVATE shrinkrl_render)
 install(TARGETS ${SHRINKRL_BINARIES} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # `shrinkrl plot` runs plot_run.py: installed beside the binary, or from the

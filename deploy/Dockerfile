@@ -14,7 +14,7 @@ FROM ${BASE} AS runtime-base
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libgrpc++1.51 libprotobuf32 libabsl20220623 libmujoco2.2.2 \
-      libopenblas0-pthread \
+      libopenblas0-pthread libegl1 \
  && rm -rf /var/lib/apt/lists/*
 # uid 999, fixed: deploy/stack.yaml gives the Swarm secrets to it and
 # deploy/k8s/learner.yaml's fsGroup is the same number.

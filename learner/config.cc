@@ -239,7 +239,8 @@ namespace {
 TrainConfig Stored(const TrainConfig& c) {
   // How one process runs, not what the run computes (train_config.proto).
   const std::set<std::string> kOfOneProcess = {
-      "out", "resume", "keep_checkpoint_every", "learner_threads"};
+      "out", "resume", "keep_checkpoint_every", "learner_threads",
+      "video_every"};
   TrainConfig stored = c;
   using google::protobuf::FieldDescriptor;
   const google::protobuf::Reflection* r = stored.GetReflection();

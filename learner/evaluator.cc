@@ -24,10 +24,12 @@ double SecondsSince(std::chrono::steady_clock::time_point t) {
 }  // namespace
 
 BackgroundEvaluator::BackgroundEvaluator(std::shared_ptr<const LoadedTask> task,
-                                         int64_t eval_steps, int max_unfinished)
+                                         int64_t eval_steps, int max_unfinished,
+                                         EvalRecorder recorder)
     : task_(std::move(task)),
       eval_steps_(eval_steps),
       max_unfinished_(static_cast<size_t>(std::max(max_unfinished, 1))),
+      recorder_(std::move(recorder)),
       thread_([this] { Run(); }) {}
 
 BackgroundEvaluator::~BackgroundEvaluator() {
@@ -78,6 +80,7 @@ void BackgroundEvaluator::Run() {
     }
     absl::StatusOr<EvalResult> result =
         EvaluatePolicy(task_, job.policy, eval_steps_, job.seed);
+    if (recorder_) recorder_(job);
     absl::MutexLock lock(&mu_);
     queued_.pop_front();
     finished_.push_back({std::move(job), std::move(result)});

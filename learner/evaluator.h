@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -18,6 +19,7 @@
 #include "actor/evaluate.h"
 #include "common/envs/env.h"
 #include "common/policy_snapshot.h"
+#include "learner/config.h"
 
 namespace shrinkrl {
 
@@ -34,12 +36,22 @@ struct FinishedEval {
   absl::StatusOr<EvalResult> result;
 };
 
+// Called on the evaluator's thread after each job's evaluation (e.g. to
+// record a video of its policy: `--video-every`); it cannot change what an
+// evaluation computes.
+using EvalRecorder = std::function<void(const EvalJob& job)>;
+// The recorder of a run on `task` (null: none), made where rendering is
+// linked in (deploy/render/eval_video.h).
+using EvalRecorderFactory = std::function<EvalRecorder(
+    std::shared_ptr<const LoadedTask> task, const TrainConfig& config)>;
+
 class BackgroundEvaluator {
  public:
   // Each job runs `eval_steps` steps of `task`. Submit blocks while
-  // `max_unfinished` (>= 1) jobs are unfinished.
+  // `max_unfinished` (>= 1) jobs are unfinished. `recorder` may be null.
   BackgroundEvaluator(std::shared_ptr<const LoadedTask> task,
-                      int64_t eval_steps, int max_unfinished = 2);
+                      int64_t eval_steps, int max_unfinished = 2,
+                      EvalRecorder recorder = nullptr);
   // Finishes the running job; drops the queued ones.
   ~BackgroundEvaluator();
 
@@ -68,6 +80,7 @@ class BackgroundEvaluator {
   const std::shared_ptr<const LoadedTask> task_;
   const int64_t eval_steps_;
   const size_t max_unfinished_;
+  const EvalRecorder recorder_;
   mutable absl::Mutex mu_;
   std::deque<EvalJob> queued_ ABSL_GUARDED_BY(mu_);  // Front: running.
   std::vector<FinishedEval> finished_ ABSL_GUARDED_BY(mu_);

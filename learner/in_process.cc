@@ -130,7 +130,8 @@ std::unique_ptr<BatchSource> MakeLocalActors(
   return std::make_unique<LocalActors>(config, std::move(task));
 }
 
-absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
+absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress,
+                          const EvalRecorderFactory& make_recorder) {
   RETURN_IF_ERROR(ValidateConfig(config));
   if (config.mbs_strict()) {
     // In one process the first model exists only after iteration 0's
@@ -153,7 +154,8 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress) {
         std::make_unique<LocalModel>(std::move(server), RunDirectory(config),
                                      config.keep_checkpoint_every());
   }
-  return RunTraining(config, task, *actors, model.get(), progress);
+  return RunTraining(config, task, *actors, model.get(), progress, nullptr,
+                     make_recorder ? make_recorder(task, config) : nullptr);
 }
 
 }  // namespace shrinkrl

@@ -17,7 +17,8 @@ namespace shrinkrl {
 // Runs training to config.steps() environment steps. Progress lines go to
 // `progress` (may be null). Errors name the input that was wrong; an
 // existing run directory is refused unless config.resume().
-absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress);
+absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress,
+                          const EvalRecorderFactory& make_recorder = nullptr);
 
 // The in-process actors: config.actors() ActorCores of config.envs_per_actor()
 // environments, seeded by config.seed(), each collecting its quota of

@@ -133,7 +133,7 @@ class TrainingRun {
   static absl::StatusOr<std::unique_ptr<TrainingRun>> Start(
       const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
       BatchSource& source, ModelClient* model, std::FILE* progress,
-      LiveTrainingStats* live);
+      LiveTrainingStats* live, EvalRecorder recorder);
 
   bool Done() const { return state_.env_steps >= config_.steps(); }
   // Collects, imagines (PPO-MBS), updates, evaluates, logs and
@@ -204,7 +204,7 @@ class TrainingRun {
 absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
     const TrainConfig& config, std::shared_ptr<const LoadedTask> task,
     BatchSource& source, ModelClient* model, std::FILE* progress,
-    LiveTrainingStats* live) {
+    LiveTrainingStats* live, EvalRecorder recorder) {
   RETURN_IF_ERROR(ValidateConfig(config));
   TrainConfig resolved = config;
   resolved.set_name(config.name().empty() ? DefaultRunName(config)
@@ -230,8 +230,8 @@ absl::StatusOr<std::unique_ptr<TrainingRun>> TrainingRun::Start(
   }
   ASSIGN_OR_RETURN(run->log_, RunLog::Open(dir, resumed));
   if (resolved.eval_steps() > 0) {
-    run->evaluator_ =
-        std::make_unique<BackgroundEvaluator>(task, resolved.eval_steps());
+    run->evaluator_ = std::make_unique<BackgroundEvaluator>(
+        task, resolved.eval_steps(), 2, std::move(recorder));
     for (EvalJob& job : run->state_.pending_evals) {
       run->evaluator_->Submit(std::move(job));
     }
@@ -483,10 +483,11 @@ std::string RunDirectory(const TrainConfig& config) {
 absl::Status RunTraining(const TrainConfig& config,
                          std::shared_ptr<const LoadedTask> task,
                          BatchSource& source, ModelClient* model,
-                         std::FILE* progress, LiveTrainingStats* live) {
+                         std::FILE* progress, LiveTrainingStats* live,
+                         EvalRecorder recorder) {
   ASSIGN_OR_RETURN(std::unique_ptr<TrainingRun> run,
                    TrainingRun::Start(config, std::move(task), source, model,
-                                      progress, live));
+                                      progress, live, std::move(recorder)));
   while (!run->Done()) RETURN_IF_ERROR(run->Iterate());
   run->Finish();
   return absl::OkStatus();

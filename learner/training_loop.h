@@ -27,6 +27,7 @@
 #include "common/policy_snapshot.h"
 #include "common/trajectory.h"
 #include "learner/config.h"
+#include "learner/evaluator.h"
 #include "proto/checkpoint.pb.h"
 
 namespace shrinkrl {
@@ -88,12 +89,13 @@ class LiveTrainingStats;  // learner/live_stats.h
 // Runs training to config.steps environment steps from a fresh or resumed
 // (config.resume) run directory. `model` is null unless PPO-MBS. Progress
 // lines go to `progress` (may be null); each finished iteration is also
-// published to `live` (may be null; for --metrics-listen).
+// published to `live` (may be null; for --metrics-listen). `recorder` sees
+// every evaluation on the evaluator's thread (may be null; --video-every).
 absl::Status RunTraining(const TrainConfig& config,
                          std::shared_ptr<const LoadedTask> task,
                          BatchSource& source, ModelClient* model,
-                         std::FILE* progress,
-                         LiveTrainingStats* live = nullptr);
+                         std::FILE* progress, LiveTrainingStats* live = nullptr,
+                         EvalRecorder recorder = nullptr);
 
 // The run directory a config writes: <out>/<name or default name>.
 std::string RunDirectory(const TrainConfig& config);

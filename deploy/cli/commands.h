@@ -14,6 +14,7 @@
 #include "common/metrics.h"
 #include "common/metrics_http.h"
 #include "common/rpc/security.h"
+#include "learner/evaluator.h"
 
 namespace shrinkrl::cli {
 
@@ -29,11 +30,16 @@ void AddEnvsCommand(CLI::App& app, int* exit_code);
 // with the actions read from stdin and prints one CSV line per step.
 void AddReplayCommand(CLI::App& app, int* exit_code);
 // `shrinkrl train ...`: see deploy/cli/train.cc and docs/design.md §8.
-void AddTrainCommand(CLI::App& app, int* exit_code);
+// `make_recorder` serves --video-every in-process (null: no videos).
+void AddTrainCommand(CLI::App& app, int* exit_code,
+                     EvalRecorderFactory make_recorder = nullptr);
 // `shrinkrl sweep --plan FILE ...`: see deploy/cli/sweep.cc.
 void AddSweepCommand(CLI::App& app, int* exit_code);
 // `shrinkrl eval RUN_OR_CHECKPOINT ...`: see deploy/cli/eval.cc.
 void AddEvalCommand(CLI::App& app, int* exit_code);
+// `shrinkrl render --run DIR|--task FILE|--env ID --out OUT ...`: see
+// deploy/cli/render.cc.
+void AddRenderCommand(CLI::App& app, int* exit_code);
 // `shrinkrl plot RUN_DIR...`: see deploy/cli/plot.cc.
 void AddPlotCommand(CLI::App& app, int* exit_code);
 // `shrinkrl gradient-study --run DIR ...`: see deploy/cli/gradient_study.cc.

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -80,16 +81,17 @@ struct EvalOptions {
   std::string task_file;  // Empty: the run's (config.json) for a task file.
 };
 
-// The task file a run on one recorded in its config.json, beside the
-// checkpoints/ folder of `checkpoint`; "" when there is none.
-std::string RecordedTaskFile(const std::string& checkpoint) {
+// The config.json of the run whose checkpoints/ folder holds `checkpoint`,
+// when there is a readable one.
+std::optional<TrainConfig> RecordedConfig(const std::string& checkpoint) {
   const std::filesystem::path run =
       std::filesystem::path(checkpoint).parent_path().parent_path();
   const absl::StatusOr<std::string> json = ReadFile(run / "config.json");
-  if (!json.ok()) return "";
-  const absl::StatusOr<TrainConfig> config =
+  if (!json.ok()) return std::nullopt;
+  absl::StatusOr<TrainConfig> config =
       ConfigFromJson(*json, (run / "config.json").string());
-  return config.ok() ? config->task_file() : "";
+  if (!config.ok()) return std::nullopt;
+  return *std::move(config);
 }
 
 // The checkpoint file `path` names: itself, or a run directory's newest.
@@ -114,72 +116,97 @@ absl::StatusOr<std::string> ResolveCheckpoint(const std::string& path) {
   return checkpoints.front();
 }
 
+}  // namespace
+
+absl::StatusOr<RunPolicy> LoadRunPolicy(const std::string& path,
+                                        const std::string& task_file_flag) {
+  RunPolicy out;
+  ASSIGN_OR_RETURN(out.file, ResolveCheckpoint(path));
+  // Read and decode errors (missing, truncated, foreign) name the file.
+  absl::StatusOr<proto::Checkpoint> checkpoint = ReadCheckpoint(out.file);
+  if (!checkpoint.ok()) {
+    return absl::InvalidArgumentError(checkpoint.status().message());
+  }
+  out.checkpoint = *std::move(checkpoint);
+  const std::string& file = out.file;
+  if (out.checkpoint.kind() != "learner") {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "checkpoint '", file, "' is of kind '", out.checkpoint.kind(),
+        "', expected a learner checkpoint"));
+  }
+  const absl::StatusOr<proto::LearnerState> state =
+      LearnerStateOf(out.checkpoint);
+  if (!state.ok() || state->env().empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "checkpoint '", file, "' names no task: ", state.status().message()));
+  }
+  out.env = state->env();
+  const std::optional<TrainConfig> recorded = RecordedConfig(file);
+  std::string task_file = task_file_flag;
+  if (task_file.empty() && !FindBuiltinTask(out.env).ok()) {
+    task_file = recorded.has_value() ? recorded->task_file() : "";
+    if (task_file.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("checkpoint '", file, "' is of task '", out.env,
+                       "', which is not built in, and its run's "
+                       "config.json names no task file: give --task"));
+    }
+  }
+  absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
+      LoadedTask::LoadEnvOrFile(out.env, task_file);
+  if (!task.ok()) {
+    // A bad task file is the user's input; a missing or broken model file
+    // of a built-in task is an installation problem.
+    return task_file.empty() ? absl::InternalError(task.status().message())
+                             : task.status();
+  }
+  out.task = *std::move(task);
+  if (out.task->spec().id != out.env) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "checkpoint '", file, "' is of task '", out.env, "', the task file '",
+        task_file, "' is of task '", out.task->spec().id, "'"));
+  }
+  if (recorded.has_value() && recorded->has_task_hash() &&
+      recorded->task_hash() != out.task->spec_hash()) {
+    out.warning = absl::StrFormat(
+        "the task's content hash is %08x, the run's config.json has %08x: "
+        "its task file or MJCF file changed since the run trained",
+        out.task->spec_hash(), recorded->task_hash());
+  }
+  ASSIGN_OR_RETURN(out.snapshot, SnapshotFromCheckpoint(
+                                     out.checkpoint, out.task->spec(), file));
+  return out;
+}
+
+namespace {
+
 // Everything between the command line and the printed result.
 int RunEval(const EvalOptions& options) {
   auto fail = [](const std::string& message, int code) {
     std::fprintf(stderr, "shrinkrl eval: %s\n", message.c_str());
     return code;
   };
-  absl::StatusOr<std::string> file = ResolveCheckpoint(options.path);
-  if (!file.ok()) return fail(std::string(file.status().message()), kExitUsage);
-  // Read and decode errors (missing, truncated, foreign) name the file.
-  absl::StatusOr<proto::Checkpoint> checkpoint = ReadCheckpoint(*file);
-  if (!checkpoint.ok()) {
-    return fail(std::string(checkpoint.status().message()), kExitUsage);
+  absl::StatusOr<RunPolicy> run =
+      LoadRunPolicy(options.path, options.task_file);
+  if (!run.ok()) {
+    return fail(std::string(run.status().message()),
+                absl::IsInternal(run.status()) ? kExitFailure : kExitUsage);
   }
-  if (checkpoint->kind() != "learner") {
-    return fail(
-        absl::StrCat("checkpoint '", *file, "' is of kind '",
-                     checkpoint->kind(), "', expected a learner checkpoint"),
-        kExitUsage);
+  if (!run->warning.empty()) {
+    std::fprintf(stderr, "shrinkrl eval: warning: %s\n", run->warning.c_str());
   }
-  const absl::StatusOr<proto::LearnerState> state = LearnerStateOf(*checkpoint);
-  if (!state.ok() || state->env().empty()) {
-    return fail(absl::StrCat("checkpoint '", *file,
-                             "' names no task: ", state.status().message()),
-                kExitUsage);
-  }
-  std::string task_file = options.task_file;
-  if (task_file.empty() && !FindBuiltinTask(state->env()).ok()) {
-    task_file = RecordedTaskFile(*file);
-    if (task_file.empty()) {
-      return fail(
-          absl::StrCat("checkpoint '", *file, "' is of task '", state->env(),
-                       "', which is not built in, and its run's "
-                       "config.json names no task file: give --task"),
-          kExitUsage);
-    }
-  }
-  absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::LoadEnvOrFile(state->env(), task_file);
-  if (!task.ok()) {
-    // A bad task file is the user's input; a missing or broken model file
-    // of a built-in task is an installation problem.
-    return fail(std::string(task.status().message()),
-                task_file.empty() ? kExitFailure : kExitUsage);
-  }
-  if ((*task)->spec().id != state->env()) {
-    return fail(absl::StrCat("checkpoint '", *file, "' is of task '",
-                             state->env(), "', the task file '", task_file,
-                             "' is of task '", (*task)->spec().id, "'"),
-                kExitUsage);
-  }
-  absl::StatusOr<PolicySnapshot> snapshot =
-      SnapshotFromCheckpoint(*checkpoint, (*task)->spec(), *file);
-  if (!snapshot.ok()) {
-    return fail(std::string(snapshot.status().message()), kExitUsage);
-  }
-  absl::StatusOr<EvalResult> result = EvaluateEpisodes(
-      *task, *snapshot, options.episodes, options.seed, options.steps_limit);
+  absl::StatusOr<EvalResult> result =
+      EvaluateEpisodes(run->task, run->snapshot, options.episodes, options.seed,
+                       options.steps_limit);
   if (!result.ok()) {
     return fail(std::string(result.status().message()), kExitFailure);
   }
   std::printf(
       "checkpoint %s env %s version %lld iteration %lld env_steps %lld\n",
-      file->c_str(), state->env().c_str(),
-      static_cast<long long>(snapshot->version),
-      static_cast<long long>(checkpoint->iteration()),
-      static_cast<long long>(checkpoint->env_steps()));
+      run->file.c_str(), run->env.c_str(),
+      static_cast<long long>(run->snapshot.version),
+      static_cast<long long>(run->checkpoint.iteration()),
+      static_cast<long long>(run->checkpoint.env_steps()));
   std::printf("episodes %d return_mean %.6f return_std %.6f steps %lld\n",
               result->episodes, result->return_mean, result->return_std,
               static_cast<long long>(result->steps));

@@ -4,6 +4,7 @@
 #ifndef SHRINKRL_DEPLOY_CLI_INPUTS_H_
 #define SHRINKRL_DEPLOY_CLI_INPUTS_H_
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,24 @@ namespace shrinkrl::cli {
 absl::StatusOr<PolicySnapshot> SnapshotFromCheckpoint(
     const proto::Checkpoint& checkpoint, const TaskSpec& spec,
     const std::string& file);
+
+// A learner checkpoint's policy with its task: `path` is a checkpoint file
+// or a run directory (its newest checkpoint); the task is the checkpoint's
+// built-in one, or `task_file` when given, or the task file the run's
+// config.json names. INTERNAL when a built-in task's model file is missing
+// or broken (an installation problem); any other error is the input's.
+struct RunPolicy {
+  std::string file;  // The checkpoint file.
+  proto::Checkpoint checkpoint;
+  std::string env;
+  std::shared_ptr<const LoadedTask> task;
+  PolicySnapshot snapshot;
+  // Not empty when the task's content differs from the one the run's
+  // config.json records (the policy still loads: a changed camera is fine).
+  std::string warning;
+};
+absl::StatusOr<RunPolicy> LoadRunPolicy(const std::string& path,
+                                        const std::string& task_file);
 
 // Parses one replay input line into `action` (act_dim values); on failure
 // returns what is wrong, else "".

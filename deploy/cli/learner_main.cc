@@ -17,6 +17,7 @@
 #include "common/rpc/rpc.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/train_flags.h"
+#include "deploy/render/eval_video.h"
 #include "learner/live_stats.h"
 #include "learner/rpc/learner_metrics.h"
 #include "learner/rpc/learner_service.h"
@@ -110,7 +111,8 @@ int Run(LearnerFlags& f) {
       StartMetrics(f.metrics_listen, "learner", &registry);
   if (!metrics_server.ok()) return fail(metrics_server.status());
   absl::Status status =
-      RunTraining(*config, *task, service, timed.get(), stdout, &live);
+      RunTraining(*config, *task, service, timed.get(), stdout, &live,
+                  MakeEvalVideoRecorder(*task, *config));
   std::fflush(stdout);
   rpc::Log("%s", service.Summary());
   service.Stop();

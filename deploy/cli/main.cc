@@ -6,6 +6,7 @@
 
 #include "CLI/CLI.hpp"
 #include "deploy/cli/commands.h"
+#include "deploy/render/eval_video.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"shrinkrl: PPO, PPO-STS and PPO-MBS on MuJoCo"};
@@ -14,9 +15,11 @@ int main(int argc, char** argv) {
   shrinkrl::cli::AddVersionCommand(app, &exit_code);
   shrinkrl::cli::AddEnvsCommand(app, &exit_code);
   shrinkrl::cli::AddReplayCommand(app, &exit_code);
-  shrinkrl::cli::AddTrainCommand(app, &exit_code);
+  shrinkrl::cli::AddTrainCommand(app, &exit_code,
+                                 shrinkrl::MakeEvalVideoRecorder);
   shrinkrl::cli::AddSweepCommand(app, &exit_code);
   shrinkrl::cli::AddEvalCommand(app, &exit_code);
+  shrinkrl::cli::AddRenderCommand(app, &exit_code);
   shrinkrl::cli::AddPlotCommand(app, &exit_code);
   shrinkrl::cli::AddGradientStudyCommand(app, &exit_code);
   shrinkrl::cli::AddHealthCommand(app, &exit_code);

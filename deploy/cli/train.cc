@@ -49,7 +49,8 @@ void PrintSummary(const TrainConfig& config, absl::Duration wall) {
 
 }  // namespace
 
-void AddTrainCommand(CLI::App& app, int* exit_code) {
+void AddTrainCommand(CLI::App& app, int* exit_code,
+                     EvalRecorderFactory make_recorder) {
   auto flags = std::make_shared<TrainCommandFlags>();
   CLI::App* cmd = app.add_subcommand(
       "train",
@@ -57,7 +58,7 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
       "learner and --actors actors on loopback (or one process with "
       "--in-process)");
   AddTrainCommandFlags(cmd, flags.get());
-  cmd->callback([flags, exit_code] {
+  cmd->callback([flags, exit_code, make_recorder] {
     auto fail = [&](const absl::Status& s) {
       std::fprintf(stderr, "shrinkrl train: %s\n",
                    std::string(s.message()).c_str());
@@ -67,7 +68,8 @@ void AddTrainCommand(CLI::App& app, int* exit_code) {
     if (!config.ok()) return fail(config.status());
     const absl::Time start = absl::Now();
     if (flags->in_process) {
-      if (absl::Status s = RunInProcess(*config, stdout); !s.ok()) {
+      if (absl::Status s = RunInProcess(*config, stdout, make_recorder);
+          !s.ok()) {
         return fail(s);
       }
       rusage usage = {};

@@ -268,6 +268,11 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
            "not depend on it)");
   AddField(cmd, "--reset-noise", c, "reset_noise",
            "Scale of the reset distribution");
+  AddField(cmd, "--video-every", c, "video_every",
+           "Record one episode of every N-th evaluation into "
+           "videos/iter-<i>.mp4 (0 = none; changes nothing the run "
+           "computes)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 void AddTrainCommandFlags(CLI::App* cmd, TrainCommandFlags* flags) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Deploy test: actors on other hosts, on one machine. Three network
 # namespaces made here stand for three hosts: h0 runs the model server and
-# the learner, h1 and h2 one actor each, linked to h0 by veth pairs
+# the learner, h1 and h2 one actor each (on the example task of
+# deploy/examples/, each host with its own copy), linked to h0 by veth pairs
 # (10.77.1.0/24 and 10.77.2.0/24, addresses of this test's choosing inside
 # its own namespaces). Training must advance with both remote actors; with
 # h2's link down the learner goes on with h1's actor alone; with the link
@@ -13,6 +14,7 @@
 # Exit 77 (CTest: skipped) without root or iproute2, except with CI=true.
 set -euo pipefail
 build=$(cd "$1" && pwd)
+src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=$build/deploy
 t0=$SECONDS
 say() { echo "netns_test [$((SECONDS - t0)) s]: $*"; }
@@ -54,17 +56,23 @@ done
 say "namespaces up"
 
 cd "$work"
-ip netns exec "$h0" "$bin/shrinkrl-model-server" --env hopper \
+# A task that is not built in (deploy/examples/), from each host's own copy
+# of its files, as docs/deploy.md tells users to do.
+for host in h0 h1 h2; do
+  cp -r "$src/deploy/examples/point_reach" "$work/task-$host"
+done
+task() { echo "$work/task-$1/point_reach.textproto"; }
+ip netns exec "$h0" "$bin/shrinkrl-model-server" --task "$(task h0)" \
   --listen 0.0.0.0:50052 --state-dir ms > model-server.log 2>&1 &
 pids+=($!)
-ip netns exec "$h0" "$bin/shrinkrl-learner" --env hopper --algo ppo-mbs \
+ip netns exec "$h0" "$bin/shrinkrl-learner" --task "$(task h0)" --algo ppo-mbs \
   --steps 10000000 --batch-steps 1000 --inner-iters 3 --eval-steps 0 \
   --mbs-horizon 10 --actors 2 --listen 0.0.0.0:50051 \
   --model-server 127.0.0.1:50052 --name nn > learner.log 2>&1 &
 pids+=($!)
 for i in 1 2; do
   ns=$h1; [ $i = 2 ] && ns=$h2
-  ip netns exec "$ns" "$bin/shrinkrl-actor" --env hopper --actor-id $((i - 1)) \
+  ip netns exec "$ns" "$bin/shrinkrl-actor" --task "$(task h$i)" --actor-id $((i - 1)) \
     --learner "10.77.$i.1:50051" > "actor-$((i - 1)).log" 2>&1 &
   pids+=($!)
 done

@@ -17,9 +17,18 @@
     <motor ctrllimited="true" ctrlrange="-.4 .4"/>
   </default>
 
+  <!-- Looks only (shrinkrl render): a sky and a checker floor. -->
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.4 0.6 0.8"
+             rgb2="0 0 0" width="256" height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.1 0.2 0.3"
+             rgb2="0.2 0.3 0.4" width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"
+              reflectance="0.2"/>
+  </asset>
   <worldbody>
-    <geom name="floor" type="plane" pos="0 0 0" size="20 20 0.125" condim="3"
-          friction="1 .1 .1" rgba="0.8 0.9 0.8 1"/>
+    <geom name="floor" material="grid" type="plane" pos="0 0 0" size="20 20 0.125" condim="3"
+          friction="1 .1 .1"/>
 
     <body name="torso" pos="0 0 1.4">
       <joint name="root" type="free" pos="0 0 0" limited="false"

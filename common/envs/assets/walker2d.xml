@@ -10,10 +10,19 @@
           friction="0.7 0.1 0.1" rgba="0.8 0.6 0.4 1"/>
     <motor ctrllimited="true" ctrlrange="-1 1"/>
   </default>
+  <!-- Looks only (shrinkrl render): a sky and a checker floor. -->
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.4 0.6 0.8"
+             rgb2="0 0 0" width="256" height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.1 0.2 0.3"
+             rgb2="0.2 0.3 0.4" width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"
+              reflectance="0.2"/>
+  </asset>
   <worldbody>
     <light directional="true" pos="0 0 4" dir="0 0 -1" diffuse="0.8 0.8 0.8"/>
-    <geom name="floor" type="plane" pos="0 0 0" size="40 40 40" condim="3"
-          conaffinity="1" rgba="0.8 0.9 0.8 1"/>
+    <geom name="floor" material="grid" type="plane" pos="0 0 0" size="40 40 40" condim="3"
+          conaffinity="1"/>
     <body name="torso" pos="0 0 1.25">
       <joint name="rootx" type="slide" pos="0 0 0" axis="1 0 0" limited="false"
              armature="0" damping="0" stiffness="0"/>

@@ -18,7 +18,8 @@
   </asset>
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" diffuse="0.8 0.8 0.8"/>
-    <camera name="top" pos="0 -1.6 2.4" xyaxes="1 0 0 0 0.83 0.55"/>
+    <!-- shrinkrl render --camera track (the default) uses this view. -->
+    <camera name="track" pos="0 -1.8 2.2" xyaxes="1 0 0 0 0.77 0.64"/>
     <geom name="floor" type="plane" size="1.2 1.2 0.1" material="grid"
           contype="0" conaffinity="0"/>
     <geom name="wall_east" type="box" pos="1.05 0 0.05" size="0.05 1.1 0.05"/>
