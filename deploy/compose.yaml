@@ -9,6 +9,8 @@
 #   SHRINKRL_IMAGE     image to run (default localhost/shrinkrl:latest)
 #   SHRINKRL_RUNS      host folder mounted as /runs (default ./runs)
 #   SHRINKRL_ENV / SHRINKRL_ALGO / SHRINKRL_STEPS / SHRINKRL_SEED / SHRINKRL_NAME
+#   SHRINKRL_TASK_FLAGS  `--task=/runs/PATH` for a task file of your own
+#                      under the runs folder (SHRINKRL_ENV then its id)
 #   SHRINKRL_ACTORS    actor replicas, and actors the learner waits for (2)
 #   SHRINKRL_LEARNER_FLAGS  more `shrinkrl train` flags for the learner
 #   LEARNER_PORT / MODEL_SERVER_PORT (50051 / 50052)
@@ -45,7 +47,7 @@ services:
   model-server:
     <<: *common
     command: >-
-      shrinkrl-model-server --env=${SHRINKRL_ENV:-hopper}
+      shrinkrl-model-server --env=${SHRINKRL_ENV:-hopper} ${SHRINKRL_TASK_FLAGS:- }
       --listen=${SHRINKRL_LISTEN_HOST:-127.0.0.1}:${MODEL_SERVER_PORT:-50052}
       --state-dir=/runs/${SHRINKRL_NAME:-compose}-model-server
       --seed=${SHRINKRL_SEED:-0}
@@ -64,7 +66,7 @@ services:
     # that finished exits 0 and stays down (started again by hand, it
     # refuses the finished run, exit 2, at most 3 times).
     command: >-
-      shrinkrl-learner --resume-if-exists --env=${SHRINKRL_ENV:-hopper}
+      shrinkrl-learner --resume-if-exists --env=${SHRINKRL_ENV:-hopper} ${SHRINKRL_TASK_FLAGS:- }
       --algo=${SHRINKRL_ALGO:-ppo-mbs} --steps=${SHRINKRL_STEPS:-100000}
       --seed=${SHRINKRL_SEED:-0} --actors=${SHRINKRL_ACTORS:-2}
       --out=/runs --name=${SHRINKRL_NAME:-compose}
@@ -85,7 +87,7 @@ services:
   actor:
     <<: *common
     command: >-
-      shrinkrl-actor --env=${SHRINKRL_ENV:-hopper}
+      shrinkrl-actor --env=${SHRINKRL_ENV:-hopper} ${SHRINKRL_TASK_FLAGS:- }
       --learner=${SHRINKRL_LEARNER_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}
       --seed=${SHRINKRL_SEED:-0}
       ${SHRINKRL_TLS_FLAGS:- } ${SHRINKRL_CLIENT_TLS_FLAGS:- }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "common/check.h"
 #include "common/crc32c.h"
@@ -43,7 +44,17 @@ absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadEnvOrFile(
     return absl::InvalidArgumentError(
         "no task: give --env ID (see `shrinkrl envs`) or --task FILE");
   }
-  return task_file.empty() ? Load(env) : LoadTaskFile(task_file);
+  if (task_file.empty()) return Load(env);
+  ASSIGN_OR_RETURN(std::shared_ptr<const LoadedTask> task,
+                   LoadTaskFile(task_file));
+  const TaskSpec& spec = task->spec();
+  if (!env.empty() && !absl::EqualsIgnoreCase(env, spec.id) &&
+      (spec.gym_id.empty() || !absl::EqualsIgnoreCase(env, spec.gym_id))) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--env '", env, "' and --task '", task_file, "' (task '", spec.id,
+        "') name different tasks: give one, or the file's id as --env"));
+  }
+  return task;
 }
 
 absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadedTask::LoadTaskFile(

@@ -44,8 +44,9 @@ class LoadedTask {
   static absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadTaskFile(
       const std::string& path);
   // The task file `task_file` when it is not empty, else the built-in task
-  // `env`: what `--task FILE` and `--env ID` select (INVALID_ARGUMENT when
-  // both are empty).
+  // `env`: what `--task FILE` and `--env ID` select. INVALID_ARGUMENT when
+  // both are empty, or both are given and `env` is not the file's id or
+  // Gym id (any case).
   static absl::StatusOr<std::shared_ptr<const LoadedTask>> LoadEnvOrFile(
       const std::string& env, const std::string& task_file);
   // The built-in task `id` on another model file (tests, model variants).

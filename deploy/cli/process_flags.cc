@@ -33,12 +33,10 @@ std::vector<std::string> SecurityArgs(const rpc::SecurityFiles& files) {
 }
 
 void AddTaskFlags(CLI::App* app, std::string* env, std::string* task_file) {
-  CLI::Option* id =
-      app->add_option("--env", *env, "Built-in task id (see `shrinkrl envs`)");
-  CLI::Option* file = app->add_option(
-      "--task", *task_file, "Task file (docs/tasks.md) instead of --env");
-  id->excludes(file);
-  file->excludes(id);
+  app->add_option("--env", *env, "Built-in task id (see `shrinkrl envs`)");
+  app->add_option("--task", *task_file,
+                  "Task file (docs/tasks.md) instead of --env (given both, "
+                  "--env must name the file's task)");
 }
 
 void ActorFlags::Register(CLI::App* app) {

@@ -14,8 +14,9 @@
 
 namespace shrinkrl::cli {
 
-// --env ID or --task FILE, as every process takes the task; they exclude
-// each other, and LoadedTask::LoadEnvOrFile refuses neither.
+// --env ID or --task FILE, as every process takes the task;
+// LoadedTask::LoadEnvOrFile refuses neither, and both naming different
+// tasks.
 void AddTaskFlags(CLI::App* app, std::string* env, std::string* task_file);
 
 struct ActorFlags {

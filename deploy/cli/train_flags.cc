@@ -76,8 +76,11 @@ absl::StatusOr<TrainConfig> ResolveTrainFlags(TrainFlags& f) {
   if (!c.task_file().empty()) {
     c.set_task_file(std::filesystem::absolute(c.task_file()).string());
   }
+  // --env's default names no task when a task file is given.
+  const bool env_given = f.env_option != nullptr && f.env_option->count() > 0;
   absl::StatusOr<std::shared_ptr<const LoadedTask>> task =
-      LoadedTask::LoadEnvOrFile(c.env(), c.task_file());
+      LoadedTask::LoadEnvOrFile(
+          env_given || c.task_file().empty() ? c.env() : "", c.task_file());
   if (!task.ok()) return task.status();
   c.set_env((*task)->spec().id);
   c.set_task_hash((*task)->spec_hash());
@@ -168,11 +171,11 @@ CLI::Option* AddField(CLI::App* cmd, const std::string& flag, TrainConfig* c,
 
 void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
   TrainConfig* c = &flags->config;
-  CLI::Option* env = AddField(cmd, "--env", c, "env",
-                              "Built-in task id (see `shrinkrl envs`)");
+  flags->env_option = AddField(cmd, "--env", c, "env",
+                               "Built-in task id (see `shrinkrl envs`)");
   AddField(cmd, "--task", c, "task_file",
-           "Task file (docs/tasks.md) instead of a built-in --env")
-      ->excludes(env);
+           "Task file (docs/tasks.md) instead of a built-in --env (given "
+           "both, --env must name the file's task)");
   AddField(cmd, "--algo", c, "algo", "ppo | ppo-sts | ppo-mbs");
   AddField(cmd, "--preset", c, "preset",
            "paper | cleanrl (defaults the flags below)")

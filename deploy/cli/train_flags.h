@@ -22,6 +22,7 @@ struct TrainFlags {
   // The learner's, not in config.json: it changes what a batch holds only
   // when an actor falls silent.
   double grant_timeout_s = 60.0;
+  CLI::Option* env_option = nullptr;  // Whether --env was given.
   // Options the preset governs, so an explicit flag wins over the preset.
   std::map<std::string, CLI::Option*> preset_options;
 };

@@ -3,8 +3,9 @@
 # podman-compose. Builds a Debian 12 base image with debootstrap (cached in
 # $SHRINKRL_CACHE, default /var/cache/shrinkrl), the runtime image from the
 # binaries already built in BUILD_DIR (Dockerfile target runtime-prebuilt),
-# brings the stack up on loopback with 2 actors (mutual TLS and a token on
-# every channel, from `shrinkrl credentials`), checks the learner's
+# brings the stack up on loopback with 2 actors on the example task of
+# deploy/examples/ (a task file in the mounted runs folder; mutual TLS and a
+# token on every channel, from `shrinkrl credentials`), checks the learner's
 # iterations advance with both actors in its batches, scales to 3 actors,
 # checks the third joins, kills the learner (compose restarts it and it
 # resumes the run), and tears everything down.
@@ -71,7 +72,12 @@ export SHRINKRL_TLS_FLAGS=$(flags SHRINKRL_TLS_FLAGS) \
 [ -n "$SHRINKRL_TLS_FLAGS" ] || { say "FAIL: shrinkrl credentials printed no flags"; exit 1; }
 # The files are 0600: they belong to the image's user.
 chown -R "$(podman run --rm --network host "$image" id -u)" "$work/runs/tls"
-export SHRINKRL_IMAGE=$image SHRINKRL_RUNS=$work/runs SHRINKRL_ENV=hopper \
+# A task that is not built in, from the runs folder the containers mount.
+mkdir -p "$work/runs/tasks"
+cp -r "$src/deploy/examples/point_reach" "$work/runs/tasks/"
+chown -R "$(podman run --rm --network host "$image" id -u)" "$work/runs/tasks"
+export SHRINKRL_TASK_FLAGS="--task=/runs/tasks/point_reach/point_reach.textproto"
+export SHRINKRL_IMAGE=$image SHRINKRL_RUNS=$work/runs SHRINKRL_ENV=point_reach \
   SHRINKRL_ALGO=ppo-mbs SHRINKRL_STEPS=10000000 SHRINKRL_NAME=ct \
   SHRINKRL_ACTORS=2 LEARNER_PORT=$learner_port MODEL_SERVER_PORT=$model_port \
   SHRINKRL_LEARNER_FLAGS="--batch-steps 1000 --inner-iters 3 --eval-steps 0"

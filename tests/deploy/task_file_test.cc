@@ -1,5 +1,6 @@
 // `--task FILE` end to end, with the real built binary: the example task of
-// deploy/examples/ learns, a bad task file is exit 2 naming the line, a
+// deploy/examples/ learns, a bad task file is exit 2 naming the line, an
+// --env that names another task is refused, a
 // distributed run carries the file to its actors, and --resume refuses a
 // task file whose content changed.
 #include <cmath>
@@ -106,11 +107,17 @@ TEST(TaskFileTest, ABadTaskFileIsExitTwoNamingTheFileAndLine) {
                     HasSubstr("observation[2]"), HasSubstr("no body 'puck'")));
 }
 
-TEST(TaskFileTest, GivingBothEnvAndTaskIsAUsageError) {
-  const RunResult r =
+TEST(TaskFileTest, AnEnvThatIsNotTheTaskFilesIsAUsageError) {
+  RunResult r =
       RunShrinkrl(absl::StrCat("train --env hopper --task ", kExample));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.err, HasSubstr("excludes"));
+  EXPECT_THAT(r.err, HasSubstr("name different tasks"));
+  r = RunShrinkrl(absl::StrCat("replay --env hopper --task ", kExample));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("name different tasks"));
+  // The file's own id is accepted beside it (as deploy/compose.yaml passes).
+  r = RunShrinkrl(absl::StrCat("replay --env point_reach --task ", kExample));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
 TEST(TaskFileTest, ADistributedRunGivesItsActorsTheTaskFile) {
