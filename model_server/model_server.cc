@@ -301,55 +301,22 @@ ModelServerStatus ModelServer::Status() const {
   return s;
 }
 
-absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
-    const ImagineRequest& request) const {
-  const TaskSpec& spec = task_->spec();
-  RETURN_IF_ERROR(CheckRequest(spec, request));
+namespace {
+
+// One chunk per imaginary rollout, each holding its start state (row i of
+// `states`), and each rollout's step limit in *limits: the horizon, the
+// last one cut to request.num_steps in all.
+std::vector<TrajectoryChunk> StartChunks(const TaskSpec& spec,
+                                         const ImagineRequest& request,
+                                         const RowMatrix<double>& states,
+                                         std::vector<int>* limits_out) {
+  const int num_rollouts = static_cast<int>(states.rows());
   const int state_dim = spec.model_state_dim();
-  const int obs_dim = spec.obs_dim;
   const int act_dim = spec.act_dim;
   const int horizon = request.horizon;
-  const int num_rollouts = (request.num_steps + horizon - 1) / horizon;
-  const int max_start_step =
-      spec.imagine_from_first_states ? 0 : spec.max_episode_steps - horizon;
-
-  Rng rng(request.seed);
-  std::shared_ptr<const Model> model;
-  RowMatrix<double> states(num_rollouts, state_dim);
-  std::vector<int> start_steps(num_rollouts);
-  {
-    absl::MutexLock lock(&mu_);
-    if (served_ == nullptr) {
-      return absl::FailedPreconditionError(
-          "the model server has no trained dynamics model yet");
-    }
-    model = served_;
-    const std::vector<int> starts = buffer_.SlotsWithEpisodeStepAtMost(
-        max_start_step, request.start_from_newest);
-    if (starts.empty()) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "the replay buffer holds no real state with episode time <= ",
-          max_start_step,
-          request.start_from_newest > 0
-              ? absl::StrCat(" among its newest ", request.start_from_newest)
-              : std::string(),
-          " to start imaginary rollouts from"));
-    }
-    for (int i = 0; i < num_rollouts; ++i) {
-      const int slot = starts[rng.UniformInt(starts.size())];
-      std::copy_n(buffer_.state(slot), state_dim, states.row(i).data());
-      start_steps[i] = buffer_.episode_step(slot);
-    }
-  }
-
-  GaussianPolicy<float> policy(obs_dim, act_dim);
-  RunningNormalizer normalizer(obs_dim);
-  RETURN_IF_ERROR(LoadSnapshot(request.policy, &policy, &normalizer));
-  const double dt = task_->dt();
-  const Task& task = task_->task();
-
   std::vector<TrajectoryChunk> chunks(num_rollouts);
-  std::vector<int> limits(num_rollouts);
+  std::vector<int>& limits = *limits_out;
+  limits.assign(num_rollouts, 0);
   for (int i = 0; i < num_rollouts; ++i) {
     TrajectoryChunk& c = chunks[i];
     c.env_id = spec.id;
@@ -367,6 +334,68 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
     c.states.insert(c.states.end(), states.row(i).data(),
                     states.row(i).data() + state_dim);
   }
+  return chunks;
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const ModelServer::Model>>
+ModelServer::DrawStartStates(const ImagineRequest& request, int max_start_step,
+                             Rng& rng, RowMatrix<double>* states,
+                             std::vector<int>* start_steps) const {
+  const int state_dim = task_->spec().model_state_dim();
+  absl::MutexLock lock(&mu_);
+  if (served_ == nullptr) {
+    return absl::FailedPreconditionError(
+        "the model server has no trained dynamics model yet");
+  }
+  const std::vector<int> starts = buffer_.SlotsWithEpisodeStepAtMost(
+      max_start_step, request.start_from_newest);
+  if (starts.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "the replay buffer holds no real state with episode time <= ",
+        max_start_step,
+        request.start_from_newest > 0
+            ? absl::StrCat(" among its newest ", request.start_from_newest)
+            : std::string(),
+        " to start imaginary rollouts from"));
+  }
+  for (int i = 0; i < states->rows(); ++i) {
+    const int slot = starts[rng.UniformInt(starts.size())];
+    std::copy_n(buffer_.state(slot), state_dim, states->row(i).data());
+    (*start_steps)[i] = buffer_.episode_step(slot);
+  }
+  return served_;
+}
+
+absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
+    const ImagineRequest& request) const {
+  const TaskSpec& spec = task_->spec();
+  RETURN_IF_ERROR(CheckRequest(spec, request));
+  const int state_dim = spec.model_state_dim();
+  const int obs_dim = spec.obs_dim;
+  const int act_dim = spec.act_dim;
+  const int horizon = request.horizon;
+  const int num_rollouts = (request.num_steps + horizon - 1) / horizon;
+  const int max_start_step =
+      spec.imagine_from_first_states ? 0 : spec.max_episode_steps - horizon;
+
+  Rng rng(request.seed);
+  RowMatrix<double> states(num_rollouts, state_dim);
+  std::vector<int> start_steps(num_rollouts);
+  ASSIGN_OR_RETURN(
+      const std::shared_ptr<const Model> model,
+      DrawStartStates(request, max_start_step, rng, &states, &start_steps));
+
+  GaussianPolicy<float> policy(obs_dim, act_dim);
+  RunningNormalizer normalizer(obs_dim);
+  RETURN_IF_ERROR(LoadSnapshot(request.policy, &policy, &normalizer));
+  const double dt = task_->dt();
+  const Task& task = task_->task();
+
+  std::vector<int> limits;
+  std::vector<TrajectoryChunk> chunks =
+      StartChunks(spec, request, states, &limits);
 
   // Rollouts still running, in the row order of `states`.
   std::vector<int> active(num_rollouts);

@@ -163,6 +163,13 @@ class ModelServer {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void RunJob(TrainingJob job) ABSL_LOCKS_EXCLUDED(mu_);
   void JoinTrainer() ABSL_EXCLUSIVE_LOCKS_REQUIRED(control_mu_);
+  // Imagine's first step: the served model, and a start state (a row of
+  // *states each) with its episode step drawn from the buffer by `rng`.
+  // FAILED_PRECONDITION when there is no model or no admissible state.
+  absl::StatusOr<std::shared_ptr<const Model>> DrawStartStates(
+      const ImagineRequest& request, int max_start_step, Rng& rng,
+      RowMatrix<double>* states, std::vector<int>* start_steps) const
+      ABSL_LOCKS_EXCLUDED(mu_);
   void WriteStateLocked(proto::Checkpoint* checkpoint, bool with_buffer = true,
                         int64_t buffer_from = 0) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);

@@ -276,12 +276,19 @@ absl::StatusOr<FileTask::Source> ResolveSource(const proto::Source& s,
 // body's root, world orientation) on every body: applied perturbations plus
 // contact forces, as mj_rnePostConstraint computes cfrc_ext (tested against
 // it), which MuJoCo 2.2's mj_step leaves stale. Equality constraints' forces,
-// which mj_rnePostConstraint would also add, are not included.
-void ExternalForces(const mjModel* m, const mjData* d, std::span<double> out) {
+// which mj_rnePostConstraint would also add, are not included. `out` holds
+// bodies [first, first + out.size() / 6).
+void ExternalForces(const mjModel* m, const mjData* d, int first,
+                    std::span<double> out) {
   std::fill(out.begin(), out.end(), 0.0);
+  const int end = first + static_cast<int>(out.size()) / 6;
+  const auto add = [&](int body, const mjtNum* g, double sign) {
+    if (body < first || body >= end) return;
+    for (int k = 0; k < 6; ++k) out[6 * (body - first) + k] += sign * g[k];
+  };
   mjtNum f[6];
   mjtNum g[6];
-  for (int b = 1; b < m->nbody; ++b) {
+  for (int b = std::max(first, 1); b < end; ++b) {
     const mjtNum* xfrc = d->xfrc_applied + 6 * b;
     bool zero = true;
     for (int k = 0; k < 6; ++k) zero = zero && xfrc[k] == 0;
@@ -292,7 +299,7 @@ void ExternalForces(const mjModel* m, const mjData* d, std::span<double> out) {
     }
     mju_transformSpatial(g, f, 1, d->subtree_com + 3 * m->body_rootid[b],
                          d->xipos + 3 * b, nullptr);
-    for (int k = 0; k < 6; ++k) out[6 * b + k] += g[k];
+    add(b, g, 1.0);
   }
   for (int i = 0; i < d->ncon; ++i) {
     const mjContact& con = d->contact[i];
@@ -310,12 +317,12 @@ void ExternalForces(const mjModel* m, const mjData* d, std::span<double> out) {
     if (body1 > 0) {
       mju_transformSpatial(g, f, 1, d->subtree_com + 3 * m->body_rootid[body1],
                            con.pos, nullptr);
-      for (int k = 0; k < 6; ++k) out[6 * body1 + k] -= g[k];
+      add(body1, g, -1.0);
     }
     if (body2 > 0) {
       mju_transformSpatial(g, f, 1, d->subtree_com + 3 * m->body_rootid[body2],
                            con.pos, nullptr);
-      for (int k = 0; k < 6; ++k) out[6 * body2 + k] += g[k];
+      add(body2, g, 1.0);
     }
   }
 }
@@ -836,12 +843,9 @@ void FileTask::EncodeModelState(const mjModel* model, const mjData* data,
               data->xpos[3 * s.object + k] - data->xpos[3 * s.minus_object + k];
         }
         break;
-      case proto::Source::kCfrcExt: {
-        std::vector<double> all(6 * model->nbody);
-        ExternalForces(model, data, all);
-        std::copy_n(all.begin() + 6 * s.start, s.size, out.begin());
+      case proto::Source::kCfrcExt:
+        ExternalForces(model, data, s.start, out);
         break;
-      }
       case proto::Source::kMassCenter: {
         // Gym's mass_center: body masses times xipos, as mj_step leaves them.
         double mass = 0.0;
