@@ -9,20 +9,6 @@ namespace {
 
 // Fixed little-endian byte order, so a state directory moves between hosts.
 template <typename T>
-std::string EncodeFixed(std::span<const T> values) {
-  static_assert(sizeof(T) == 8);
-  std::string out(values.size() * 8, '\0');
-  for (size_t i = 0; i < values.size(); ++i) {
-    uint64_t bits;
-    std::memcpy(&bits, &values[i], 8);
-    for (int b = 0; b < 8; ++b) {
-      out[i * 8 + b] = static_cast<char>((bits >> (8 * b)) & 0xff);
-    }
-  }
-  return out;
-}
-
-template <typename T>
 absl::StatusOr<std::vector<T>> DecodeFixed(const proto::Checkpoint& checkpoint,
                                            const std::string& name, int count) {
   auto it = checkpoint.blobs().find(name);
@@ -66,13 +52,6 @@ absl::StatusOr<std::span<const double>> GetTensor(
   }
   return absl::NotFoundError(
       absl::StrCat("checkpoint has no tensor '", name, "'"));
-}
-
-std::string EncodeWords(std::span<const int64_t> words) {
-  return EncodeFixed(words);
-}
-std::string EncodeDoubles(std::span<const double> values) {
-  return EncodeFixed(values);
 }
 
 absl::StatusOr<std::vector<int64_t>> GetWords(

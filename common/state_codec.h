@@ -1,6 +1,7 @@
 // Helpers that put component state (model server, actors) into a
-// proto::Checkpoint and read it back: flat tensors and small blobs of
-// int64/double words (stored bit-exactly, little-endian). Errors name the entry
+// proto::Checkpoint and read it back: flat tensors, and the small blobs of
+// int64/double words (bit-exact, little-endian) that commit e699389 and
+// before wrote. Errors name the entry
 // and what was expected. Stateless; thread-safe.
 #ifndef SHRINKRL_COMMON_STATE_CODEC_H_
 #define SHRINKRL_COMMON_STATE_CODEC_H_
@@ -41,9 +42,7 @@ void PutTensor(const std::string& name, std::span<const T> values,
 absl::StatusOr<std::span<const double>> GetTensor(
     const proto::Checkpoint& checkpoint, const std::string& name, int64_t size);
 
-std::string EncodeWords(std::span<const int64_t> words);
-std::string EncodeDoubles(std::span<const double> values);
-// The blob `name`, decoded; it must hold exactly `count` words.
+// The blob `name` (of commit e699389 and before), decoded; it must hold exactly `count` words.
 absl::StatusOr<std::vector<int64_t>> GetWords(
     const proto::Checkpoint& checkpoint, const std::string& name, int count);
 absl::StatusOr<std::vector<double>> GetDoubles(

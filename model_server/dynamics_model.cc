@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "common/check.h"
 #include "common/state_codec.h"
 #include "common/status_macros.h"
@@ -237,9 +238,8 @@ void DynamicsModel<Scalar>::ToCheckpoint(const std::string& prefix,
                                 std::span<const double>(v->data(), v->size()),
                                 checkpoint);
   }
-  std::vector<int64_t> sizes(net_.sizes().begin(), net_.sizes().end());
-  (*checkpoint->mutable_blobs())[prefix + "sizes"] =
-      internal::EncodeWords(sizes);
+  *(*checkpoint->mutable_dynamics_models())[prefix].mutable_layers() = {
+      net_.sizes().begin(), net_.sizes().end()};
   *checkpoint->add_adam() = adam_.ToProto(prefix + "adam");
 }
 
@@ -262,21 +262,16 @@ template <typename Scalar>
 absl::Status DynamicsModel<Scalar>::FromCheckpoint(
     const std::string& prefix, const proto::Checkpoint& checkpoint) {
   const std::vector<int>& want = net_.sizes();
-  ASSIGN_OR_RETURN(const std::string sizes_blob,
-                   internal::GetBlob(checkpoint, prefix + "sizes"));
-  auto sizes = internal::GetWords(checkpoint, prefix + "sizes",
-                                  static_cast<int>(sizes_blob.size() / 8));
-  if (!sizes.ok() ||
-      !std::equal(sizes->begin(), sizes->end(), want.begin(), want.end())) {
-    std::string got, expected;
-    if (sizes.ok()) {
-      for (int64_t s : *sizes) absl::StrAppend(&got, got.empty() ? "" : "-", s);
-    }
-    for (int s : want)
-      absl::StrAppend(&expected, expected.empty() ? "" : "-", s);
+  const auto found = checkpoint.dynamics_models().find(prefix);
+  if (found == checkpoint.dynamics_models().end() ||
+      !std::equal(found->second.layers().begin(), found->second.layers().end(),
+                  want.begin(), want.end())) {
+    const std::string got = found == checkpoint.dynamics_models().end()
+                                ? "(none)"
+                                : absl::StrJoin(found->second.layers(), "-");
     return absl::InvalidArgumentError(
         absl::StrCat("checkpointed dynamics model '", prefix, "' has layers ",
-                     got, ", expected ", expected));
+                     got, ", expected ", absl::StrJoin(want, "-")));
   }
   ASSIGN_OR_RETURN(
       auto params,

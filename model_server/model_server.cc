@@ -12,7 +12,6 @@
 #include "common/check.h"
 #include "common/envs/tasks.h"
 #include "common/gaussian_policy.h"
-#include "common/state_codec.h"
 #include "common/status_macros.h"
 
 namespace shrinkrl {
@@ -20,6 +19,32 @@ namespace {
 
 constexpr char kKind[] = "model_server";
 constexpr char kPrefix[] = "model_server/";
+
+// What a checkpoint keeps of the last training (not its loss curve).
+proto::DynamicsTrainingState TrainingToProto(const DynamicsTrainingResult& r) {
+  proto::DynamicsTrainingState t;
+  t.set_best_epoch(r.best_epoch);
+  t.set_epochs(r.epochs);
+  t.set_steps(r.steps);
+  t.set_train_loss(r.train_loss);
+  t.set_val_loss(r.val_loss);
+  t.set_start_val_loss(r.start_val_loss);
+  t.set_zero_delta_val_loss(r.zero_delta_val_loss);
+  return t;
+}
+
+DynamicsTrainingResult TrainingFromProto(
+    const proto::DynamicsTrainingState& t) {
+  DynamicsTrainingResult r;
+  r.best_epoch = t.best_epoch();
+  r.epochs = t.epochs();
+  r.steps = t.steps();
+  r.train_loss = t.train_loss();
+  r.val_loss = t.val_loss();
+  r.start_val_loss = t.start_val_loss();
+  r.zero_delta_val_loss = t.zero_delta_val_loss();
+  return r;
+}
 // Bounds the memory one request can ask for (the default is 25 000).
 
 absl::Status CheckOptions(const TaskSpec& spec, const ModelServerOptions& o) {
@@ -220,8 +245,7 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
     if (!in_flight_ &&
         (before != nullptr || (scheduled && !options_.sync_model))) {
       WriteStateLocked(&state, /*with_buffer=*/false);
-      (*state.mutable_blobs())[std::string(kPrefix) + "pending_iteration"] =
-          absl::StrCat(iteration);
+      state.mutable_model_server_state()->set_pending_iteration(iteration);
     }
     if (before != nullptr) {
       // A background training about to start keeps `state` below.
@@ -230,8 +254,7 @@ absl::Status ModelServer::OnPolicyIteration(int64_t iteration,
                 : kept     ? state
                            : std::move(state);
       before_iteration_ = iteration;
-      before_pending_ =
-          before->blobs().at(std::string(kPrefix) + "pending_iteration");
+      before_pending_ = before->model_server_state().pending_iteration();
       before_added_ = buffer_.total_added();
     }
     last_iteration_ = iteration;
@@ -259,9 +282,9 @@ absl::Status ModelServer::CompleteState(proto::Checkpoint* before,
                                         int64_t buffer_from) const {
   const std::string p = kPrefix;
   absl::MutexLock lock(&mu_);
-  const auto pending = before->blobs().find(p + "pending_iteration");
-  if (before->kind() != kKind || pending == before->blobs().end() ||
-      pending->second != before_pending_ ||
+  if (before->kind() != kKind ||
+      !before->model_server_state().has_pending_iteration() ||
+      before->model_server_state().pending_iteration() != before_pending_ ||
       last_iteration_ != before_iteration_ ||
       buffer_.total_added() != before_added_) {
     return absl::FailedPreconditionError(
@@ -486,23 +509,18 @@ void ModelServer::ToCheckpoint(proto::Checkpoint* checkpoint,
 void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint,
                                    bool with_buffer,
                                    int64_t buffer_from) const {
-  const TaskSpec& spec = task_->spec();
+  const std::string p = kPrefix;
   checkpoint->set_kind(kKind);
   checkpoint->set_iteration(last_iteration_);
-  auto& blobs = *checkpoint->mutable_blobs();
-  const std::string p = kPrefix;
-  blobs[p + "task"] = spec.id;
+  proto::ModelServerState& state = *checkpoint->mutable_model_server_state();
+  state.set_task(task_->spec().id);
   if (with_buffer) buffer_.ToCheckpoint(p + "buffer/", checkpoint, buffer_from);
-  blobs[p + "rng"] = rng_.Serialize();
-  const int64_t counters[] = {last_iteration_,     model_version_,
-                              trainings_skipped_,  training_model_ != nullptr,
-                              served_ != nullptr,  last_result_.best_epoch,
-                              last_result_.epochs, last_result_.steps};
-  blobs[p + "counters"] = internal::EncodeWords(counters);
-  const double losses[] = {last_result_.train_loss, last_result_.val_loss,
-                           last_result_.start_val_loss,
-                           last_result_.zero_delta_val_loss};
-  blobs[p + "losses"] = internal::EncodeDoubles(losses);
+  *state.mutable_rng() = rng_.ToProto();
+  state.set_last_iteration(last_iteration_);
+  state.set_model_version(model_version_);
+  state.set_trainings_skipped(trainings_skipped_);
+  state.set_has_training_model(training_model_ != nullptr);
+  *state.mutable_last_training() = TrainingToProto(last_result_);
   if (training_model_ != nullptr) {
     training_model_->ToCheckpoint(p + "train_model/", checkpoint);
   }
@@ -511,8 +529,9 @@ void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint,
   // Hopper each copy is 6.6 MB of every iteration's snapshot).
   if (served_ != nullptr && training_model_ != nullptr &&
       served_->SameState(*training_model_)) {
-    blobs[p + "served_is_train_model"] = "1";
+    state.set_served(proto::ModelServerState::SERVED_IS_TRAINING_MODEL);
   } else if (served_ != nullptr) {
+    state.set_served(proto::ModelServerState::SERVED_OWN);
     served_->ToCheckpoint(p + "served_model/", checkpoint);
   }
 }
@@ -525,26 +544,25 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
         absl::StrCat("checkpoint of kind '", checkpoint.kind(),
                      "' is not a model server checkpoint"));
   }
-  ASSIGN_OR_RETURN(const std::string task_id,
-                   internal::GetBlob(checkpoint, p + "task"));
-  if (task_id != spec.id) {
+  if (!checkpoint.blobs().empty()) {
     return absl::InvalidArgumentError(
-        absl::StrCat("model server checkpoint is of task '", task_id,
+        "model server checkpoint holds untyped blobs (commit e699389 and "
+        "before): read it with UpgradeModelServerCheckpoint first");
+  }
+  const proto::ModelServerState& state = checkpoint.model_server_state();
+  if (state.task() != spec.id) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model server checkpoint is of task '", state.task(),
                      "', this server runs '", spec.id, "'"));
   }
   ReplayBuffer buffer(spec.model_state_dim(), spec.act_dim,
                       options_.buffer_capacity, options_.validation_fraction,
                       0);
   RETURN_IF_ERROR(buffer.FromCheckpoint(p + "buffer/", checkpoint));
-  ASSIGN_OR_RETURN(const std::string rng_bytes,
-                   internal::GetBlob(checkpoint, p + "rng"));
   Rng rng;
-  RETURN_IF_ERROR(rng.Deserialize(rng_bytes));
-  ASSIGN_OR_RETURN(const std::vector<int64_t> counters,
-                   internal::GetWords(checkpoint, p + "counters", 8));
-  ASSIGN_OR_RETURN(const std::vector<double> losses,
-                   internal::GetDoubles(checkpoint, p + "losses", 4));
-  if (counters[0] < -1 || counters[1] < 0 || counters[2] < 0) {
+  RETURN_IF_ERROR(rng.FromProto(state.rng()));
+  if (state.last_iteration() < -1 || state.model_version() < 0 ||
+      state.trainings_skipped() < 0) {
     return absl::InvalidArgumentError(
         "model server checkpoint has negative schedule counters");
   }
@@ -554,23 +572,32 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
     return std::make_unique<Model>(spec.model_state_dim(), spec.act_dim,
                                    spec.translation_indices, options_.model);
   };
-  if (counters[3] != 0) {
+  if (state.has_training_model()) {
     training_model = make_model();
     RETURN_IF_ERROR(
         training_model->FromCheckpoint(p + "train_model/", checkpoint));
   }
-  if (counters[4] != 0 &&
-      checkpoint.blobs().contains(p + "served_is_train_model")) {
-    if (training_model == nullptr) {
-      return absl::InvalidArgumentError(
-          "model server checkpoint serves a copy of its training model but "
-          "holds none");
+  switch (state.served()) {
+    case proto::ModelServerState::SERVED_IS_TRAINING_MODEL:
+      if (training_model == nullptr) {
+        return absl::InvalidArgumentError(
+            "model server checkpoint serves a copy of its training model but "
+            "holds none");
+      }
+      served = std::make_shared<const Model>(*training_model);
+      break;
+    case proto::ModelServerState::SERVED_OWN: {
+      std::unique_ptr<Model> m = make_model();
+      RETURN_IF_ERROR(m->FromCheckpoint(p + "served_model/", checkpoint));
+      served = std::move(m);
+      break;
     }
-    served = std::make_shared<const Model>(*training_model);
-  } else if (counters[4] != 0) {
-    std::unique_ptr<Model> m = make_model();
-    RETURN_IF_ERROR(m->FromCheckpoint(p + "served_model/", checkpoint));
-    served = std::move(m);
+    case proto::ModelServerState::SERVED_NONE:
+      break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "model server checkpoint has an unknown served model kind ",
+          state.served()));
   }
 
   absl::MutexLock control(&control_mu_);
@@ -579,34 +606,27 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
   buffer_ = std::move(buffer);
   rng_ = rng;
   before_iteration_ = before_added_ = -1;
-  last_iteration_ = counters[0];
-  model_version_ = counters[1];
-  trainings_skipped_ = counters[2];
+  last_iteration_ = state.last_iteration();
+  model_version_ = state.model_version();
+  trainings_skipped_ = state.trainings_skipped();
   training_model_ = std::move(training_model);
   served_ = std::move(served);
-  last_result_ = DynamicsTrainingResult{};
-  last_result_.best_epoch = static_cast<int>(counters[5]);
-  last_result_.epochs = static_cast<int>(counters[6]);
-  last_result_.steps = counters[7];
-  last_result_.train_loss = losses[0];
-  last_result_.val_loss = losses[1];
-  last_result_.start_val_loss = losses[2];
-  last_result_.zero_delta_val_loss = losses[3];
+  last_result_ = TrainingFromProto(state.last_training());
   in_flight_ = false;
   return absl::OkStatus();
 }
 
 absl::Status ModelServer::Restore(const proto::Checkpoint& checkpoint) {
-  int64_t pending = -1;
-  const auto it =
-      checkpoint.blobs().find(std::string(kPrefix) + "pending_iteration");
-  if (it != checkpoint.blobs().end() &&
-      (!absl::SimpleAtoi(it->second, &pending) || pending < 0)) {
+  const proto::ModelServerState& state = checkpoint.model_server_state();
+  if (state.has_pending_iteration() && state.pending_iteration() < 0) {
     return absl::InvalidArgumentError(
-        "model server checkpoint has a malformed pending_iteration");
+        absl::StrCat("model server checkpoint has pending_iteration ",
+                     state.pending_iteration(), "; expected >= 0"));
   }
   RETURN_IF_ERROR(FromCheckpoint(checkpoint));
-  return pending >= 0 ? OnPolicyIteration(pending) : absl::OkStatus();
+  return state.has_pending_iteration()
+             ? OnPolicyIteration(state.pending_iteration())
+             : absl::OkStatus();
 }
 
 }  // namespace shrinkrl

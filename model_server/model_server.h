@@ -199,7 +199,7 @@ class ModelServer {
   // The newest `before`'s iteration and buffer_.total_added() then (-1:
   // none, or a restore came since), for CompleteState.
   int64_t before_iteration_ ABSL_GUARDED_BY(mu_) = -1;
-  std::string before_pending_ ABSL_GUARDED_BY(mu_);  // Its pending iteration.
+  int64_t before_pending_ ABSL_GUARDED_BY(mu_) = -1;  // Its pending iteration.
   int64_t before_added_ ABSL_GUARDED_BY(mu_) = -1;
 };
 

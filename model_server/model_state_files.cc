@@ -17,6 +17,7 @@
 #include "common/crc32c.h"
 #include "common/state_codec.h"
 #include "common/status_macros.h"
+#include "model_server/legacy_checkpoint.h"
 
 namespace shrinkrl {
 namespace {
@@ -61,43 +62,36 @@ bool IsSegmentName(absl::string_view name) {
          all(parts[3].substr(0, 8), hex);
 }
 
-// One line per segment: "<name> <first> <count>".
-std::string EncodeSegments(const std::vector<ModelStateFiles::Segment>& list) {
-  std::string out;
-  for (const ModelStateFiles::Segment& s : list) {
-    absl::StrAppend(&out, s.name, " ", s.first, " ", s.count, "\n");
-  }
-  return out;
-}
-
-absl::StatusOr<std::vector<ModelStateFiles::Segment>> DecodeSegments(
-    absl::string_view text, const std::string& source) {
+// The segments `checkpoint` names (none when its buffer is inline), each
+// checked to be a segment file beside it.
+absl::StatusOr<std::vector<ModelStateFiles::Segment>> SegmentsOf(
+    const proto::Checkpoint& checkpoint, const std::string& source) {
   std::vector<ModelStateFiles::Segment> list;
-  for (absl::string_view line : absl::StrSplit(text, '\n', absl::SkipEmpty())) {
-    const std::vector<absl::string_view> f = absl::StrSplit(line, ' ');
-    ModelStateFiles::Segment s;
-    if (f.size() != 3 || !IsSegmentName(f[0]) ||
-        !absl::SimpleAtoi(f[1], &s.first) ||
-        !absl::SimpleAtoi(f[2], &s.count) || s.first < 0 || s.count <= 0) {
+  const auto buffer = checkpoint.replay_buffers().find(kBuffer);
+  if (buffer == checkpoint.replay_buffers().end()) return list;
+  for (const proto::BufferSegment& s : buffer->second.segments()) {
+    if (!IsSegmentName(s.name()) || s.first() < 0 || s.count() <= 0) {
       return absl::InvalidArgumentError(absl::StrCat(
           "checkpoint '", source, "' has a malformed buffer segment entry '",
-          line, "'; expected 'buffer-<first>-<count>-<crc>.ckpt FIRST COUNT'"));
+          s.name(), "' (first ", s.first(), ", count ", s.count(),
+          "); expected buffer-<first>-<count>-<crc>.ckpt, first >= 0 and "
+          "count > 0"));
     }
-    s.name = std::string(f[0]);
-    list.push_back(std::move(s));
+    list.push_back({s.name(), s.first(), s.count()});
   }
   return list;
 }
 
-// The segments `checkpoint` names (none when its buffer is inline).
-absl::StatusOr<std::vector<ModelStateFiles::Segment>> SegmentsOf(
-    const proto::Checkpoint& checkpoint, const std::string& source) {
-  const auto listed =
-      checkpoint.blobs().find(std::string(kBuffer) + "segments");
-  if (listed == checkpoint.blobs().end()) {
-    return std::vector<ModelStateFiles::Segment>();
+// The model checkpoint at `path`, its untyped blobs (commit e699389 and
+// before) read into their messages.
+absl::StatusOr<proto::Checkpoint> ReadModelCheckpoint(const std::string& path) {
+  ASSIGN_OR_RETURN(proto::Checkpoint checkpoint, ReadCheckpoint(path));
+  if (absl::Status s = UpgradeLegacyModelServerCheckpoint(&checkpoint);
+      !s.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint '", path, "': ", s.message()));
   }
-  return DecodeSegments(listed->second, source);
+  return checkpoint;
 }
 
 std::vector<std::string> NamesOf(
@@ -105,15 +99,6 @@ std::vector<std::string> NamesOf(
   std::vector<std::string> names;
   for (const ModelStateFiles::Segment& s : l) names.push_back(s.name);
   return names;
-}
-
-// {state_dim, act_dim, size, total added} of the buffer in `checkpoint`.
-absl::StatusOr<std::vector<int64_t>> BufferHeader(
-    const proto::Checkpoint& checkpoint) {
-  ASSIGN_OR_RETURN(
-      std::vector<int64_t> h,
-      internal::GetWords(checkpoint, std::string(kBuffer) + "header", 5));
-  return std::vector<int64_t>{h[0], h[1], h[3], h[4]};
 }
 
 // A segment of the checkpoint's buffer tensors, moved (not copied) out of
@@ -167,20 +152,16 @@ absl::Status ModelStateFiles::Write(int64_t iteration,
                                     proto::Checkpoint checkpoint) {
   absl::MutexLock lock(&mu_);
   const std::string p = kBuffer;
-  auto& blobs = *checkpoint.mutable_blobs();
   std::vector<Segment> segments;
-  const bool has_buffer = blobs.contains(p + "header");
+  const auto buffer = checkpoint.mutable_replay_buffers()->find(p);
+  const bool has_buffer = buffer != checkpoint.mutable_replay_buffers()->end();
   if (has_buffer) {
-    ASSIGN_OR_RETURN(const std::vector<int64_t> h, BufferHeader(checkpoint));
-    const int64_t state_dim = h[0], act_dim = h[1], total = h[3];
-    const int64_t first = total - h[2];
-    int64_t from = first;
-    if (const auto it = blobs.find(p + "tensors_from"); it != blobs.end()) {
-      ASSIGN_OR_RETURN(const std::vector<int64_t> w,
-                       internal::GetWords(checkpoint, it->first, 1));
-      from = w[0];
-      blobs.erase(it);
-    }
+    proto::ReplayBufferState& state = buffer->second;
+    const int64_t total = state.total_added();
+    const int64_t first = total - state.size();
+    const int64_t from =
+        state.has_tensors_from() ? state.tensors_from() : first;
+    state.clear_tensors_from();
     // The segments already written that hold [first, from).
     int64_t covered = first;
     for (const Segment& s : last_) {
@@ -198,8 +179,11 @@ absl::Status ModelStateFiles::Write(int64_t iteration,
     proto::Checkpoint segment = TakeBufferTensors(&checkpoint);
     if (from < total) {
       const int64_t count = total - from;
-      const int64_t range[] = {state_dim, act_dim, from, count};
-      (*segment.mutable_blobs())["range"] = internal::EncodeWords(range);
+      proto::BufferSegment& range = *segment.mutable_buffer_segment();
+      range.set_first(from);
+      range.set_count(count);
+      range.set_state_dim(state.state_dim());
+      range.set_act_dim(state.act_dim());
       Segment s{absl::StrFormat("buffer-%012d-%d-%08x.ckpt", from, count,
                                 ContentCrc(segment)),
                 from, count};
@@ -210,7 +194,12 @@ absl::Status ModelStateFiles::Write(int64_t iteration,
       }
       segments.push_back(std::move(s));
     }
-    blobs[p + "segments"] = EncodeSegments(segments);
+    for (const Segment& s : segments) {
+      proto::BufferSegment& entry = *state.add_segments();
+      entry.set_name(s.name);
+      entry.set_first(s.first);
+      entry.set_count(s.count);
+    }
   }
   const std::string path = PathOf(iteration);
   RETURN_IF_ERROR(WriteCheckpoint(path, checkpoint));
@@ -230,7 +219,8 @@ void ModelStateFiles::PruneLocked() {
       // Written before this process started: read once. A file that cannot
       // be read cannot be restored, and keeps nothing.
       std::vector<std::string> names;
-      if (absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(path); c.ok()) {
+      if (absl::StatusOr<proto::Checkpoint> c = ReadModelCheckpoint(path);
+          c.ok()) {
         if (auto list = SegmentsOf(*c, path); list.ok()) names = NamesOf(*list);
       }
       it = named_.emplace(path, std::move(names)).first;
@@ -250,15 +240,18 @@ void ModelStateFiles::PruneLocked() {
 absl::StatusOr<proto::Checkpoint> ModelStateFiles::Read(
     const std::string& path) {
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  ASSIGN_OR_RETURN(proto::Checkpoint checkpoint, ReadCheckpoint(path));
-  const std::string p = kBuffer;
-  if (!checkpoint.blobs().contains(p + "segments")) {
-    return checkpoint;  // The buffer is inline.
+  ASSIGN_OR_RETURN(proto::Checkpoint checkpoint, ReadModelCheckpoint(path));
+  const auto buffer = checkpoint.replay_buffers().find(kBuffer);
+  if (buffer == checkpoint.replay_buffers().end() ||
+      buffer->second.segments().empty()) {
+    return checkpoint;  // The buffer is inline, or there is none.
   }
+  const std::string p = kBuffer;
   ASSIGN_OR_RETURN(const std::vector<Segment> segments,
                    SegmentsOf(checkpoint, path));
-  ASSIGN_OR_RETURN(const std::vector<int64_t> h, BufferHeader(checkpoint));
-  const int64_t state_dim = h[0], act_dim = h[1], size = h[2], total = h[3];
+  const proto::ReplayBufferState& state = buffer->second;
+  const int64_t state_dim = state.state_dim(), act_dim = state.act_dim(),
+                size = state.size(), total = state.total_added();
   if (state_dim <= 0 || act_dim <= 0 || size < 0 || total < size) {
     return absl::InvalidArgumentError(absl::StrCat(
         "checkpoint '", path, "' has a malformed replay buffer header"));
@@ -282,12 +275,12 @@ absl::StatusOr<proto::Checkpoint> ModelStateFiles::Read(
                                 next, " of ", total));
     }
     absl::StatusOr<proto::Checkpoint> segment =
-        ReadCheckpoint((dir / s.name).string());
+        ReadModelCheckpoint((dir / s.name).string());
     if (!segment.ok()) return error(segment.status().message());
-    absl::StatusOr<std::vector<int64_t>> range =
-        internal::GetWords(*segment, "range", 4);
-    if (segment->kind() != kSegmentKind || !range.ok() ||
-        *range != std::vector<int64_t>{state_dim, act_dim, s.first, s.count}) {
+    const proto::BufferSegment& range = segment->buffer_segment();
+    if (segment->kind() != kSegmentKind || range.state_dim() != state_dim ||
+        range.act_dim() != act_dim || range.first() != s.first ||
+        range.count() != s.count) {
       return error("its contents are not the transitions the entry names");
     }
     const int64_t skip = next - s.first;

@@ -130,36 +130,39 @@ void ReplayBuffer::ToCheckpoint(const std::string& prefix,
     // Bit 0: terminated at s'; bit 1: validation split.
     flags->AddAlreadyReserved(terminated_[slot] | (validation_[slot] << 1));
   }
-  const int64_t header[] = {state_dim_, act_dim_, capacity_, size_,
-                            total_added_};
-  (*checkpoint->mutable_blobs())[prefix + "header"] =
-      internal::EncodeWords(header);
-  (*checkpoint->mutable_blobs())[prefix + "split_rng"] = split_rng_.Serialize();
-  if (skip > 0) {
-    const int64_t tensors_from[] = {first_index() + skip};
-    (*checkpoint->mutable_blobs())[prefix + "tensors_from"] =
-        internal::EncodeWords(tensors_from);
-  }
+  proto::ReplayBufferState& state =
+      (*checkpoint->mutable_replay_buffers())[prefix];
+  state.set_state_dim(state_dim_);
+  state.set_act_dim(act_dim_);
+  state.set_capacity(capacity_);
+  state.set_size(size_);
+  state.set_total_added(total_added_);
+  *state.mutable_split_rng() = split_rng_.ToProto();
+  if (skip > 0) state.set_tensors_from(first_index() + skip);
 }
 
 absl::Status ReplayBuffer::FromCheckpoint(const std::string& prefix,
                                           const proto::Checkpoint& checkpoint) {
-  ASSIGN_OR_RETURN(const std::vector<int64_t> header,
-                   internal::GetWords(checkpoint, prefix + "header", 5));
-  if (header[0] != state_dim_ || header[1] != act_dim_ ||
-      header[2] != capacity_) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "checkpointed replay buffer has state_dim ", header[0], ", act_dim ",
-        header[1], ", capacity ", header[2], "; this server expects ",
-        state_dim_, ", ", act_dim_, ", ", capacity_));
+  const auto found = checkpoint.replay_buffers().find(prefix);
+  if (found == checkpoint.replay_buffers().end()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint has no replay buffer state '", prefix, "'"));
   }
-  const int64_t n = header[3];
-  if (n < 0 || n > capacity_ || header[4] < n) {
+  const proto::ReplayBufferState& state = found->second;
+  if (state.state_dim() != state_dim_ || state.act_dim() != act_dim_ ||
+      state.capacity() != capacity_) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "checkpointed replay buffer has state_dim ", state.state_dim(),
+        ", act_dim ", state.act_dim(), ", capacity ", state.capacity(),
+        "; this server expects ", state_dim_, ", ", act_dim_, ", ", capacity_));
+  }
+  const int64_t n = state.size();
+  if (n < 0 || n > capacity_ || state.total_added() < n) {
     return absl::InvalidArgumentError(absl::StrCat(
         "checkpointed replay buffer has size ", n, " and total count ",
-        header[4], " (capacity ", capacity_, ")"));
+        state.total_added(), " (capacity ", capacity_, ")"));
   }
-  if (checkpoint.blobs().contains(prefix + "tensors_from")) {
+  if (state.has_tensors_from()) {
     return absl::InvalidArgumentError(
         "checkpointed replay buffer holds only its newest transitions; the "
         "older ones are in segment files beside the checkpoint (read it with "
@@ -178,10 +181,8 @@ absl::Status ReplayBuffer::FromCheckpoint(const std::string& prefix,
       auto steps, internal::GetTensor(checkpoint, prefix + "episode_steps", n));
   ASSIGN_OR_RETURN(auto flags,
                    internal::GetTensor(checkpoint, prefix + "flags", n));
-  ASSIGN_OR_RETURN(const std::string rng_bytes,
-                   internal::GetBlob(checkpoint, prefix + "split_rng"));
   Rng rng;
-  RETURN_IF_ERROR(rng.Deserialize(rng_bytes));
+  RETURN_IF_ERROR(rng.FromProto(state.split_rng()));
   for (int64_t i = 0; i < n; ++i) {
     if (!(steps[i] >= 0) || flags[i] < 0 || flags[i] > 3) {
       return absl::InvalidArgumentError(absl::StrCat(
@@ -201,7 +202,7 @@ absl::Status ReplayBuffer::FromCheckpoint(const std::string& prefix,
   }
   size_ = static_cast<int>(n);
   head_ = size_ % capacity_;
-  total_added_ = header[4];
+  total_added_ = state.total_added();
   return absl::OkStatus();
 }
 

@@ -74,11 +74,11 @@ class ReplayBuffer {
   // Global index (in total_added() numbering) of the oldest transition held.
   int64_t first_index() const { return total_added_ - size_; }
 
-  // Writes the buffer (transitions oldest first, split, RNG, counters) into
-  // `checkpoint` under names starting with `prefix`. With `from` above
-  // first_index(), the tensors hold only the transitions from global index
-  // `from` on, and the blob "tensors_from" says so: the older ones are
-  // already in files (model_server/model_state_files.h), which put them
+  // Writes the buffer into `checkpoint`: its transitions, oldest first, as
+  // tensors named `prefix` + column, and the rest as replay_buffers[prefix].
+  // With `from` above first_index(), the tensors hold only the transitions
+  // from global index `from` on, and tensors_from says so: the older ones
+  // are already in files (model_server/model_state_files.h), which put them
   // back before FromCheckpoint.
   void ToCheckpoint(const std::string& prefix, proto::Checkpoint* checkpoint,
                     int64_t from = 0) const;

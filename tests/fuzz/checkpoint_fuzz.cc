@@ -1,13 +1,14 @@
 // Checkpoint bytes through DecodeCheckpoint (common/checkpoint.h: the
 // envelope) and every loader of what it holds: Learner::LoadFrom, the model
-// server core's FromCheckpoint, an in-process run's actor state
+// server core's Restore after the reader of commit e699389's blobs
+// (model_server/legacy_checkpoint.h), an in-process run's actor state
 // (ActorCore::LoadFrom under "actor0", then stepped, as a resumed run steps
 // it) and `shrinkrl eval`'s policy snapshot (deploy/cli/inputs.h). Bytes that
 // are no envelope are taken as a bare payload, so the loaders are reached
 // without a matching CRC. Each payload is loaded as it is and laid over a valid
 // checkpoint of each kind (entries it names replace the valid ones), which
-// reaches the checks deep inside the blobs and tensors. A load may fail; it
-// must not crash.
+// reaches the checks deep inside the messages, blobs and tensors. A load may
+// fail; it must not crash.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -19,6 +20,7 @@
 #include "deploy/cli/inputs.h"
 #include "learner/config.h"
 #include "learner/learner.h"
+#include "model_server/legacy_checkpoint.h"
 #include "tests/fuzz/fuzz_util.h"
 
 namespace {
@@ -48,6 +50,15 @@ Checkpoint Overlay(const Checkpoint& base, const Checkpoint& patch) {
   for (const auto& [name, b] : patch.blobs()) (*c.mutable_blobs())[name] = b;
   for (const auto& [name, a] : patch.actors()) (*c.mutable_actors())[name] = a;
   if (patch.has_learner()) *c.mutable_learner() = patch.learner();
+  if (patch.has_model_server_state()) {
+    *c.mutable_model_server_state() = patch.model_server_state();
+  }
+  for (const auto& [name, b] : patch.replay_buffers()) {
+    (*c.mutable_replay_buffers())[name] = b;
+  }
+  for (const auto& [name, m] : patch.dynamics_models()) {
+    (*c.mutable_dynamics_models())[name] = m;
+  }
   return c;
 }
 
@@ -91,7 +102,10 @@ Loaders& Get() {
 void LoadAll(const Checkpoint& c) {
   Loaders& l = Get();
   (void)l.learner->LoadFrom(c);
-  (void)l.model_server->FromCheckpoint(c);
+  Checkpoint upgraded = c;  // As ModelStateFiles::Read reads a file.
+  if (shrinkrl::UpgradeLegacyModelServerCheckpoint(&upgraded).ok()) {
+    (void)l.model_server->Restore(upgraded);
+  }
   if (l.actor->LoadFrom(kActorPrefix, c).ok() &&
       l.actor->SetPolicy(l.policy).ok()) {
     l.actor->Collect(2);

@@ -1,6 +1,8 @@
 // Writes the seed corpus of every fuzz target into DIR/<target>/ (the
 // checked-in tests/fuzz/corpus was made by `fuzz_make_corpus
-// tests/fuzz/corpus`): a few small valid inputs each. Large tensors are
+// tests/fuzz/corpus`, beside seeds in earlier commits' formats, named
+// *_ccfa45b.* and *_e699389.ckpt, copied from tests/data and git history):
+// a few small valid inputs each. Large tensors are
 // left out of the checkpoint seeds; checkpoint_fuzz lays every input over a
 // complete valid checkpoint.
 #include <cstdio>

@@ -95,7 +95,8 @@ std::vector<double> Tensor(const proto::Checkpoint& c, const std::string& n) {
 // the checkpoint says the served model is a copy of that one.
 std::vector<double> ServedTensor(const proto::Checkpoint& c,
                                  const std::string& n) {
-  const bool copy = c.blobs().contains("model_server/served_is_train_model");
+  const bool copy = c.model_server_state().served() ==
+                    proto::ModelServerState::SERVED_IS_TRAINING_MODEL;
   return Tensor(c, std::string("model_server/") +
                        (copy ? "train_model/" : "served_model/") + n);
 }
@@ -544,7 +545,8 @@ TEST_F(ModelServerTest, CheckpointHoldsTheServedCopyOfTheTrainingModelOnce) {
   ASSERT_TRUE(original->OnPolicyIteration(0).ok());  // Trains.
   proto::Checkpoint saved;
   original->ToCheckpoint(&saved);
-  EXPECT_TRUE(saved.blobs().contains("model_server/served_is_train_model"));
+  EXPECT_EQ(saved.model_server_state().served(),
+            proto::ModelServerState::SERVED_IS_TRAINING_MODEL);
   EXPECT_FALSE(HasTensor(saved, "model_server/served_model/params"));
   EXPECT_EQ(saved.adam_size(), 1);
 
@@ -558,11 +560,7 @@ TEST_F(ModelServerTest, CheckpointHoldsTheServedCopyOfTheTrainingModelOnce) {
 
   // The mark without a training model to copy names what is wrong.
   proto::Checkpoint broken = saved;
-  std::vector<int64_t> no_training =
-      *internal::GetWords(broken, "model_server/counters", 8);
-  no_training[3] = 0;
-  (*broken.mutable_blobs())["model_server/counters"] =
-      internal::EncodeWords(no_training);
+  broken.mutable_model_server_state()->set_has_training_model(false);
   const absl::Status status = resumed->FromCheckpoint(broken);
   EXPECT_TRUE(absl::IsInvalidArgument(status)) << status;
   EXPECT_THAT(std::string(status.message()),
@@ -578,7 +576,7 @@ TEST_F(ModelServerTest, StateBeforeAFinishedTrainingRestoresToTheTrainedState) {
   proto::Checkpoint before;
   ASSERT_TRUE(original->OnPolicyIteration(5, &before).ok());  // Trains.
   ASSERT_TRUE(original->CompleteState(&before).ok());
-  EXPECT_FALSE(before.blobs().contains("model_server/pending_iteration"));
+  EXPECT_FALSE(before.model_server_state().has_pending_iteration());
   auto resumed = MakeServer(hopper_, SmallOptions(99));
   ASSERT_TRUE(resumed->Restore(before).ok());
   original->WaitForTraining();
@@ -636,7 +634,7 @@ TEST_F(ModelServerTest, StateBeforeDuringATrainingReRunsThatTraining) {
   proto::Checkpoint before;
   ASSERT_TRUE(original->OnPolicyIteration(1, &before).ok());
   ASSERT_TRUE(original->Status().training_in_flight);
-  EXPECT_EQ(before.blobs().at("model_server/pending_iteration"), "0");
+  EXPECT_EQ(before.model_server_state().pending_iteration(), 0);
   ASSERT_TRUE(original->CompleteState(&before).ok());
   auto resumed = MakeServer(hopper_, SlowBackgroundOptions(99));
   ASSERT_TRUE(resumed->Restore(before).ok());
@@ -702,7 +700,7 @@ TEST_F(ModelServerTest, MismatchedCheckpointIsRejectedAndChangesNothing) {
   corrupt.mutable_tensors()->RemoveLast();
   EXPECT_FALSE(server->FromCheckpoint(corrupt).ok());
   proto::Checkpoint truncated_rng = own;
-  (*truncated_rng.mutable_blobs())["model_server/rng"] = "short";
+  truncated_rng.mutable_model_server_state()->mutable_rng()->clear_words();
   EXPECT_FALSE(server->FromCheckpoint(truncated_rng).ok());
   proto::Checkpoint wrong_kind = own;
   wrong_kind.set_kind("learner");

@@ -20,7 +20,7 @@
 namespace shrinkrl {
 namespace {
 
-constexpr char kSegments[] = "model_server/buffer/segments";
+constexpr char kBuffer[] = "model_server/buffer/";
 
 class ModelStateFilesTest : public ::testing::Test {
  protected:
@@ -78,10 +78,9 @@ class ModelStateFilesTest : public ::testing::Test {
         ReadCheckpoint(ModelStateFiles(dir_, 0).PathOf(iteration));
     SHRINKRL_CHECK(c.ok(), "cannot read the checkpoint");
     std::vector<ModelStateFiles::Segment> list;
-    for (absl::string_view line :
-         absl::StrSplit(c->blobs().at(kSegments), '\n', absl::SkipEmpty())) {
-      const std::vector<std::string> f = absl::StrSplit(line, ' ');
-      list.push_back({f[0], std::stoll(f[1]), std::stoll(f[2])});
+    for (const proto::BufferSegment& s :
+         c->replay_buffers().at(kBuffer).segments()) {
+      list.push_back({s.name(), s.first(), s.count()});
     }
     return list;
   }
@@ -240,7 +239,9 @@ TEST_F(ModelStateFilesTest, ASegmentEntryOutsideTheFolderIsRefused) {
   Snapshot(files, *server_, 0);
   absl::StatusOr<proto::Checkpoint> c = ReadCheckpoint(files.PathOf(0));
   ASSERT_TRUE(c.ok());
-  (*c->mutable_blobs())[kSegments] = "../model-000000.ckpt 0 10\n";
+  proto::BufferSegment& entry =
+      *(*c->mutable_replay_buffers())[kBuffer].mutable_segments(0);
+  entry.set_name("../model-000000.ckpt");
   ASSERT_TRUE(WriteCheckpoint(files.PathOf(0), *c).ok());
   const absl::Status s = ModelStateFiles::Read(files.PathOf(0)).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
