@@ -95,6 +95,72 @@ absl::Status ActorClient::Run() {
   return absl::OkStatus();
 }
 
+absl::Status ActorClient::TakeUpdates(Session& session) {
+  absl::MutexLock lock(&session.mu);
+  if (session.updates.empty() && !session.ended &&
+      (quota_.owed() == 0 || core_ == nullptr)) {
+    session.cv.WaitWithTimeout(&session.mu, absl::Milliseconds(100));
+  }
+  absl::Status result;
+  while (!session.updates.empty()) {
+    const proto::PolicyUpdate u = std::move(session.updates.front());
+    session.updates.pop_front();
+    if (u.finished()) {
+      finished_ = true;
+      break;
+    }
+    if (core_ == nullptr) {
+      summary_.actor_id = u.actor_id();
+      core_ = std::make_unique<ActorCore>(
+          task_, ActorOptions{.actor_id = u.actor_id(),
+                              .num_envs = options_.num_envs,
+                              .seed = options_.seed,
+                              .reset_noise_scale = options_.reset_noise_scale,
+                              .chunk_length = options_.chunk_length});
+      rpc::SetLogName(absl::StrCat("actor-", u.actor_id()));
+    }
+    if (quota_.Apply(u.run_id(), u.policy().version(), u.grant_steps())) {
+      if (absl::Status s = core_->SetPolicy(FromProto(u.policy())); !s.ok()) {
+        result = absl::InvalidArgumentError(absl::StrCat(
+            "the learner's policy does not fit this actor: ", s.message()));
+        break;
+      }
+    }
+  }
+  summary_.policy_version = quota_.version();
+  {
+    absl::MutexLock live(&live_mu_);
+    live_ = summary_;
+  }
+  if (session.ended && session.updates.empty() && result.ok()) {
+    result = rpc::FromGrpc(session.end_status);
+    if (result.ok() && !finished_) {
+      result = absl::UnavailableError("the learner ended the stream");
+    }
+  }
+  return result;
+}
+
+absl::Status ActorClient::PushRound(
+    grpc::ClientWriter<proto::PushRequest>& writer) {
+  const int per_env =
+      quota_.NextRoundPerEnv(options_.num_envs, options_.chunk_length);
+  if (per_env == 0) return absl::OkStatus();
+  const std::vector<TrajectoryChunk> chunks = core_->Collect(per_env);
+  const int64_t steps = int64_t{per_env} * options_.num_envs;
+  summary_.steps += steps;
+  quota_.Collected(steps);
+  proto::PushRequest message;
+  for (const TrajectoryChunk& c : chunks) {
+    ToProto(c, message.mutable_chunk());
+    if (!writer.Write(message)) {
+      return absl::UnavailableError("the push stream closed");
+    }
+    ++summary_.chunks_sent;
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ActorClient::RunSession(Session& session) {
   const TaskSpec& spec = task_->spec();
   quota_.NewSession();
@@ -128,53 +194,8 @@ absl::Status ActorClient::RunSession(Session& session) {
   std::unique_ptr<grpc::ClientWriter<proto::PushRequest>> writer;
   absl::Status result;
   bool counted = false;
-  while (!rpc::StopRequested()) {
-    // Take the updates that arrived.
-    bool ended = false;
-    {
-      absl::MutexLock lock(&session.mu);
-      if (session.updates.empty() && !session.ended &&
-          (quota_.owed() == 0 || core_ == nullptr)) {
-        session.cv.WaitWithTimeout(&session.mu, absl::Milliseconds(100));
-      }
-      while (!session.updates.empty() && result.ok()) {
-        const proto::PolicyUpdate u = std::move(session.updates.front());
-        session.updates.pop_front();
-        if (u.finished()) {
-          finished_ = true;
-          break;
-        }
-        if (core_ == nullptr) {
-          summary_.actor_id = u.actor_id();
-          core_ = std::make_unique<ActorCore>(
-              task_,
-              ActorOptions{.actor_id = u.actor_id(),
-                           .num_envs = options_.num_envs,
-                           .seed = options_.seed,
-                           .reset_noise_scale = options_.reset_noise_scale,
-                           .chunk_length = options_.chunk_length});
-          rpc::SetLogName(absl::StrCat("actor-", u.actor_id()));
-        }
-        if (quota_.Apply(u.run_id(), u.policy().version(), u.grant_steps())) {
-          if (absl::Status s = core_->SetPolicy(FromProto(u.policy()));
-              !s.ok()) {
-            result = absl::InvalidArgumentError(absl::StrCat(
-                "the learner's policy does not fit this actor: ", s.message()));
-            break;
-          }
-        }
-      }
-      ended = session.ended && session.updates.empty();
-      summary_.policy_version = quota_.version();
-      absl::MutexLock live(&live_mu_);
-      live_ = summary_;
-      if (ended && result.ok()) {
-        result = rpc::FromGrpc(session.end_status);
-        if (result.ok() && !finished_) {
-          result = absl::UnavailableError("the learner ended the stream");
-        }
-      }
-    }
+  while (!rpc::StopRequested() && result.ok()) {
+    result = TakeUpdates(session);
     if (finished_ || !result.ok()) break;
     // Nothing is pushed before this session's first version: the push
     // stream's header carries the run id, and the one of an earlier session
@@ -199,27 +220,7 @@ absl::Status ActorClient::RunSession(Session& session) {
         break;
       }
     }
-    const int per_env =
-        quota_.NextRoundPerEnv(options_.num_envs, options_.chunk_length);
-    if (per_env == 0) continue;
-    const std::vector<TrajectoryChunk> chunks = core_->Collect(per_env);
-    const int64_t steps = int64_t{per_env} * options_.num_envs;
-    summary_.steps += steps;
-    quota_.Collected(steps);
-    proto::PushRequest message;
-    bool written = true;
-    for (const TrajectoryChunk& c : chunks) {
-      ToProto(c, message.mutable_chunk());
-      if (!writer->Write(message)) {
-        written = false;
-        break;
-      }
-      ++summary_.chunks_sent;
-    }
-    if (!written) {
-      result = absl::UnavailableError("the push stream closed");
-      break;
-    }
+    result = PushRound(*writer);
   }
   session.subscribe_context.TryCancel();
   if (writer != nullptr) {

@@ -10,6 +10,8 @@
 #ifndef SHRINKRL_ACTOR_RPC_ACTOR_CLIENT_H_
 #define SHRINKRL_ACTOR_RPC_ACTOR_CLIENT_H_
 
+#include <grpcpp/grpcpp.h>
+
 #include <memory>
 #include <string>
 
@@ -21,6 +23,7 @@
 #include "actor/grant_quota.h"
 #include "common/envs/env.h"
 #include "common/rpc/security.h"
+#include "proto/learner.pb.h"
 
 namespace shrinkrl {
 
@@ -64,6 +67,12 @@ class ActorClient {
   struct Session;
   // One connection; returns how it ended.
   absl::Status RunSession(Session& session);
+  // Applies the policy updates that arrived (waiting up to 100 ms for one
+  // when nothing is owed); an error when the learner ended the stream or
+  // sent a policy that does not fit.
+  absl::Status TakeUpdates(Session& session);
+  // Collects what the quota owes, at most one round, and writes its chunks.
+  absl::Status PushRound(grpc::ClientWriter<proto::PushRequest>& writer);
 
   std::shared_ptr<const LoadedTask> task_;
   ActorClientOptions options_;
