@@ -83,40 +83,4 @@ void ExpectBitIdenticalTrajectories(std::shared_ptr<const LoadedTask> task,
   }
 }
 
-void ExpectUniformResetNoiseWithin(
-    const std::shared_ptr<const LoadedTask>& task, double bound,
-    std::initializer_list<double> scales) {
-  const mjModel* m = task->model();
-  for (double scale : scales) {
-    const double scaled = bound * scale;
-    double largest = 0.0;
-    for (uint64_t seed = 0; seed < 100; ++seed) {
-      Env env(task, seed, scale);
-      std::vector<double> s(env.spec().model_state_dim());
-      env.Reset(s);
-      for (int i = 0; i < m->nq; ++i) {
-        const double dev = std::abs(env.data()->qpos[i] - m->qpos0[i]);
-        ASSERT_LE(dev, scaled) << "scale " << scale << " seed " << seed;
-        largest = std::max(largest, dev);
-      }
-      for (int i = 0; i < m->nv; ++i) {
-        ASSERT_LE(std::abs(env.data()->qvel[i]), scaled)
-            << "scale " << scale << " seed " << seed;
-      }
-    }
-    EXPECT_GT(largest, 0.95 * scaled)
-        << "noise scale " << scale << " not applied";
-  }
-}
-
-void ExpectZeroNoiseResetIsExact(
-    const std::shared_ptr<const LoadedTask>& task) {
-  const mjModel* m = task->model();
-  Env quiet(task, 5, 0.0);
-  std::vector<double> s(quiet.spec().model_state_dim());
-  quiet.Reset(s);
-  for (int i = 0; i < m->nq; ++i) EXPECT_EQ(quiet.data()->qpos[i], m->qpos0[i]);
-  for (int i = 0; i < m->nv; ++i) EXPECT_EQ(quiet.data()->qvel[i], 0.0);
-}
-
 }  // namespace shrinkrl::testing

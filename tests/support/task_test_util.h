@@ -1,13 +1,12 @@
-// Helpers the task tests (tests/common/envs/<task>_test.cc) share: loading a
-// task, a fixed action sequence, stepping under it, and the determinism and
-// reset-noise checks every task states. Owned with those tests; functions
-// only, each used from one test thread.
+// Helpers the task tests (tests/common/envs/task_table_test.cc and
+// <task>_test.cc) share: loading a task, a fixed action sequence, stepping
+// under it, and the determinism check every task states. Owned with those
+// tests; functions only, each used from one test thread.
 #ifndef SHRINKRL_TESTS_SUPPORT_TASK_TEST_UTIL_H_
 #define SHRINKRL_TESTS_SUPPORT_TASK_TEST_UTIL_H_
 
 #include <cstdint>
 #include <functional>
-#include <initializer_list>
 #include <memory>
 #include <span>
 #include <string_view>
@@ -53,16 +52,6 @@ std::vector<RecordedStep> RecordSteps(std::shared_ptr<const LoadedTask> task,
 void ExpectBitIdenticalTrajectories(std::shared_ptr<const LoadedTask> task,
                                     uint64_t seed, int steps,
                                     const ActionFn& action);
-
-// For each scale, over seeds 0..99: every |qpos - qpos0| and |qvel| after
-// Reset is at most bound * scale, and the largest qpos deviation exceeds
-// 0.95 bound * scale (the scale is applied).
-void ExpectUniformResetNoiseWithin(
-    const std::shared_ptr<const LoadedTask>& task, double bound,
-    std::initializer_list<double> scales);
-
-// With noise scale 0, Reset leaves qpos exactly at qpos0 and qvel at 0.
-void ExpectZeroNoiseResetIsExact(const std::shared_ptr<const LoadedTask>& task);
 
 }  // namespace shrinkrl::testing
 
