@@ -102,6 +102,11 @@ if(SHRINKRL_BUILD_TESTS)
             "${PROJECT_BINARY_DIR}")
   set_tests_properties(deploy/prometheus PROPERTIES LABELS integration
     SKIP_RETURN_CODE 77 TIMEOUT 600)
+  # The statistics of tests/bench/results.py compare (Welch df, the exact
+  # Mann–Whitney p) against closed forms; Python's standard library only.
+  add_test(NAME bench/results
+    COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/bench/results_test.py")
+  set_tests_properties(bench/results PROPERTIES LABELS unit TIMEOUT 60)
 endif()
 
 if(SHRINKRL_BUILD_BENCH)

@@ -7,6 +7,7 @@ them alone.
     /usr/bin/python3 tests/bench/results.py samples [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py train-returns [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
+    /usr/bin/python3 tests/bench/results.py compare [RESULTS_DIR]
 
 `collect` copies metrics.csv, eval.csv, config.json and provenance.json
 of every finished run in RUNS_DIR (a `shrinkrl sweep --out` folder whose
@@ -27,7 +28,14 @@ CleanRL's training script logs). `figure` writes
 learning_curves.png (one panel per task, three a row: mean evaluation
 return against environment steps with a ±1 sample-std band over seeds,
 one line per config) and alpha.png (mean α⁺ per iteration over seeds)
-into OUT_DIR (default docs/figures/results).
+into OUT_DIR (default docs/figures/results). `compare` prints, for each
+task and each config other than `ppo`, the config against that task's
+`ppo`, for AUC and for final return: the seeds of each (n₁ config, n₂
+PPO), the difference of the means over seeds ± its standard error
+sqrt(s₁²/n₁ + s₂²/n₂) (as in RESULTS.md), Welch–Satterthwaite degrees of
+freedom with the two-sided 95 % Student t quantile at them (the multiple
+of the SE a 95 % interval needs), and the exact two-sided p of the
+Wilcoxon–Mann–Whitney rank-sum test (`mann_whitney_exact`).
 """
 import csv
 import json
@@ -36,6 +44,7 @@ import os
 import re
 import shutil
 import sys
+from collections import defaultdict
 
 from summarize_runs import column, fmt as fmt_number, mean
 
@@ -123,6 +132,155 @@ def table(results_dir):
 def final_returns(runs):
     return [mean(column(rows(os.path.join(r, "eval.csv")),
                         "eval_return_mean")[-3:]) for r in runs]
+
+
+def aucs(runs):
+    """Each run's AUC, the mean of all its evaluations (as in `table`)."""
+    return [mean(column(rows(os.path.join(r, "eval.csv")),
+                        "eval_return_mean")) for r in runs]
+
+
+def welch(a, b):
+    """(mean(a) − mean(b), its standard error sqrt(s_a²/n_a + s_b²/n_b)
+    with s the sample std, the Welch–Satterthwaite degrees of freedom
+    (s_a²/n_a + s_b²/n_b)² / ((s_a²/n_a)²/(n_a − 1) + (s_b²/n_b)²/(n_b − 1))).
+    The df is nan where either sample has fewer than 2 values or both
+    have no spread."""
+    diff = mean(a) - mean(b)
+    if len(a) < 2 or len(b) < 2:
+        return diff, float("nan"), float("nan")
+    va, vb = std(a) ** 2 / len(a), std(b) ** 2 / len(b)
+    se = math.sqrt(va + vb)
+    denominator = va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1)
+    df = (va + vb) ** 2 / denominator if denominator > 0 else float("nan")
+    return diff, se, df
+
+
+def _incomplete_beta(x, a, b):
+    """The regularized incomplete beta function I_x(a, b), by its continued
+    fraction (modified Lentz), to about 1e-14."""
+    if x <= 0:
+        return 0.0
+    if x >= 1:
+        return 1.0
+    if x > (a + 1) / (a + b + 2):  # The fraction converges fast below this.
+        return 1.0 - _incomplete_beta(1.0 - x, b, a)
+    front = math.exp(math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
+                     + a * math.log(x) + b * math.log1p(-x)) / a
+    tiny = 1e-300
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    f = d
+    for m in range(1, 1000):
+        for numerator in (m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+                          -(a + m) * (a + b + m) * x
+                          / ((a + 2 * m) * (a + 2 * m + 1))):
+            d = 1.0 + numerator * d
+            d = 1.0 / (d if abs(d) > tiny else tiny)
+            c = 1.0 + numerator / c
+            c = c if abs(c) > tiny else tiny
+            f *= c * d
+        if abs(c * d - 1.0) < 1e-15:
+            break
+    return front * f
+
+
+def t_cdf(t, df):
+    """P(T ≤ t) for Student's t with df (real, > 0) degrees of freedom."""
+    tail = 0.5 * _incomplete_beta(df / (df + t * t), df / 2, 0.5)
+    return 1.0 - tail if t > 0 else tail
+
+
+def t_quantile(q, df):
+    """The t with t_cdf(t, df) = q, 0 < q < 1, by bisection."""
+    if q < 0.5:
+        return -t_quantile(1.0 - q, df)
+    lo, hi = 0.0, 1.0
+    while t_cdf(hi, df) < q:
+        hi *= 2
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if t_cdf(mid, df) < q else (lo, mid)
+    return (lo + hi) / 2
+
+
+def mann_whitney_exact(a, b):
+    """(U, p) of the exact two-sided Wilcoxon–Mann–Whitney rank-sum test of
+    a against b. The pooled values are ranked, tied values sharing their
+    mid-rank; U = (a's rank sum) − n_a(n_a + 1)/2, the number of pairs with
+    a's value above b's, ties counting ½. p is the share of all
+    C(n_a + n_b, n_a) ways to split the pooled values, with their ranks,
+    into groups of n_a and n_b whose |U − n_a n_b / 2| is at least the
+    observed one (the permutation distribution of U, so exact with ties
+    too). The splits are counted by rank sum, not listed one by one, which
+    gives the same counts in integers."""
+    n_a, pooled = len(a), sorted(a + b)
+    n = len(pooled)
+    # Twice each value's mid-rank: positions i..j (1-based) tied give i + j.
+    doubled, i = {}, 0
+    while i < n:
+        j = i
+        while j + 1 < n and pooled[j + 1] == pooled[i]:
+            j += 1
+        doubled[pooled[i]] = (i + 1) + (j + 1)
+        i = j + 1
+    # counts[k][s]: subsets of k of the values seen so far with doubled
+    # rank sum s.
+    counts = [defaultdict(int) for _ in range(n_a + 1)]
+    counts[0][0] = 1
+    for seen, value in enumerate(a + b):
+        r = doubled[value]
+        for k in range(min(seen + 1, n_a), 0, -1):
+            for s, c in list(counts[k - 1].items()):
+                counts[k][s + r] += c
+    observed = sum(doubled[v] for v in a)
+    centre = n_a * (n + 1)  # Twice the rank sum's mean under no difference.
+    extreme = sum(c for s, c in counts[n_a].items()
+                  if abs(s - centre) >= abs(observed - centre))
+    u = observed / 2 - n_a * (n_a + 1) / 2
+    return u, extreme / math.comb(n, n_a)
+
+
+def fmt_difference(diff, se):
+    """diff ± se, with 3 significant digits of the SE."""
+    if diff != diff:
+        return "—"
+    if se != se or se == 0:
+        return f"{diff:+.{digits_for(diff)}f}"
+    d = max(0, 2 - math.floor(math.log10(se)))
+    return f"{diff:+.{d}f} ± {se:.{d}f}".replace("-", "−")
+
+
+def fmt_p(p):
+    return "—" if p != p else f"{p:.2g}"
+
+
+def compare(results_dir):
+    entries = list(configs(results_dir))
+    header = ["task", "config", "n₁", "n₂", "ΔAUC ± SE", "Welch df",
+              "t₀.₉₇₅", "p (rank)", "Δfinal ± SE", "Welch df", "t₀.₉₇₅",
+              "p (rank)"]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for task in sorted({t for t, _, _ in entries}):
+        ppo = [runs for t, c, runs in entries if t == task and c == "ppo"]
+        if not ppo:
+            continue
+        cells = {}
+        for t, config, runs in entries:
+            if t != task or config == "ppo":
+                continue
+            row = [task, config, str(len(runs)), str(len(ppo[0]))]
+            for values in (aucs, final_returns):
+                a, b = values(runs), values(ppo[0])
+                diff, se, df = welch(a, b)
+                row += [fmt_difference(diff, se),
+                        "—" if df != df else f"{df:.1f}",
+                        "—" if df != df else f"{t_quantile(0.975, df):.2f}",
+                        fmt_p(mann_whitney_exact(a, b)[1])]
+            cells[config] = row
+        for config in sorted(cells):
+            print("| " + " | ".join(cells[config]) + " |")
 
 
 def samples(results_dir):
@@ -256,6 +414,8 @@ def main(argv):
     elif len(argv) >= 2 and argv[1] == "figure" and len(argv) in (2, 3, 4):
         figure(argv[2] if len(argv) >= 3 else "docs/results",
                argv[3] if len(argv) == 4 else "docs/figures/results")
+    elif len(argv) >= 2 and argv[1] == "compare" and len(argv) in (2, 3):
+        compare(argv[2] if len(argv) == 3 else "docs/results")
     else:
         sys.exit(__doc__)
 

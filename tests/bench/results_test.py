@@ -1,0 +1,176 @@
+"""The statistics of tests/bench/results.py (`compare`) against closed
+forms and hand-worked examples. Standard library only:
+
+    python3 tests/bench/results_test.py
+"""
+import contextlib
+import io
+import itertools
+import math
+import os
+import random
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import results  # noqa: E402
+
+
+def brute_force_p(a, b):
+    """Two-sided exact Mann–Whitney p by listing every split, with U
+    counted pair by pair (ties ½): independent of results.py's ranks."""
+    def u(x, y):
+        return sum(1.0 if p > q else 0.5 if p == q else 0.0
+                   for p in x for q in y)
+    pooled, n_a = a + b, len(a)
+    centre = n_a * len(b) / 2
+    observed = abs(u(a, b) - centre)
+    splits = extreme = 0
+    for chosen in itertools.combinations(range(len(pooled)), n_a):
+        rest = [pooled[i] for i in range(len(pooled)) if i not in chosen]
+        splits += 1
+        extreme += abs(u([pooled[i] for i in chosen], rest) - centre) \
+            >= observed - 1e-12
+    return extreme / splits
+
+
+class MannWhitneyExact(unittest.TestCase):
+    def test_separated_five_and_five(self):
+        # Only the observed split and its mirror are as extreme:
+        # 2 / C(10, 5) = 2 / 252, the smallest p at 5 + 5 seeds.
+        a, b = [11.0, 12.5, 13.0, 14.0, 15.0], [1.0, 2.0, 3.0, 4.0, 5.0]
+        self.assertEqual(results.mann_whitney_exact(a, b), (25.0, 2 / 252))
+        self.assertEqual(results.mann_whitney_exact(b, a), (0.0, 2 / 252))
+
+    def test_separated_three_and_three(self):
+        self.assertEqual(results.mann_whitney_exact([4, 5, 6], [1, 2, 3]),
+                         (9.0, 2 / 20))
+
+    def test_separated_ten_and_ten(self):
+        a, b = list(range(10, 20)), list(range(10))
+        self.assertEqual(results.mann_whitney_exact(a, b)[1], 2 / 184756)
+
+    def test_hand_example(self):
+        # a = {1, 2, 4}, b = {3, 5, 6}: U = 1 (only 4 > 3). U over the 20
+        # splits of 3 + 3 has counts 1, 1, 2, 3, 3, 3, 3, 2, 1, 1 for
+        # U = 0..9; |U − 4.5| ≥ 3.5 for U in {0, 1, 8, 9}: p = 4 / 20.
+        self.assertEqual(results.mann_whitney_exact([1, 2, 4], [3, 5, 6]),
+                         (1.0, 4 / 20))
+
+    def test_hand_example_with_a_tie(self):
+        # Pooled 1, 2, 3, 3, 4, 5: mid-ranks 1, 2, 3.5, 3.5, 5, 6. a's rank
+        # sum 6.5, U = 0.5. Rank sums at least 4 from the mean 10.5: 6.5
+        # ({1, 2, 3.5}, either 3.5) and 14.5 ({3.5, 5, 6}): p = 4 / 20.
+        self.assertEqual(results.mann_whitney_exact([1, 2, 3], [3, 4, 5]),
+                         (0.5, 4 / 20))
+
+    def test_identical_samples(self):
+        self.assertEqual(results.mann_whitney_exact([1, 2, 3], [1, 2, 3]),
+                         (4.5, 1.0))
+
+    def test_equals_listing_every_split(self):
+        rng = random.Random(34)
+        for n_a, n_b in ((5, 5), (3, 3), (4, 6), (2, 7), (6, 4)):
+            for _ in range(5):
+                # Few distinct values, so that ties are common.
+                a = [rng.randint(0, 6) for _ in range(n_a)]
+                b = [rng.randint(0, 6) for _ in range(n_b)]
+                self.assertAlmostEqual(results.mann_whitney_exact(a, b)[1],
+                                       brute_force_p(a, b), places=12,
+                                       msg=f"{a} {b}")
+                a = [rng.gauss(0, 1) for _ in range(n_a)]
+                b = [rng.gauss(0.5, 1) for _ in range(n_b)]
+                self.assertAlmostEqual(results.mann_whitney_exact(a, b)[1],
+                                       brute_force_p(a, b), places=12)
+
+
+class Welch(unittest.TestCase):
+    def test_equal_variances_and_sizes(self):
+        # s² = 2.5 each: SE = sqrt(2.5/5 + 2.5/5) = 1, df = 2n − 2 = 8.
+        diff, se, df = results.welch([11, 12, 13, 14, 15], [1, 2, 3, 4, 5])
+        self.assertEqual(diff, 10.0)
+        self.assertAlmostEqual(se, 1.0, places=14)
+        self.assertAlmostEqual(df, 8.0, places=12)
+        for n in (3, 10):
+            a = [float(i) for i in range(n)]
+            self.assertAlmostEqual(
+                results.welch(a, [x + 7 for x in a])[2], 2 * n - 2,
+                places=12)
+
+    def test_hand_example(self):
+        # a = {0, 2}: s² = 2, s²/n = 1; b = {1, 2, 3}: s² = 1, s²/n = 1/3.
+        # df = (4/3)² / (1²/1 + (1/3)²/2) = (16/9) / (19/18) = 32/19.
+        diff, se, df = results.welch([0, 2], [1, 2, 3])
+        self.assertEqual(diff, -1.0)
+        self.assertAlmostEqual(se, math.sqrt(4 / 3), places=14)
+        self.assertAlmostEqual(df, 32 / 19, places=12)
+
+    def test_one_sample_without_spread(self):
+        # All the variance is b's: df = n_b − 1.
+        self.assertAlmostEqual(results.welch([3, 3, 3], [1, 2, 3, 4])[2],
+                               3.0, places=12)
+
+    def test_too_few_values(self):
+        diff, se, df = results.welch([1.0], [1.0, 2.0])
+        self.assertEqual(diff, -0.5)
+        self.assertTrue(se != se and df != df)
+
+
+class StudentT(unittest.TestCase):
+    def test_cdf_closed_forms(self):
+        for t in (-5.0, -1.3, -0.2, 0.0, 0.7, 2.0, 9.0):
+            # df = 1 is Cauchy; df = 2: F(t) = ½ + t / (2 sqrt(2 + t²)).
+            self.assertAlmostEqual(results.t_cdf(t, 1),
+                                   0.5 + math.atan(t) / math.pi, places=12)
+            self.assertAlmostEqual(results.t_cdf(t, 2),
+                                   0.5 + t / (2 * math.sqrt(2 + t * t)),
+                                   places=12)
+
+    def test_quantiles(self):
+        for q in (0.6, 0.9, 0.975, 0.995):
+            self.assertAlmostEqual(results.t_quantile(q, 1),
+                                   math.tan(math.pi * (q - 0.5)), places=9)
+            self.assertAlmostEqual(results.t_quantile(q, 2),
+                                   (2 * q - 1) / math.sqrt(2 * q * (1 - q)),
+                                   places=9)
+        # Printed tables: t₀.₉₇₅ at 4, 8 and 30 df; the normal's 1.95996.
+        self.assertAlmostEqual(results.t_quantile(0.975, 4), 2.776445,
+                               places=6)
+        self.assertAlmostEqual(results.t_quantile(0.975, 8), 2.306004,
+                               places=6)
+        self.assertAlmostEqual(results.t_quantile(0.975, 30), 2.042272,
+                               places=6)
+        self.assertAlmostEqual(results.t_quantile(0.975, 1e7), 1.959964,
+                               places=5)
+        self.assertAlmostEqual(results.t_quantile(0.025, 8), -2.306004,
+                               places=6)
+
+
+class Compare(unittest.TestCase):
+    def test_a_results_folder(self):
+        with tempfile.TemporaryDirectory() as root:
+            # PPO's seeds return 1..5 at every evaluation; the config's
+            # 11..15 in the first 17, then 21..25 in the last 3: ΔAUC =
+            # 10 + 3·10/20 = 11.5 and Δfinal = 20, each with SE 1 and df 8.
+            for config, early, late in (("ppo", 0, 0), ("ppo-sts", 10, 20)):
+                for seed in range(5):
+                    run = os.path.join(root, "hopper", config, f"seed{seed}")
+                    os.makedirs(run)
+                    with open(os.path.join(run, "eval.csv"), "w") as f:
+                        f.write("iteration,env_steps,eval_return_mean\n")
+                        for i in range(20):
+                            value = seed + 1 + (early if i < 17 else late)
+                            f.write(f"{i},{(i + 1) * 50000},{value}\n")
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                results.main(["results.py", "compare", root])
+            lines = out.getvalue().splitlines()
+        self.assertEqual(len(lines), 3)
+        self.assertEqual(
+            lines[2], "| hopper | ppo-sts | 5 | 5 | +11.50 ± 1.00 | 8.0 "
+            "| 2.31 | 0.0079 | +20.00 ± 1.00 | 8.0 | 2.31 | 0.0079 |")
+
+
+if __name__ == "__main__":
+    unittest.main()
