@@ -42,7 +42,8 @@ void PutTensor(const std::string& name, std::span<const T> values,
 absl::StatusOr<std::span<const double>> GetTensor(
     const proto::Checkpoint& checkpoint, const std::string& name, int64_t size);
 
-// The blob `name` (of commit e699389 and before), decoded; it must hold exactly `count` words.
+// The blob `name` (of commit e699389 and before), decoded; it must hold exactly
+// `count` words.
 absl::StatusOr<std::vector<int64_t>> GetWords(
     const proto::Checkpoint& checkpoint, const std::string& name, int count);
 absl::StatusOr<std::vector<double>> GetDoubles(

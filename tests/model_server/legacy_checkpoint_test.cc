@@ -55,8 +55,7 @@ class LegacyCheckpointTest : public ::testing::Test {
   // Iteration 2 as that commit ran it after writing snapshot 1, in the
   // form of next.txt.
   std::map<std::string, std::string> Next(ModelServer& server) const {
-    for (const TrajectoryChunk& c :
-         testing::RandomActionChunks(task_, 80, 3)) {
+    for (const TrajectoryChunk& c : testing::RandomActionChunks(task_, 80, 3)) {
       EXPECT_TRUE(server.AddTransitions(c).ok());
     }
     EXPECT_TRUE(server.OnPolicyIteration(2).ok());
