@@ -22,6 +22,27 @@ set_property(CACHE SHRINKRL_SANITIZE PROPERTY STRINGS OFF address thread)
 option(SHRINKRL_FUZZ "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
 option(SHRINKRL_BUILD_TESTS "Build the unit/integration tests" ON)
 option(SHRINKRL_BUILD_BENCH "Build the Google Benchmark programs in tests/bench" ON)
+# The Python module (deploy/python/): built when Python's headers and
+# pybind11 are found, in trees without sanitizers.
+option(SHRINKRL_PYTHON "Build the Python module when python3-dev and pybind11-dev are present" ON)
+set(SHRINKRL_BUILD_PYTHON OFF)
+if(SHRINKRL_PYTHON AND SHRINKRL_SANITIZE STREQUAL "OFF" AND NOT SHRINKRL_FUZZ)
+  # Debian's interpreter, not one earlier on PATH (pyenv, a venv).
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(SHRINKRL_BUILD_PYTHON ON)
+    # The libraries go into the module too. Without semantic interposition
+    # the code is the same as without -fPIC (inlining, hence rounding).
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+    add_compile_options(-fno-semantic-interposition)
+  else()
+    message(STATUS "shrinkrl: no Python module (needs python3-dev and pybind11-dev)")
+  endif()
+endif()
 
 # Warnings live in one place; every target of ours links this.
 add_library(shrinkrl_warnings INTERFACE)

@@ -43,3 +43,7 @@ target_compile_definitions(shrinkrl_cli PRIVATE
   SHRINKRL_PLOT_INSTALL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shrinkrl")
 install(FILES plot_run.py DESTINATION ${CMAKE_INSTALL_DATADIR}/shrinkrl)
 set(SHRINKRL_BINARIES ${SHRINKRL_BINARIES} PARENT_SCOPE)
+
+if(SHRINKRL_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()

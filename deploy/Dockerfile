@@ -28,7 +28,7 @@ COPY deploy/install-deps.sh /src/deploy/install-deps.sh
 RUN /src/deploy/install-deps.sh build && rm -rf /var/lib/apt/lists/*
 COPY . /src
 RUN cmake -S /src -B /build -DCMAKE_BUILD_TYPE=Release \
-      -DSHRINKRL_BUILD_TESTS=OFF -DSHRINKRL_BUILD_BENCH=OFF \
+      -DSHRINKRL_BUILD_TESTS=OFF -DSHRINKRL_BUILD_BENCH=OFF -DSHRINKRL_PYTHON=OFF \
  && cmake --build /build -j"$(nproc)" \
       --target shrinkrl shrinkrl-learner shrinkrl-actor shrinkrl-model-server \
  && cmake --install /build --prefix /opt/shrinkrl

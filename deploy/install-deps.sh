@@ -8,8 +8,8 @@
 set -euo pipefail
 
 declare -A GROUPS_PKGS=(
-  [build]="build-essential cmake libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto libeigen3-dev libabsl-dev libmujoco-dev libmujoco-samples libqhull-dev libgl-dev libopengl-dev libegl-dev libegl-mesa0 libgl1-mesa-dri ffmpeg libcli11-dev libssl-dev libgtest-dev libgmock-dev libbenchmark-dev python3-matplotlib libopenblas-dev"
-  [test]="clang libclang-rt-14-dev clang-format openssl iproute2 python3 python3-yaml prometheus"
+  [build]="build-essential cmake python3-dev pybind11-dev libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto libeigen3-dev libabsl-dev libmujoco-dev libmujoco-samples libqhull-dev libgl-dev libopengl-dev libegl-dev libegl-mesa0 libgl1-mesa-dri ffmpeg libcli11-dev libssl-dev libgtest-dev libgmock-dev libbenchmark-dev python3-matplotlib libopenblas-dev"
+  [test]="clang libclang-rt-14-dev clang-format openssl iproute2 python3 python3-yaml python3-pytest python3-pandas prometheus"
   [deploy]="podman podman-compose runc debootstrap docker-compose docker.io"
   [bench]="linux-perf valgrind python3-torch libopenblas0-pthread time"
 )

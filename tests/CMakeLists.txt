@@ -74,6 +74,17 @@ if(SHRINKRL_BUILD_TESTS)
     DEPENDS ${_end_to_end_targets} ${SHRINKRL_BINARIES})
 endif()
 
+# The Python module's tests (deploy/python/), with Debian's pytest, against
+# the module and binaries of this tree.
+if(SHRINKRL_BUILD_TESTS AND SHRINKRL_BUILD_PYTHON)
+  add_test(NAME python/pytest
+    COMMAND "${Python3_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+            "${CMAKE_CURRENT_SOURCE_DIR}/python")
+  set_tests_properties(python/pytest PROPERTIES LABELS integration TIMEOUT 600
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SHRINKRL_BINARY_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+  add_dependencies(shrinkrl_end_to_end_tests shrinkrl_python)
+endif()
+
 if(SHRINKRL_FUZZ)
   add_subdirectory(fuzz)
 endif()
