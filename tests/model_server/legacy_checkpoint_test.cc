@@ -7,14 +7,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
 #include <string>
 
-#include "absl/strings/str_cat.h"
-#include "absl/strings/str_format.h"
 #include "common/checkpoint.h"
 #include "google/protobuf/util/message_differencer.h"
 #include "model_server/model_server.h"
@@ -54,7 +53,7 @@ class LegacyCheckpointTest : public ::testing::Test {
 
   // Iteration 2 as that commit ran it after writing snapshot 1, in the
   // form of next.txt.
-  std::map<std::string, std::string> Next(ModelServer& server) const {
+  std::map<std::string, double> Next(ModelServer& server) const {
     for (const TrajectoryChunk& c : testing::RandomActionChunks(task_, 80, 3)) {
       EXPECT_TRUE(server.AddTransitions(c).ok());
     }
@@ -67,19 +66,19 @@ class LegacyCheckpointTest : public ::testing::Test {
       if (t.name() != "model_server/train_model/params") continue;
       for (double v : t.values()) sum += v;
     }
-    auto g = [](double v) { return absl::StrFormat("%.17g", v); };
-    return {{"model_version", absl::StrCat(s.model_version)},
-            {"buffer_size", absl::StrCat(s.buffer_size)},
-            {"transitions_added", absl::StrCat(s.transitions_added)},
-            {"train_loss", g(s.train_loss)},
-            {"val_loss", g(s.val_loss)},
-            {"params_sum", g(sum)}};
+    return {{"model_version", s.model_version},
+            {"buffer_size", s.buffer_size},
+            {"transitions_added", s.transitions_added},
+            {"train_loss", s.train_loss},
+            {"val_loss", s.val_loss},
+            {"params_sum", sum}};
   }
 
-  std::map<std::string, std::string> Recorded() const {
+  std::map<std::string, double> Recorded() const {
     std::ifstream in(dir_ + "/next.txt");
-    std::map<std::string, std::string> fields;
-    std::string key, value;
+    std::map<std::string, double> fields;
+    std::string key;
+    double value = 0;
     while (in >> key >> value) fields[key] = value;
     return fields;
   }
@@ -96,8 +95,15 @@ TEST_F(LegacyCheckpointTest, ASnapshotOfThatCommitRestoresToTheStateItHad) {
   std::unique_ptr<ModelServer> server = NewServer();
   ASSERT_TRUE(server->Restore(*c).ok());
   EXPECT_EQ(server->Status().last_iteration, 1);
-  ASSERT_EQ(Recorded().size(), 6u);
-  EXPECT_EQ(Next(*server), Recorded());
+  const std::map<std::string, double> recorded = Recorded();
+  ASSERT_EQ(recorded.size(), 6u);
+  // Exact in a gcc Release build like that commit's; the sanitizer tree's
+  // clang -O1 rounds the float training differently in the last bits. A
+  // state not restored (an RNG, the buffer, Adam) is off by far more.
+  for (const auto& [name, value] : Next(*server)) {
+    EXPECT_NEAR(value, recorded.at(name), 1e-6 * std::abs(recorded.at(name)))
+        << name;
+  }
 }
 
 TEST_F(LegacyCheckpointTest, ASnapshotAfterOneOfThatCommitKeepsItsSegments) {
