@@ -212,8 +212,10 @@ class TableReporter : public benchmark::ConsoleReporter {
     for (const BuiltinTask& builtin : BuiltinTasks()) {
       const auto it = rows_.find("env_step/" + builtin.file.task.id());
       if (it == rows_.end()) continue;
-      const TaskSpec& spec =
-          (*LoadedTask::Load(builtin.file.task.id()))->spec();
+      // Held: the spec lives in the LoadedTask.
+      const std::shared_ptr<const LoadedTask> task =
+          *LoadedTask::Load(builtin.file.task.id());
+      const TaskSpec& spec = task->spec();
       const auto& r = it->second;
       std::printf(
           "| %s | %d | %.0f | %.0f | %.0f | %.1f %% | %.0f | %.1f %% |\n",
