@@ -270,3 +270,10 @@ def test_bad_sizes_and_seeds_are_refused():
         shrinkrl.make("hopper", seed=-1)
     with pytest.raises(ValueError, match="reset_noise: expected a finite value >= 0"):
         shrinkrl.make("hopper", reset_noise=float("nan"))
+
+
+def test_a_malformed_task_file_names_its_line_and_field(tmp_path):
+    path = tmp_path / "bad.textproto"
+    path.write_text('id: "x"\nbogus_field: 3\n')
+    with pytest.raises(ValueError, match=r"bad.textproto:2:12: .*bogus_field"):
+        shrinkrl.make(str(path))
