@@ -43,6 +43,9 @@ if(SHRINKRL_PYTHON AND SHRINKRL_SANITIZE STREQUAL "OFF" AND NOT SHRINKRL_FUZZ)
     message(STATUS "shrinkrl: no Python module (needs python3-dev and pybind11-dev)")
   endif()
 endif()
+# For scripts that read the cache (deploy/train.sh).
+set(SHRINKRL_BUILD_PYTHON ${SHRINKRL_BUILD_PYTHON} CACHE INTERNAL
+    "Whether this tree builds the Python module")
 
 # Warnings live in one place; every target of ours links this.
 add_library(shrinkrl_warnings INTERFACE)

@@ -28,9 +28,12 @@ add_custom_target(shrinkrl_python_package ALL DEPENDS ${_copied})
 add_dependencies(shrinkrl_python shrinkrl_python_package)
 
 # Debian's python3 reads /usr/local/lib/python3.X/dist-packages for the
-# default prefix /usr/local.
+# default prefix /usr/local. `cmake --install B --component python` installs
+# the module alone (deploy/train.sh does).
 set(_site "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages")
-install(TARGETS shrinkrl_python LIBRARY DESTINATION "${_site}/shrinkrl")
+install(TARGETS shrinkrl_python LIBRARY DESTINATION "${_site}/shrinkrl"
+        COMPONENT python)
 foreach(_file IN LISTS _sources)
-  install(FILES "shrinkrl/${_file}" DESTINATION "${_site}/shrinkrl")
+  install(FILES "shrinkrl/${_file}" DESTINATION "${_site}/shrinkrl"
+          COMPONENT python)
 endforeach()
