@@ -83,4 +83,13 @@ void ExpectBitIdenticalTrajectories(std::shared_ptr<const LoadedTask> task,
   }
 }
 
+std::vector<double> ReferenceCfrcExt(const mjModel* m, const mjData* d) {
+  mjData* copy = mj_makeData(m);
+  mj_copyData(copy, m, d);
+  mj_rnePostConstraint(m, copy);
+  std::vector<double> out(copy->cfrc_ext, copy->cfrc_ext + 6 * m->nbody);
+  mj_deleteData(copy);
+  return out;
+}
+
 }  // namespace shrinkrl::testing

@@ -5,6 +5,8 @@
 #ifndef SHRINKRL_TESTS_SUPPORT_TASK_TEST_UTIL_H_
 #define SHRINKRL_TESTS_SUPPORT_TASK_TEST_UTIL_H_
 
+#include <mujoco/mujoco.h>
+
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -52,6 +54,10 @@ std::vector<RecordedStep> RecordSteps(std::shared_ptr<const LoadedTask> task,
 void ExpectBitIdenticalTrajectories(std::shared_ptr<const LoadedTask> task,
                                     uint64_t seed, int steps,
                                     const ActionFn& action);
+
+// cfrc_ext as MuJoCo itself computes it (mj_rnePostConstraint), on a copy
+// of the simulator state.
+std::vector<double> ReferenceCfrcExt(const mjModel* m, const mjData* d);
 
 }  // namespace shrinkrl::testing
 

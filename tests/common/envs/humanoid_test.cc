@@ -25,16 +25,6 @@ constexpr int kCfrcExt = 292;
 
 std::vector<double> Action(int t) { return testing::SineAction(t, 17, 0.5); }
 
-// cfrc_ext as MuJoCo itself computes it, on a copy of the simulator state.
-std::vector<double> ReferenceCfrcExt(const mjModel* m, const mjData* d) {
-  mjData* copy = mj_makeData(m);
-  mj_copyData(copy, m, d);
-  mj_rnePostConstraint(m, copy);
-  std::vector<double> out(copy->cfrc_ext, copy->cfrc_ext + 6 * m->nbody);
-  mj_deleteData(copy);
-  return out;
-}
-
 double ComX(const mjModel* m, const mjData* d) {
   double mass = 0.0;
   double x = 0.0;
@@ -84,7 +74,7 @@ TEST(HumanoidTest, RewardAndTerminationMatchSimulatorState) {
     double ctrl = 0.0;
     for (int i = 0; i < m->nu; ++i) ctrl += d->ctrl[i] * d->ctrl[i];
     double contact = 0.0;
-    for (double f : ReferenceCfrcExt(m, d)) contact += f * f;
+    for (double f : testing::ReferenceCfrcExt(m, d)) contact += f * f;
     const double expected = 1.25 * (ComX(m, d) - x_before) / 0.015 + 5.0 -
                             0.1 * ctrl - std::min(5e-7 * contact, 10.0);
     EXPECT_NEAR(r.reward, expected, 1e-9) << "step " << t;

@@ -102,16 +102,6 @@ int Id(const mjModel* m, mjtObj type, const char* name) {
   return mj_name2id(m, type, name);
 }
 
-// cfrc_ext as MuJoCo itself computes it, on a copy of the simulator state.
-std::vector<double> ReferenceCfrcExt(const mjModel* m, const mjData* d) {
-  mjData* copy = mj_makeData(m);
-  mj_copyData(copy, m, d);
-  mj_rnePostConstraint(m, copy);
-  std::vector<double> out(copy->cfrc_ext, copy->cfrc_ext + 6 * m->nbody);
-  mj_deleteData(copy);
-  return out;
-}
-
 // Gym's mass_center: body masses times xipos.
 double MassCenter(const mjModel* m, const mjData* d, int axis) {
   double mass = 0.0;
@@ -456,7 +446,8 @@ const std::vector<TaskRow>& Tasks() {
                 ExpectedState e;
                 e.Add(d->qpos + 2, 22).Add(d->qvel, 23).Add(d->cinert, 140);
                 e.Add(d->cvel, 84).Add(d->qfrc_actuator, 23);
-                for (double f : ReferenceCfrcExt(m, d)) e.Near(f, 1e-9);
+                for (double f : testing::ReferenceCfrcExt(m, d))
+                  e.Near(f, 1e-9);
                 // The library may fuse the centre of mass' multiply-adds.
                 return e.Near(MassCenter(m, d, 0), 1e-12)
                     .Near(MassCenter(m, d, 1), 1e-12);
