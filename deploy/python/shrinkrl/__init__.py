@@ -13,7 +13,6 @@ import csv
 import glob
 import json
 import os
-import threading
 
 import numpy as np
 
@@ -90,7 +89,6 @@ class VectorEnv:
         self._core = _core.VectorEnv(_core.load_task(task), num_envs, seed,
                                      reset_noise, num_threads)
         self._closed = False
-        self._lock = threading.Lock()
         spec = self._core.spec
         self.spec = spec
         self.num_envs = num_envs
