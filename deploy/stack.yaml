@@ -112,10 +112,10 @@ services:
 
   actor:
     <<: *common
-    # The container's host name names its slot in the learner's log
-    # ("actor 3 subscribed (actor-2 pid 1)"; short, since the learner
-    # quotes 40 bytes of it); ids come from the learner.
-    hostname: "actor-{{.Task.Slot}}"
+    # The container's host name names its slot and node in the learner's
+    # log ("actor 3 subscribed (actor-2.node1 pid 1)"; the learner quotes
+    # 40 bytes of it); ids come from the learner.
+    hostname: "actor-{{.Task.Slot}}.{{.Node.Hostname}}"
     command: >-
       shrinkrl-actor --env=${SHRINKRL_ENV:-hopper}
       --learner=${SHRINKRL_LEARNER_HOST:-127.0.0.1}:${LEARNER_PORT:-50051}

@@ -93,11 +93,12 @@ endif()
 # a docker daemon of their own).
 # They exit 77 (skipped) where they cannot run, except with CI=true.
 if(SHRINKRL_BUILD_TESTS)
-  foreach(_script compose netns swarm)
-    add_test(NAME deploy/${_script}
+  foreach(_name compose netns swarm swarm-nodes)
+    string(REPLACE "-" "_" _script "${_name}")
+    add_test(NAME deploy/${_name}
       COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/deploy/${_script}_test.sh"
               "${PROJECT_BINARY_DIR}")
-    set_tests_properties(deploy/${_script} PROPERTIES
+    set_tests_properties(deploy/${_name} PROPERTIES
       LABELS deploy SKIP_RETURN_CODE 77 TIMEOUT 1200 RUN_SERIAL TRUE)
   endforeach()
   # The Kubernetes manifests (deploy/k8s/) checked against the built

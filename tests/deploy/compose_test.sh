@@ -17,12 +17,7 @@
 set -euo pipefail
 build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
-t0=$SECONDS
-say() { echo "compose_test [$((SECONDS - t0)) s]: $*"; }
-skip() {
-  if [ "${CI:-}" = true ]; then say "FAIL (CI=true, so no skip): $*"; exit 1; fi
-  say "SKIP: $*"; exit 77
-}
+. "$src/tests/deploy/test_lib.sh" compose_test
 command -v podman >/dev/null || skip "podman is missing (deploy/install-deps.sh deploy)"
 command -v podman-compose >/dev/null || skip "podman-compose is missing"
 command -v debootstrap >/dev/null || skip "debootstrap is missing"
@@ -84,16 +79,6 @@ export SHRINKRL_IMAGE=$image SHRINKRL_RUNS=$work/runs SHRINKRL_ENV=point_reach \
 compose up -d > "$work/up.log" 2>&1 || { cat "$work/up.log"; dump; exit 1; }
 say "stack up with mutual TLS and a token: learner on 127.0.0.1:$learner_port, model server on :$model_port"
 
-# wait_for SECONDS DESCRIPTION COMMAND...
-wait_for() {
-  local secs=$1 what=$2; shift 2
-  local until=$((SECONDS + secs))
-  while [ $SECONDS -lt $until ]; do
-    if "$@" >/dev/null 2>&1; then return 0; fi
-    sleep 0.5
-  done
-  say "FAIL: no $what within $secs s"; dump; exit 1
-}
 iterations() {
   local f=$work/runs/ct/metrics.csv
   [ -f "$f" ] && echo $(($(wc -l < "$f") - 1)) || echo 0

@@ -16,12 +16,7 @@ set -euo pipefail
 build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=$build/deploy
-t0=$SECONDS
-say() { echo "netns_test [$((SECONDS - t0)) s]: $*"; }
-skip() {
-  if [ "${CI:-}" = true ]; then say "FAIL (CI=true, so no skip): $*"; exit 1; fi
-  say "SKIP: $*"; exit 77
-}
+. "$src/tests/deploy/test_lib.sh" netns_test
 command -v ip >/dev/null || skip "iproute2 is missing"
 [ "$(id -u)" -eq 0 ] || skip "needs root to make network namespaces"
 
@@ -77,16 +72,6 @@ for i in 1 2; do
   pids+=($!)
 done
 
-# wait_for SECONDS DESCRIPTION COMMAND...
-wait_for() {
-  local secs=$1 what=$2; shift 2
-  local until=$((SECONDS + secs))
-  while [ $SECONDS -lt $until ]; do
-    if "$@" >/dev/null 2>&1; then return 0; fi
-    sleep 0.5
-  done
-  say "FAIL: no $what within $secs s"; dump; exit 1
-}
 iterations() { echo $(($(wc -l < runs/nn/metrics.csv 2>/dev/null || echo 1) - 1)); }
 grows_past() { [ "$(iterations)" -gt "$1" ]; }
 batch_line() { grep -Eq "steps from actors $1\$" learner.log; }

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Deploy test: deploy/stack.yaml for real on Docker Swarm, with Debian's
-# docker.io. Starts a dockerd of its own (data, exec root, pid file and
-# socket in a temporary folder; no iptables, no bridge, vfs storage), makes
-# it a one-node swarm on 127.0.0.1, loads the runtime image built from the
+# docker.io. Starts a dockerd of its own (tests/deploy/engine_lib.sh: data,
+# exec root, pid file and socket in a temporary folder; no iptables, no
+# bridge, overlay2 storage), makes it a one-node swarm on 127.0.0.1, loads the runtime image built from the
 # binaries in BUILD_DIR (tests/deploy/containers_lib.sh, as compose_test.sh),
 # and runs docs/deploy.md's "Docker Swarm" recipe: node label, secrets from
 # `shrinkrl credentials` (mutual TLS and a token on every channel), `docker
@@ -20,80 +20,29 @@
 set -euo pipefail
 build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
-t0=$SECONDS
-say() { echo "swarm_test [$((SECONDS - t0)) s]: $*"; }
-skip() {
-  if [ "${CI:-}" = true ]; then say "FAIL (CI=true, so no skip): $*"; exit 1; fi
-  say "SKIP: $*"; exit 77
-}
-# Debian's docker.io by the paths `dpkg -L docker.io` gives: another
-# `docker` may come first on PATH.
-dockerd_bin=/usr/sbin/dockerd docker_bin=/usr/bin/docker
+. "$src/tests/deploy/test_lib.sh" swarm_test
+. "$src/tests/deploy/engine_lib.sh"
 { [ -x "$dockerd_bin" ] && [ -x "$docker_bin" ]; } ||
   skip "Debian's docker.io is missing (deploy/install-deps.sh deploy)"
 command -v podman >/dev/null || skip "podman is missing (deploy/install-deps.sh deploy)"
 command -v debootstrap >/dev/null || skip "debootstrap is missing"
 [ "$(id -u)" -eq 0 ] || skip "needs root (a docker daemon of its own)"
 
-# What dockerd makes outside its folders, removed afterwards where this
-# test made it: the swarm's gateway bridge, /run/docker/plugins, the
-# cgroupfs parent "docker".
-had_gwbridge=$(if ip link show docker_gwbridge >/dev/null 2>&1; then echo y; fi)
-had_run_docker=$(if [ -e /run/docker ]; then echo y; fi)
-had_cgroup=$(for d in /sys/fs/cgroup/*/docker; do if [ -d "$d" ]; then echo y; break; fi; done)
-
 work=$(mktemp -d /tmp/shrinkrl-swarm.XXXXXX)
-sock=$work/docker.sock
-docker() { "$docker_bin" -H "unix://$sock" "$@"; }
+engine_init "$work"
+docker() { dk node "$@"; }
 stack=shrinkrl
 image=localhost/shrinkrl:test-$$
-dockerd_pid=
-alive() { local s; s=$(cut -d' ' -f3 "/proc/$1/stat" 2>/dev/null) && [ "$s" != Z ]; }
-# The daemon by its pid: SIGTERM (it stops its containers and its
-# containerd), SIGKILL after 40 s; then reaped.
-stop_daemon() {
-  [ -n "$dockerd_pid" ] || return 0
-  kill -TERM "$dockerd_pid" 2>/dev/null || true
-  local until=$((SECONDS + 40))
-  while alive "$dockerd_pid" && [ $SECONDS -lt $until ]; do sleep 0.2; done
-  if alive "$dockerd_pid"; then
-    say "dockerd $dockerd_pid still running 40 s after SIGTERM: SIGKILL"
-    kill -KILL "$dockerd_pid" 2>/dev/null || true
-  fi
-  wait "$dockerd_pid" 2>/dev/null || true
-  say "dockerd $dockerd_pid stopped"
-  dockerd_pid=
-}
-ours() { pgrep -f -- "$work/" || true; }             # containerd, shims, clients
-our_mounts() { awk '{print $5}' /proc/self/mountinfo | grep -E "^$work(/|$)" | sort -r || true; }
 cleanup() {
   set +e
-  if [ -n "$dockerd_pid" ] && alive "$dockerd_pid"; then
-    say "cleanup: stack, swarm, daemon"
-    timeout 60 "$docker_bin" -H "unix://$sock" stack rm "$stack" >/dev/null 2>&1
+  if [ -n "${engine_pid[node]:-}" ] && alive "${engine_pid[node]}"; then
+    say "cleanup: stack"
+    timeout 60 "$docker_bin" -H "unix://$work/node/docker.sock" stack rm "$stack" >/dev/null 2>&1
     local until=$((SECONDS + 30))
-    while [ -n "$(timeout 10 "$docker_bin" -H "unix://$sock" ps -aq 2>/dev/null)" ] &&
+    while [ -n "$(timeout 10 "$docker_bin" -H "unix://$work/node/docker.sock" ps -aq 2>/dev/null)" ] &&
           [ $SECONDS -lt $until ]; do sleep 0.5; done
-    timeout 30 "$docker_bin" -H "unix://$sock" swarm leave --force >/dev/null 2>&1
   fi
-  stop_daemon
-  # What a daemon that did not stop cleanly leaves: its containerd and
-  # shims (their command lines name $work), the containers' processes (in
-  # the containers' cgroups), mounts under $work.
-  local p c
-  for p in $(ours); do kill -KILL "$p" 2>/dev/null; done
-  for c in "$work"/data/containers/*/; do
-    c=$(basename "$c")
-    for p in /sys/fs/cgroup/*/docker/"$c"; do
-      [ -d "$p" ] || continue
-      xargs -r kill -KILL < "$p/cgroup.procs" 2>/dev/null
-      rmdir "$p" 2>/dev/null
-    done
-  done
-  for p in $(our_mounts); do umount "$p" 2>/dev/null || umount -l "$p"; done
-  [ -n "$had_cgroup" ] || rmdir /sys/fs/cgroup/*/docker 2>/dev/null
-  [ -n "$had_gwbridge" ] || ip link delete docker_gwbridge 2>/dev/null
-  [ -n "$had_run_docker" ] || { rmdir /run/docker/plugins && rmdir /run/docker; } 2>/dev/null
+  engine_cleanup
   podman rmi "$image" >/dev/null 2>&1
   [ -n "${KEEP:-}" ] || rm -rf "$work"
   say "cleanup done"
@@ -111,40 +60,17 @@ dump() {
     echo "--- docker logs $(docker inspect -f '{{.Name}}' "$c") (last 20 lines)"
     docker logs --tail 20 "$c" 2>&1
   done
-  echo "--- dockerd.log (last 20 lines)"; tail -20 "$work/dockerd.log"
+  echo "--- dockerd.log (last 20 lines)"; tail -20 "$work/node/dockerd.log"
 }
-fail() { say "FAIL: $*"; dump; exit 1; }
-# wait_for SECONDS DESCRIPTION COMMAND...
-wait_for() {
-  local secs=$1 what=$2; shift 2
-  local until=$((SECONDS + secs))
-  while [ $SECONDS -lt $until ]; do
-    if "$@" >/dev/null 2>&1; then return 0; fi
-    alive "$dockerd_pid" || fail "dockerd (pid $dockerd_pid) exited while waiting for $what"
-    sleep 0.5
-  done
-  fail "no $what within $secs s"
+wait_guard() {
+  alive "${engine_pid[node]}" || fail "dockerd (pid ${engine_pid[node]}) exited"
 }
 
-# The daemon, all of its state under $work, nothing on the host's network
-# configuration (no iptables rules, no docker0), and its own containerd.
-# A config file of its own: not the host's /etc/docker/daemon.json, and
-# the daemon's key there instead of /etc/docker/key.json.
-printf '{"deprecated-key-path": "%s"}\n' "$work/key.json" > "$work/daemon.json"
-"$dockerd_bin" --config-file "$work/daemon.json" \
-  --data-root "$work/data" --exec-root "$work/exec" \
-  --pidfile "$work/dockerd.pid" -H "unix://$sock" \
-  --iptables=false --ip6tables=false --bridge=none --storage-driver=vfs \
-  > "$work/dockerd.log" 2>&1 &
-dockerd_pid=$!
-wait_for 60 "answer from dockerd on $sock" docker version
-[ "$(cat "$work/dockerd.pid")" = "$dockerd_pid" ] ||
-  fail "dockerd's pid file says $(cat "$work/dockerd.pid"), not $dockerd_pid"
-say "dockerd $("$dockerd_bin" --version | cut -d, -f1 | cut -d' ' -f3) running, pid $dockerd_pid"
+# The daemon, all of its state under $work (tests/deploy/engine_lib.sh).
+engine_start node
 
-# The runtime image, built with podman as in compose_test.sh, then loaded.
-# In one layer: vfs stores every layer, and every container, as a full
-# copy.
+# The runtime image, built with podman as in compose_test.sh, then loaded,
+# in one layer (the smallest `podman save`).
 . "$src/tests/deploy/containers_lib.sh"
 podman_conf "$work"
 runtime_image "$src" "$build" "$work" "$image" --squash-all
@@ -269,13 +195,7 @@ no_containers() { [ -z "$(docker ps -aq)" ]; }
 wait_for 60 "empty daemon after stack rm" no_containers
 [ -z "$(docker secret ls -q)" ] || fail "secrets left after stack rm"
 docker swarm leave --force > /dev/null
-[ -n "$had_gwbridge" ] || docker network rm docker_gwbridge > /dev/null
-stop_daemon
-left=$(ours)
-[ -z "$left" ] || fail "processes left after the daemon stopped: $(ps -o pid=,args= -p "$(echo "$left" | paste -sd,)")"
-# dockerd 20.10 leaves its default network namespace's file mounted;
-# anything else is the test's failure.
-if our_mounts | grep -x "$work/exec/netns/default" > /dev/null; then umount "$work/exec/netns/default"; fi
-left=$(our_mounts)
-[ -z "$left" ] || fail "mounts left after the daemon stopped: $left"
+[ -n "$engine_had_gwbridge" ] || docker network rm docker_gwbridge > /dev/null
+engine_stop node
+engine_check_gone
 say "PASS"
