@@ -2,8 +2,9 @@
 # Deploy test: deploy/stack.yaml for real on Docker Swarm, with Debian's
 # docker.io. Starts a dockerd of its own (tests/deploy/engine_lib.sh: data,
 # exec root, pid file and socket in a temporary folder; no iptables, no
-# bridge, overlay2 storage), makes it a one-node swarm on 127.0.0.1, loads the runtime image built from the
-# binaries in BUILD_DIR (tests/deploy/containers_lib.sh, as compose_test.sh),
+# bridge, overlay2 storage), makes it a one-node swarm on 127.0.0.1, loads
+# the runtime image built from the binaries in BUILD_DIR
+# (tests/deploy/containers_lib.sh, as compose_test.sh),
 # and runs docs/deploy.md's "Docker Swarm" recipe: node label, secrets from
 # `shrinkrl credentials` (mutual TLS and a token on every channel), `docker
 # stack deploy` with 2 actor replicas. It checks the learner's iterations
