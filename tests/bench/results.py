@@ -8,6 +8,7 @@ them alone.
     /usr/bin/python3 tests/bench/results.py train-returns [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
     /usr/bin/python3 tests/bench/results.py compare [RESULTS_DIR]
+    /usr/bin/python3 tests/bench/results.py grid [RESULTS_DIR] [--best]
 
 `collect` copies metrics.csv, eval.csv, config.json and provenance.json
 of every finished run in RUNS_DIR (a `shrinkrl sweep --out` folder whose
@@ -35,7 +36,13 @@ PPO), the difference of the means over seeds ± its standard error
 sqrt(s₁²/n₁ + s₂²/n₂) (as in RESULTS.md), Welch–Satterthwaite degrees of
 freedom with the two-sided 95 % Student t quantile at them (the multiple
 of the SE a 95 % interval needs), and the exact two-sided p of the
-Wilcoxon–Mann–Whitney rank-sum test (`mann_whitney_exact`).
+Wilcoxon–Mann–Whitney rank-sum test (`mann_whitney_exact`). `grid`
+prints the tuning grid of tests/bench/sweeps/protocol.plan (configs named
+ppo-lr<LR>-m<M>, ppo-sts-rho<RHO>, ppo-mbs-tp<T>) on the selection seeds
+0-2 alone: per (task, method), each cell's AUC and final return over those
+seeds, the cell of the highest mean AUC marked selected; with --best only
+"task config" of each selected cell, one per line (what
+tests/bench/sweeps/make_heldout_plan.sh reads).
 """
 import csv
 import json
@@ -283,6 +290,45 @@ def compare(results_dir):
             print("| " + " | ".join(cells[config]) + " |")
 
 
+GRID_CELL = re.compile(r"^(ppo(?:-sts|-mbs)?)-(lr[0-9e.+-]+-m\d+|rho[\d.]+|tp\d+)$")
+SELECTION_SEEDS = ("seed0", "seed1", "seed2")
+
+
+def grid_cells(results_dir):
+    """{(task, method): [(config, its seed-0-2 run dirs)]} of the grid's
+    cells that have all three selection seeds."""
+    cells = defaultdict(list)
+    for task, config, runs in configs(results_dir):
+        match = GRID_CELL.match(config)
+        chosen = [r for r in runs if os.path.basename(r) in SELECTION_SEEDS]
+        if match and len(chosen) == len(SELECTION_SEEDS):
+            cells[(task, match.group(1))].append((config, chosen))
+    return cells
+
+
+def grid_best(results_dir):
+    """{(task, method): config} of the highest mean AUC over seeds 0-2."""
+    return {key: max(cells, key=lambda c: mean(aucs(c[1])))[0]
+            for key, cells in grid_cells(results_dir).items()}
+
+
+def grid(results_dir, best_only):
+    best = grid_best(results_dir)
+    if best_only:
+        for (task, _), config in sorted(best.items()):
+            print(task, config)
+        return
+    print("| task | method | cell | AUC, seeds 0-2 | final return, seeds 0-2 "
+          "| selected |")
+    print("|---|---|---|---|---|---|")
+    for (task, method), cells in sorted(grid_cells(results_dir).items()):
+        for config, runs in cells:
+            cell = config[len(method) + 1:]
+            mark = "**yes**" if best[(task, method)] == config else ""
+            print(f"| {task} | {method} | {cell} | {fmt(aucs(runs))} | "
+                  f"{fmt(final_returns(runs))} | {mark} |")
+
+
 def samples(results_dir):
     entries = list(configs(results_dir))
     print("| task | config | seeds | PPO's final return | first reached at "
@@ -414,6 +460,13 @@ def main(argv):
     elif len(argv) >= 2 and argv[1] == "figure" and len(argv) in (2, 3, 4):
         figure(argv[2] if len(argv) >= 3 else "docs/results",
                argv[3] if len(argv) == 4 else "docs/figures/results")
+    elif len(argv) >= 2 and argv[1] == "grid" and len(argv) in (2, 3, 4):
+        rest = argv[2:]
+        best_only = "--best" in rest
+        dirs = [a for a in rest if a != "--best"]
+        if len(dirs) > 1 or len(rest) - len(dirs) > 1:
+            sys.exit(__doc__)
+        grid(dirs[0] if dirs else "docs/results", best_only)
     elif len(argv) >= 2 and argv[1] == "compare" and len(argv) in (2, 3):
         compare(argv[2] if len(argv) == 3 else "docs/results")
     else:

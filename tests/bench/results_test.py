@@ -172,5 +172,40 @@ class Compare(unittest.TestCase):
             "| 2.31 | 0.0079 | +20.00 ± 1.00 | 8.0 | 2.31 | 0.0079 |")
 
 
+class Grid(unittest.TestCase):
+    def write(self, root, task, config, seed, value):
+        run = os.path.join(root, task, config, f"seed{seed}")
+        os.makedirs(run)
+        with open(os.path.join(run, "eval.csv"), "w") as f:
+            f.write("iteration,env_steps,eval_return_mean\n")
+            for i in range(4):
+                f.write(f"{i},{(i + 1) * 50000},{value}\n")
+
+    def best(self, root):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            results.main(["results.py", "grid", root, "--best"])
+        return out.getvalue().splitlines()
+
+    def test_selects_on_seeds_zero_to_two_alone(self):
+        with tempfile.TemporaryDirectory() as root:
+            # lr1e-3-m20 has the higher AUC on seeds 0-2 (30 against 20);
+            # lr3e-4-m30's seeds 3 and 4 (1000 each) must not count.
+            for seed in range(3):
+                self.write(root, "walker2d", "ppo-lr1e-3-m20", seed, 30)
+                self.write(root, "walker2d", "ppo-lr3e-4-m30", seed, 20)
+                self.write(root, "walker2d", "ppo-sts-rho0.97", seed, 5)
+                self.write(root, "walker2d", "ppo-sts-rho0.99", seed, 6)
+            for seed in (3, 4):
+                self.write(root, "walker2d", "ppo-lr3e-4-m30", seed, 1000)
+            # Not grid cells: a KL-form config, and a cell short of seed 2.
+            for seed in range(3):
+                self.write(root, "walker2d", "ppo-kl", seed, 5000)
+            for seed in range(2):
+                self.write(root, "walker2d", "ppo-lr1e-4-m40", seed, 5000)
+            self.assertEqual(self.best(root), [
+                "walker2d ppo-lr1e-3-m20", "walker2d ppo-sts-rho0.99"])
+
+
 if __name__ == "__main__":
     unittest.main()

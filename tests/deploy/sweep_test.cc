@@ -442,5 +442,22 @@ TEST(SweepTest, ProtocolPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
   EXPECT_THAT(lines, Contains(HasSubstr("hopper-ppo-mbs-kl-s4: fresh (new)")));
 }
 
+// The grid's selected cells (docs/results-protocol, seeds 0-2) on the
+// fresh seeds 10-14: four cells, five seeds.
+TEST(SweepTest, HeldOutPlanIsItsGeneratorsOutputAndEveryLineIsAccepted) {
+  const std::vector<std::string> lines =
+      CheckGeneratedPlan("heldout.plan", "make_heldout_plan.sh");
+  EXPECT_EQ(lines.size(), 20u);
+  EXPECT_THAT(lines, Contains(HasSubstr(
+                         "walker2d-ppo-lr1e-3-m20-s14: fresh (new): shrinkrl "
+                         "train --in-process --env walker2d --steps 1000000 "
+                         "--seed 14 --algo ppo --policy-lr 1e-3 --inner-iters "
+                         "20")));
+  EXPECT_THAT(lines, Contains(HasSubstr(
+                         "hopper-ppo-mbs-tp80-s10: fresh (new): shrinkrl "
+                         "train --in-process --env hopper --steps 1000000 "
+                         "--seed 10 --algo ppo-mbs --mbs-horizon 80")));
+}
+
 }  // namespace
 }  // namespace shrinkrl
