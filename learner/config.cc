@@ -207,6 +207,17 @@ absl::Status ValidateConfig(const TrainConfig& c) {
   if (absl::Status s = unit("--gae-lambda", c.gae_lambda(), true); !s.ok())
     return s;
   if (absl::Status s = unit("--sts-rho", c.sts_rho(), false); !s.ok()) return s;
+  if (c.dynamics_ensemble() < 1 || c.dynamics_ensemble() > 64) {
+    return Bad("--dynamics-ensemble",
+               absl::StrCat("must be in [1, 64] (1: the single model), got ",
+                            c.dynamics_ensemble()));
+  }
+  if (c.dynamics_elites() < 1 || c.dynamics_elites() > c.dynamics_ensemble()) {
+    return Bad(
+        "--dynamics-elites",
+        absl::StrCat("must be in [1, --dynamics-ensemble] = [1, ",
+                     c.dynamics_ensemble(), "], got ", c.dynamics_elites()));
+  }
   if (c.has_fixed_alpha()) {
     if (absl::Status s = unit("--fixed-alpha", c.fixed_alpha(), true); !s.ok())
       return s;

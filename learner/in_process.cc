@@ -130,6 +130,16 @@ std::unique_ptr<BatchSource> MakeLocalActors(
   return std::make_unique<LocalActors>(config, std::move(task));
 }
 
+ModelServerOptions InProcessModelServerOptions(const TrainConfig& config) {
+  ModelServerOptions options;
+  options.sync_model = true;
+  options.seed = ModelServerSeed(config.seed());
+  options.ensemble = {.members = config.dynamics_ensemble(),
+                      .elites = config.dynamics_elites()};
+  options.model.gaussian = config.dynamics_head() == TrainConfig::gaussian;
+  return options;
+}
+
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress,
                           const EvalRecorderFactory& make_recorder) {
   RETURN_IF_ERROR(ValidateConfig(config));
@@ -145,11 +155,9 @@ absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress,
   std::unique_ptr<BatchSource> actors = MakeLocalActors(config, task);
   std::unique_ptr<LocalModel> model;
   if (config.algo() == TrainConfig::ppo_mbs) {
-    ModelServerOptions options;
-    options.sync_model = true;
-    options.seed = ModelServerSeed(config.seed());
-    ASSIGN_OR_RETURN(std::unique_ptr<ModelServer> server,
-                     ModelServer::Create(task, options));
+    ASSIGN_OR_RETURN(
+        std::unique_ptr<ModelServer> server,
+        ModelServer::Create(task, InProcessModelServerOptions(config)));
     model =
         std::make_unique<LocalModel>(std::move(server), RunDirectory(config),
                                      config.keep_checkpoint_every());

@@ -11,6 +11,7 @@
 #include "common/envs/env.h"
 #include "learner/config.h"
 #include "learner/training_loop.h"
+#include "model_server/model_server.h"
 
 namespace shrinkrl {
 
@@ -19,6 +20,10 @@ namespace shrinkrl {
 // existing run directory is refused unless config.resume().
 absl::Status RunInProcess(const TrainConfig& config, std::FILE* progress,
                           const EvalRecorderFactory& make_recorder = nullptr);
+
+// The model server of a PPO-MBS run in one process: trained inline (sync),
+// seeded from the run's seed, with the run's dynamics model (--dynamics-*).
+ModelServerOptions InProcessModelServerOptions(const TrainConfig& config);
 
 // The in-process actors: config.actors() ActorCores of config.envs_per_actor()
 // environments, seeded by config.seed(), each collecting its quota of

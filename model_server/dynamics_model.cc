@@ -58,9 +58,10 @@ DynamicsModel<Scalar>::DynamicsModel(
     const DynamicsModelOptions& options)
     : state_dim_(state_dim),
       act_dim_(act_dim),
+      gaussian_(options.gaussian),
       input_state_indices_(InputIndices(state_dim, translation_indices)),
       net_(Sizes(static_cast<int>(input_state_indices_.size()) + act_dim,
-                 options.hidden, state_dim),
+                 options.hidden, options.gaussian ? 2 * state_dim : state_dim),
            Activation::kRelu),
       adam_(net_.num_params(),
             AdamOptions{.learning_rate = options.learning_rate}),
@@ -136,6 +137,53 @@ void DynamicsModel<Scalar>::MakeTargets(
   }
 }
 
+namespace {
+
+double Softplus(double x) {
+  return x > 0 ? x + std::log1p(std::exp(-x)) : std::log1p(std::exp(x));
+}
+double Sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
+
+// The bounded log-variance of a raw head output, and d lv / d raw.
+double BoundedLogVar(double raw, double* slope) {
+  const double upper = kMaxLogVar - Softplus(kMaxLogVar - raw);
+  if (slope != nullptr) {
+    *slope = Sigmoid(kMaxLogVar - raw) * Sigmoid(upper - kMinLogVar);
+  }
+  return kMinLogVar + Softplus(upper - kMinLogVar);
+}
+
+// Sum over the rows and targets of ((mean - y)^2 exp(-lv) + lv) / 2 of the
+// Gaussian head's `output` (means, then raw log-variances); with
+// `grad_output`, d sum / d output there.
+template <typename Scalar>
+double GaussianNll(const RowMatrix<Scalar>& output,
+                   const Eigen::Ref<const RowMatrix<Scalar>>& targets,
+                   RowMatrix<Scalar>* grad_output) {
+  const Eigen::Index d = targets.cols();
+  if (grad_output != nullptr) grad_output->resize(output.rows(), 2 * d);
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < output.rows(); ++i) {
+    for (Eigen::Index j = 0; j < d; ++j) {
+      double slope = 0.0;
+      const double lv = BoundedLogVar(static_cast<double>(output(i, d + j)),
+                                      grad_output ? &slope : nullptr);
+      const double err = static_cast<double>(output(i, j)) -
+                         static_cast<double>(targets(i, j));
+      const double precision = std::exp(-lv);
+      sum += 0.5 * (err * err * precision + lv);
+      if (grad_output != nullptr) {
+        (*grad_output)(i, j) = static_cast<Scalar>(err * precision);
+        (*grad_output)(i, d + j) =
+            static_cast<Scalar>(0.5 * (1.0 - err * err * precision) * slope);
+      }
+    }
+  }
+  return sum;
+}
+
+}  // namespace
+
 template <typename Scalar>
 double DynamicsModel<Scalar>::LossAndGradient(
     const Eigen::Ref<const Matrix>& inputs,
@@ -144,11 +192,18 @@ double DynamicsModel<Scalar>::LossAndGradient(
   SHRINKRL_CHECK(n > 0 && targets.rows() == n && targets.cols() == state_dim_,
                  "LossAndGradient: shapes");
   net_.Forward(inputs, &ws->mlp);
-  ws->grad_output = ws->mlp.output() - targets;
   const double count = static_cast<double>(n) * state_dim_;
-  const double loss =
-      ws->grad_output.array().square().template cast<double>().sum() / count;
-  ws->grad_output *= static_cast<Scalar>(2.0 / count);
+  double loss = 0.0;
+  if (gaussian_) {
+    loss = GaussianNll<Scalar>(ws->mlp.output(), targets, &ws->grad_output) /
+           count;
+    ws->grad_output *= static_cast<Scalar>(1.0 / count);
+  } else {
+    ws->grad_output = ws->mlp.output() - targets;
+    loss =
+        ws->grad_output.array().square().template cast<double>().sum() / count;
+    ws->grad_output *= static_cast<Scalar>(2.0 / count);
+  }
   ws->grad.setZero(net_.num_params());
   net_.Backward(&ws->mlp, 0, static_cast<int>(n), ws->grad_output, ws->grad);
   return loss;
@@ -158,6 +213,7 @@ template <typename Scalar>
 double DynamicsModel<Scalar>::Loss(const Eigen::Ref<const Matrix>& inputs,
                                    const Eigen::Ref<const Matrix>& targets,
                                    Workspace* ws) const {
+  if (!gaussian_) return MeanSquaredError(inputs, targets, ws);
   const Eigen::Index n = inputs.rows();
   SHRINKRL_CHECK(n > 0 && targets.rows() == n && targets.cols() == state_dim_,
                  "Loss: shapes");
@@ -165,7 +221,25 @@ double DynamicsModel<Scalar>::Loss(const Eigen::Ref<const Matrix>& inputs,
   for (Eigen::Index begin = 0; begin < n; begin += kLossBlockRows) {
     const Eigen::Index rows = std::min<Eigen::Index>(kLossBlockRows, n - begin);
     net_.Forward(inputs.middleRows(begin, rows), &ws->mlp);
-    sum += (ws->mlp.output() - targets.middleRows(begin, rows))
+    sum += GaussianNll<Scalar>(ws->mlp.output(),
+                               targets.middleRows(begin, rows), nullptr);
+  }
+  return sum / (static_cast<double>(n) * state_dim_);
+}
+
+template <typename Scalar>
+double DynamicsModel<Scalar>::MeanSquaredError(
+    const Eigen::Ref<const Matrix>& inputs,
+    const Eigen::Ref<const Matrix>& targets, Workspace* ws) const {
+  const Eigen::Index n = inputs.rows();
+  SHRINKRL_CHECK(n > 0 && targets.rows() == n && targets.cols() == state_dim_,
+                 "MeanSquaredError: shapes");
+  double sum = 0.0;
+  for (Eigen::Index begin = 0; begin < n; begin += kLossBlockRows) {
+    const Eigen::Index rows = std::min<Eigen::Index>(kLossBlockRows, n - begin);
+    net_.Forward(inputs.middleRows(begin, rows), &ws->mlp);
+    sum += (ws->mlp.output().leftCols(state_dim_) -
+            targets.middleRows(begin, rows))
                .array()
                .square()
                .template cast<double>()
@@ -339,7 +413,7 @@ DynamicsTrainingResult TrainDynamicsModel(
   typename DynamicsModel<Scalar>::Workspace ws;
   DynamicsTrainingResult result;
   result.zero_delta_val_loss = model->ZeroDeltaLoss(val_targets);
-  result.start_val_loss = model->Loss(val_inputs, val_targets, &ws);
+  result.start_val_loss = model->MeanSquaredError(val_inputs, val_targets, &ws);
   result.val_loss = result.start_val_loss;
   result.val_losses.push_back(result.start_val_loss);
   Vector<Scalar> best = model->net().params();
@@ -363,7 +437,7 @@ DynamicsTrainingResult TrainDynamicsModel(
       ++result.steps;
     }
     result.epochs = epoch;
-    const double val = model->Loss(val_inputs, val_targets, &ws);
+    const double val = model->MeanSquaredError(val_inputs, val_targets, &ws);
     result.val_losses.push_back(val);
     // NaN never counts as an improvement.
     if (val < result.val_loss) {
@@ -373,7 +447,7 @@ DynamicsTrainingResult TrainDynamicsModel(
     }
   }
   model->net().params() = best;
-  result.train_loss = model->Loss(train_inputs, train_targets, &ws);
+  result.train_loss = model->MeanSquaredError(train_inputs, train_targets, &ws);
   return result;
 }
 

@@ -4,6 +4,10 @@
 // output, never an input). Inputs and targets are normalized by mean/std of
 // the training transitions given to Reset, frozen until the next Reset; the
 // loss is the mean squared error on normalized targets, minimized by Adam.
+// With a Gaussian head (DynamicsModelOptions::gaussian) the network outputs
+// a mean and a log-variance per target, the log-variance bounded softly to
+// [kMinLogVar, kMaxLogVar], and the loss is the Gaussian negative
+// log-likelihood; predictions are the mean.
 // Templated on the scalar like Mlp: float in the server, double for
 // finite-difference tests.
 //
@@ -28,7 +32,13 @@ namespace shrinkrl {
 struct DynamicsModelOptions {
   std::vector<int> hidden = {512, 512};
   double learning_rate = 3e-4;
+  bool gaussian = false;  // Mean and log-variance heads, NLL loss.
 };
+
+// The Gaussian head's soft bounds on the log-variance of a normalized
+// target: lv = kMin + softplus(kMax - softplus(kMax - raw) - kMin).
+inline constexpr double kMaxLogVar = 0.5;
+inline constexpr double kMinLogVar = -10.0;
 
 template <typename Scalar>
 class DynamicsModel {
@@ -74,9 +84,12 @@ class DynamicsModel {
                    const Eigen::Ref<const DoubleMatrix>& next_states,
                    Matrix* targets) const;
 
-  // Loss = mean over rows and outputs of (net(input) - target)^2 on
-  // normalized inputs/targets. LossAndGradient also writes d loss / d params
-  // to ws->grad.
+  bool gaussian() const { return gaussian_; }
+
+  // Loss = mean over rows and outputs of (mean(input) - target)^2 on
+  // normalized inputs/targets; with a Gaussian head the mean over rows and
+  // outputs of ((mean - target)^2 exp(-lv) + lv) / 2 instead.
+  // LossAndGradient also writes d loss / d params to ws->grad.
   double LossAndGradient(const Eigen::Ref<const Matrix>& inputs,
                          const Eigen::Ref<const Matrix>& targets,
                          Workspace* ws) const;
@@ -84,6 +97,11 @@ class DynamicsModel {
   // validation set needs bounded scratch memory.
   double Loss(const Eigen::Ref<const Matrix>& inputs,
               const Eigen::Ref<const Matrix>& targets, Workspace* ws) const;
+  // The mean's squared error, as Loss without a Gaussian head (what
+  // training validates and elites are chosen by).
+  double MeanSquaredError(const Eigen::Ref<const Matrix>& inputs,
+                          const Eigen::Ref<const Matrix>& targets,
+                          Workspace* ws) const;
   // The loss of predicting Δs = 0 (the baseline a useful model must beat).
   double ZeroDeltaLoss(const Eigen::Ref<const Matrix>& targets) const;
 
@@ -121,6 +139,7 @@ class DynamicsModel {
  private:
   int state_dim_;
   int act_dim_;
+  bool gaussian_;
   std::vector<int> input_state_indices_;
   Mlp<Scalar> net_;
   BasicAdam<Scalar> adam_;  // Moments in Scalar, as PyTorch keeps them.
@@ -148,10 +167,11 @@ struct DynamicsTrainingResult {
 
 // Trains `model` for `options.epochs` passes over the (normalized) training
 // rows in shuffled minibatches (order drawn from `rng`), evaluates the
-// validation loss before training and after each pass, and leaves the model
-// with the parameters of the best validation loss (the paper's early
-// stopping). Adam moments continue from the last step. Deterministic for a
-// given rng state. Requires at least one training and one validation row.
+// validation loss (MeanSquaredError) before training and after each pass,
+// and leaves the model with the parameters of the best validation loss (the
+// paper's early stopping). Adam moments continue from the last step.
+// Deterministic for a given rng state. Requires at least one training and one
+// validation row.
 template <typename Scalar>
 DynamicsTrainingResult TrainDynamicsModel(
     const RowMatrix<Scalar>& train_inputs,

@@ -76,6 +76,12 @@ absl::Status CheckOptions(const TaskSpec& spec, const ModelServerOptions& o) {
       *std::min_element(o.model.hidden.begin(), o.model.hidden.end()) <= 0) {
     return bad("model.hidden: expected at least one layer, all sizes > 0");
   }
+  if (o.ensemble.members < 1 || o.ensemble.elites < 1 ||
+      o.ensemble.elites > o.ensemble.members) {
+    return bad(absl::StrCat("ensemble members/elites = ", o.ensemble.members,
+                            "/", o.ensemble.elites,
+                            ", expected 1 <= elites <= members"));
+  }
   if (!(o.model.learning_rate > 0.0)) {
     return bad(absl::StrCat("model.learning_rate = ", o.model.learning_rate,
                             ", expected > 0"));
@@ -142,6 +148,11 @@ ModelServer::ModelServer(std::shared_ptr<const LoadedTask> task,
                          const ModelServerOptions& options)
     : task_(std::move(task)),
       options_(options),
+      pool_(options.ensemble.members > 1
+                ? std::make_unique<ForkJoinPool>(std::clamp<int>(
+                      static_cast<int>(std::thread::hardware_concurrency()), 1,
+                      options.ensemble.members))
+                : nullptr),
       buffer_(task_->spec().model_state_dim(), task_->spec().act_dim,
               options.buffer_capacity, options.validation_fraction,
               Rng(options.seed).Fork(0).Next()),
@@ -179,9 +190,9 @@ std::optional<ModelServer::TrainingJob> ModelServer::PrepareJob(bool reset) {
   RowMatrix<double> states, actions, next_states;
   if (reset) {
     const TaskSpec& spec = task_->spec();
-    job.model =
-        std::make_unique<Model>(spec.model_state_dim(), spec.act_dim,
-                                spec.translation_indices, options_.model);
+    job.model = std::make_unique<Model>(spec.model_state_dim(), spec.act_dim,
+                                        spec.translation_indices,
+                                        options_.model, options_.ensemble);
     buffer_.Gather(train, &states, &actions, &next_states);
     job.model->Reset(states, actions, next_states, rng_);
   } else {
@@ -194,22 +205,27 @@ std::optional<ModelServer::TrainingJob> ModelServer::PrepareJob(bool reset) {
     std::swap(train[i], train[i + rng_.UniformInt(n - i)]);
   }
   train.resize(m);
+  // Every member has the same statistics: the first one's inputs and
+  // targets are all members'.
+  const DynamicsModel<float>& first = job.model->member(0);
   buffer_.Gather(train, &states, &actions, &next_states);
-  job.model->MakeInputs(states, actions, &job.train_inputs);
-  job.model->MakeTargets(states, next_states, &job.train_targets);
+  first.MakeInputs(states, actions, &job.train_inputs);
+  first.MakeTargets(states, next_states, &job.train_targets);
   buffer_.Gather(val, &states, &actions, &next_states);
-  job.model->MakeInputs(states, actions, &job.val_inputs);
-  job.model->MakeTargets(states, next_states, &job.val_targets);
+  first.MakeInputs(states, actions, &job.val_inputs);
+  first.MakeTargets(states, next_states, &job.val_targets);
   job.rng = Rng(rng_.Next());
   return job;
 }
 
 void ModelServer::RunJob(TrainingJob job) {
-  const DynamicsTrainingResult result = TrainDynamicsModel(
-      job.train_inputs, job.train_targets, job.val_inputs, job.val_targets,
-      DynamicsTrainingOptions{.batch_size = options_.batch_size,
-                              .epochs = options_.epochs},
-      job.rng, job.model.get());
+  const DynamicsTrainingResult result =
+      TrainDynamicsEnsemble(
+          job.train_inputs, job.train_targets, job.val_inputs, job.val_targets,
+          DynamicsTrainingOptions{.batch_size = options_.batch_size,
+                                  .epochs = options_.epochs},
+          job.rng, pool_.get(), job.model.get())
+          .summary;
   auto served = std::make_shared<const Model>(*job.model);
   absl::MutexLock lock(&mu_);
   served_ = std::move(served);
@@ -426,7 +442,7 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
   RowMatrix<double> obs_d, clipped, next_states;
   RowMatrix<float> obs, actions;
   Mlp<float>::Workspace policy_ws;
-  Model::Workspace model_ws;
+  DynamicsModel<float>::Workspace model_ws;
   std::vector<int> still_active;
   std::vector<double> clipped_row(act_dim);
   for (int step = 0; step < horizon && !active.empty(); ++step) {
@@ -449,7 +465,7 @@ absl::StatusOr<std::vector<TrajectoryChunk>> ModelServer::Imagine(
                                    spec.act_low[j], spec.act_high[j]);
       }
     }
-    model->Predict(states, clipped, &next_states, &model_ws);
+    model->Predict(states, clipped, rng, &next_states, &model_ws);
 
     still_active.clear();
     for (int r = 0; r < n; ++r) {
@@ -536,9 +552,9 @@ void ModelServer::WriteStateLocked(proto::Checkpoint* checkpoint,
   }
 }
 
-absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
+absl::Status ModelServer::CheckHeader(
+    const proto::Checkpoint& checkpoint) const {
   const TaskSpec& spec = task_->spec();
-  const std::string p = kPrefix;
   if (checkpoint.kind() != kKind) {
     return absl::InvalidArgumentError(
         absl::StrCat("checkpoint of kind '", checkpoint.kind(),
@@ -555,6 +571,14 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
         absl::StrCat("model server checkpoint is of task '", state.task(),
                      "', this server runs '", spec.id, "'"));
   }
+  return absl::OkStatus();
+}
+
+absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
+  const TaskSpec& spec = task_->spec();
+  const std::string p = kPrefix;
+  RETURN_IF_ERROR(CheckHeader(checkpoint));
+  const proto::ModelServerState& state = checkpoint.model_server_state();
   ReplayBuffer buffer(spec.model_state_dim(), spec.act_dim,
                       options_.buffer_capacity, options_.validation_fraction,
                       0);
@@ -570,7 +594,8 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
   std::shared_ptr<const Model> served;
   auto make_model = [&]() {
     return std::make_unique<Model>(spec.model_state_dim(), spec.act_dim,
-                                   spec.translation_indices, options_.model);
+                                   spec.translation_indices, options_.model,
+                                   options_.ensemble);
   };
   if (state.has_training_model()) {
     training_model = make_model();
@@ -613,6 +638,46 @@ absl::Status ModelServer::FromCheckpoint(const proto::Checkpoint& checkpoint) {
   served_ = std::move(served);
   last_result_ = TrainingFromProto(state.last_training());
   in_flight_ = false;
+  return absl::OkStatus();
+}
+
+absl::Status ModelServer::TrainFresh(const proto::Checkpoint& checkpoint) {
+  const TaskSpec& spec = task_->spec();
+  RETURN_IF_ERROR(CheckHeader(checkpoint));
+  const proto::ModelServerState& state = checkpoint.model_server_state();
+  ReplayBuffer buffer(spec.model_state_dim(), spec.act_dim,
+                      options_.buffer_capacity, options_.validation_fraction,
+                      0);
+  RETURN_IF_ERROR(
+      buffer.FromCheckpoint(std::string(kPrefix) + "buffer/", checkpoint));
+  Rng rng;
+  RETURN_IF_ERROR(rng.FromProto(state.rng()));
+  absl::MutexLock control(&control_mu_);
+  JoinTrainer();
+  std::optional<TrainingJob> job;
+  {
+    absl::MutexLock lock(&mu_);
+    std::swap(buffer_, buffer);
+    const Rng kept = rng_;
+    rng_ = rng;
+    std::optional<TrainingJob> fresh = PrepareJob(/*reset=*/true);
+    if (!fresh.has_value()) {
+      std::swap(buffer_, buffer);
+      rng_ = kept;
+      return absl::FailedPreconditionError(
+          "the checkpoint's replay buffer has no training or validation "
+          "transitions to train on");
+    }
+    before_iteration_ = before_added_ = -1;
+    last_iteration_ = state.last_iteration();
+    model_version_ = 0;
+    trainings_skipped_ = 0;
+    training_model_ = nullptr;
+    served_ = nullptr;
+    in_flight_ = true;
+    job = std::move(fresh);
+  }
+  RunJob(*std::move(job));
   return absl::OkStatus();
 }
 

@@ -25,11 +25,13 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "common/envs/env.h"
+#include "common/fork_join_pool.h"
 #include "common/imagine_types.h"
 #include "common/normalizer.h"
 #include "common/policy_snapshot.h"
 #include "common/random.h"
 #include "common/trajectory.h"
+#include "model_server/dynamics_ensemble.h"
 #include "model_server/dynamics_model.h"
 #include "model_server/replay_buffer.h"
 #include "proto/checkpoint.pb.h"
@@ -48,6 +50,9 @@ struct ModelServerOptions {
   int epochs = 10;
   int batch_size = 512;
   DynamicsModelOptions model;
+  // One member: the single model. More: an ensemble whose members train in
+  // parallel (on up to as many threads as the machine has cores).
+  DynamicsEnsembleOptions ensemble;
   // Train inline in OnPolicyIteration (deterministic runs, --in-process).
   bool sync_model = false;
   uint64_t seed = 0;
@@ -117,7 +122,9 @@ class ModelServer {
   // env_index = rollout index; episode_return/length are the rollout's own.
   // FAILED_PRECONDITION while no model has finished training (or no state
   // qualifies as a start); INVALID_ARGUMENT for a request that does not fit
-  // the task. Deterministic for a seed and a model version.
+  // the task. With an ensemble of several elites, each rollout's step is
+  // predicted by an elite drawn from the request's stream. Deterministic
+  // for a seed and a model version.
   absl::StatusOr<std::vector<TrajectoryChunk>> Imagine(
       const ImagineRequest& request) const ABSL_LOCKS_EXCLUDED(mu_);
 
@@ -135,6 +142,14 @@ class ModelServer {
   // entries) nothing changes.
   absl::Status FromCheckpoint(const proto::Checkpoint& checkpoint)
       ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
+  // The checkpoint's replay buffer and RNG (its models left out), and then
+  // a fresh model of this server's options trained on it at once, in this
+  // thread, as a reset training would (`shrinkrl gradient-study
+  // --retrain-dynamics`: another model on the same data). Errors as
+  // FromCheckpoint's, and FAILED_PRECONDITION for a buffer with nothing to
+  // train on; on error nothing changes.
+  absl::Status TrainFresh(const proto::Checkpoint& checkpoint)
+      ABSL_LOCKS_EXCLUDED(control_mu_, mu_);
   // FromCheckpoint, then the pending iteration's schedule if the checkpoint
   // came from OnPolicyIteration's `before` (in sync mode it has trained when
   // this returns).
@@ -145,7 +160,7 @@ class ModelServer {
   const ModelServerOptions& options() const { return options_; }
 
  private:
-  using Model = DynamicsModel<float>;
+  using Model = DynamicsEnsemble<float>;
 
   // Everything one training needs, detached from the buffer so that the
   // buffer may change while it runs.
@@ -170,12 +185,17 @@ class ModelServer {
       const ImagineRequest& request, int max_start_step, Rng& rng,
       RowMatrix<double>* states, std::vector<int>* start_steps) const
       ABSL_LOCKS_EXCLUDED(mu_);
+  // The kind, the absence of legacy blobs and the task of a checkpoint.
+  absl::Status CheckHeader(const proto::Checkpoint& checkpoint) const;
   void WriteStateLocked(proto::Checkpoint* checkpoint, bool with_buffer = true,
                         int64_t buffer_from = 0) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const std::shared_ptr<const LoadedTask> task_;
   const ModelServerOptions options_;
+  // The ensemble members' threads (null for one member); the one job in
+  // flight uses it.
+  const std::unique_ptr<ForkJoinPool> pool_;
 
   absl::Mutex control_mu_;
   std::thread trainer_ ABSL_GUARDED_BY(control_mu_);

@@ -51,6 +51,12 @@ struct StudyOptions {
   int replicates = 20;
   uint64_t seed = 1;
   std::string out;  // "" = <run>/gradient-study.csv.
+  // 0: the MBS target of the checkpoint's frozen model. N >= 1: of a fresh
+  // model of N members (retrain_elites elites, retrain_head) trained on the
+  // checkpoint's replay buffer (ModelServer::TrainFresh).
+  int retrain_dynamics = 0;
+  int retrain_elites = 1;
+  std::string retrain_head = "mse";
 };
 
 // A failure to report: the message and the exit code.
@@ -112,8 +118,9 @@ struct EstimatorDraws {
 };
 
 // The checkpoint's model server (PPO-MBS runs), frozen: its model is not
-// retrained on the study's batches. Null when the run has no model state
-// for the iteration.
+// retrained on the study's batches (with --retrain-dynamics, a fresh model
+// trained once on the checkpoint's buffer). Null when the run has no model
+// state for the iteration.
 absl::StatusOr<std::unique_ptr<ModelServer>> FrozenModel(
     const StudyOptions& options, const TrainConfig& config,
     std::shared_ptr<const LoadedTask> task, int64_t iteration) {
@@ -124,12 +131,18 @@ absl::StatusOr<std::unique_ptr<ModelServer>> FrozenModel(
     return nullptr;
   }
   ASSIGN_OR_RETURN(const proto::Checkpoint state, ModelStateFiles::Read(file));
-  ModelServerOptions server_options;
-  server_options.sync_model = true;
-  server_options.seed = ModelServerSeed(config.seed());
+  ModelServerOptions server_options = InProcessModelServerOptions(config);
+  if (options.retrain_dynamics > 0) {
+    server_options.ensemble = {.members = options.retrain_dynamics,
+                               .elites = options.retrain_elites};
+    server_options.model.gaussian = options.retrain_head == "gaussian";
+  }
   ASSIGN_OR_RETURN(std::unique_ptr<ModelServer> server,
                    ModelServer::Create(std::move(task), server_options));
-  if (absl::Status s = server->FromCheckpoint(state); !s.ok()) {
+  const absl::Status s = options.retrain_dynamics > 0
+                             ? server->TrainFresh(state)
+                             : server->FromCheckpoint(state);
+  if (!s.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat("model checkpoint '", file, "': ", s.message()));
   }
@@ -296,6 +309,12 @@ absl::Status StudyCheckpoint(const StudyOptions& options,
 }
 
 std::optional<Failure> RunStudy(const StudyOptions& options) {
+  if (options.retrain_dynamics > 0 &&
+      options.retrain_elites > options.retrain_dynamics) {
+    return Failure{absl::StrCat("--retrain-elites ", options.retrain_elites,
+                                ": expected at most --retrain-dynamics (",
+                                options.retrain_dynamics, ")")};
+  }
   std::error_code ec;
   if (!std::filesystem::is_directory(options.run, ec)) {
     return Failure{absl::StrCat("--run '", options.run,
@@ -368,6 +387,20 @@ void AddGradientStudyCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--seed", options->seed,
                   "Seed of the study's actors (independent of the run's)")
+      ->capture_default_str();
+  cmd->add_option("--retrain-dynamics", options->retrain_dynamics,
+                  "PPO-MBS runs: imagine with a fresh dynamics model of this "
+                  "many ensemble members trained on the checkpoint's replay "
+                  "buffer instead of the checkpoint's own model (0)")
+      ->check(CLI::Range(0, 64))
+      ->capture_default_str();
+  cmd->add_option("--retrain-elites", options->retrain_elites,
+                  "Elites of the --retrain-dynamics ensemble")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  cmd->add_option("--retrain-head", options->retrain_head,
+                  "Head of the --retrain-dynamics members: mse | gaussian")
+      ->check(CLI::IsMember({"mse", "gaussian"}))
       ->capture_default_str();
   cmd->add_option(
       "--out", options->out,

@@ -79,6 +79,9 @@ int Run(const Flags& f) {
   }
   ModelServerOptions options;
   options.sync_model = f.sync_model;
+  options.ensemble = {.members = f.dynamics_ensemble,
+                      .elites = f.dynamics_elites};
+  options.model.gaussian = f.dynamics_head == "gaussian";
   // The stream `shrinkrl train --in-process` gives its model server, so a
   // distributed run with the same --seed trains the same models.
   options.seed = Rng(f.seed).Fork(0x5E4).Next();
@@ -133,9 +136,15 @@ int Run(const Flags& f) {
   if (const std::string advice = BlasKernelAdvice(); !advice.empty()) {
     rpc::Log("%s", advice);
   }
-  rpc::Log("serving %s on %s:%d (%s; state in %s, %s training, seed %d)",
+  const std::string dynamics =
+      f.dynamics_ensemble == 1
+          ? absl::StrCat("one ", f.dynamics_head, " dynamics model")
+          : absl::StrCat("an ensemble of ", f.dynamics_ensemble, " ",
+                         f.dynamics_head, " dynamics models, ",
+                         f.dynamics_elites, " elites");
+  rpc::Log("serving %s on %s:%d (%s; state in %s, %s training of %s, seed %d)",
            (*task)->spec().id, host, server->port, Describe(*security),
-           f.state_dir, f.sync_model ? "sync" : "background", f.seed);
+           f.state_dir, f.sync_model ? "sync" : "background", dynamics, f.seed);
   while (!rpc::SleepUnlessStopped(absl::Seconds(1))) {
   }
   rpc::Log("stop requested; shutting down");

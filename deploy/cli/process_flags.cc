@@ -101,6 +101,18 @@ void ModelServerFlags::Register(CLI::App* app) {
       ->capture_default_str();
   app->add_flag("--sync-model", sync_model,
                 "Train inside AddTransitions (deterministic runs)");
+  app->add_option("--dynamics-ensemble", dynamics_ensemble,
+                  "Dynamics models in the ensemble (1: the single model)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  app->add_option("--dynamics-elites", dynamics_elites,
+                  "Ensemble members that imagine (at most "
+                  "--dynamics-ensemble)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  app->add_option("--dynamics-head", dynamics_head, "mse | gaussian")
+      ->check(CLI::IsMember({"mse", "gaussian"}))
+      ->capture_default_str();
   app->add_option("--keep-checkpoint-every", keep_checkpoint_every,
                   "Besides the newest three, keep the snapshots of every "
                   "N-th iteration (as `shrinkrl train`'s flag); 0 = none")
@@ -119,6 +131,9 @@ std::vector<std::string> ModelServerFlags::ToArgs() const {
   Add(args, "--state-dir", state_dir);
   Add(args, "--seed", absl::StrCat(seed));
   if (sync_model) args.push_back("--sync-model");
+  Add(args, "--dynamics-ensemble", absl::StrCat(dynamics_ensemble));
+  Add(args, "--dynamics-elites", absl::StrCat(dynamics_elites));
+  Add(args, "--dynamics-head", dynamics_head);
   Add(args, "--keep-checkpoint-every", absl::StrCat(keep_checkpoint_every));
   for (std::string& a : SecurityArgs(security)) args.push_back(std::move(a));
   Add(args, "--metrics-listen", metrics_listen);

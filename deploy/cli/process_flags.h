@@ -45,6 +45,9 @@ struct ModelServerFlags {
   std::string state_dir = "model-server-state";
   uint64_t seed = 0;
   bool sync_model = false;
+  int dynamics_ensemble = 1;  // As `shrinkrl train`'s --dynamics-* flags.
+  int dynamics_elites = 1;
+  std::string dynamics_head = "mse";
   int64_t keep_checkpoint_every = 0;
   rpc::SecurityFiles security;  // The server side's flags.
   std::string metrics_listen;

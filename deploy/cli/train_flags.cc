@@ -248,6 +248,15 @@ void AddTrainFlags(CLI::App* cmd, TrainFlags* flags) {
            "Wait for the model server instead of falling back");
   AddField(cmd, "--sync-model", c, "sync_model",
            "Wait for each scheduled model training");
+  AddField(cmd, "--dynamics-ensemble", c, "dynamics_ensemble",
+           "Dynamics models in the ensemble, trained in parallel, each on "
+           "its own bootstrap of the data (1: the single model)");
+  AddField(cmd, "--dynamics-elites", c, "dynamics_elites",
+           "Ensemble members of the lowest validation error that imagine "
+           "(one drawn per rollout step)");
+  AddField(cmd, "--dynamics-head", c, "dynamics_head",
+           "mse (the change of state) | gaussian (its mean and bounded "
+           "log-variance, negative log-likelihood)");
   AddField(cmd, "--max-policy-lag", c, "max_policy_lag",
            "Oldest version admitted");
   cmd->add_option("--grant-timeout", flags->grant_timeout_s,

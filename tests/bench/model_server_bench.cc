@@ -6,6 +6,7 @@
 // (predicted falls) return fewer than 25 000. And the checksum and the
 // write of a snapshot of that size.
 #include <benchmark/benchmark.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -402,6 +403,63 @@ BENCHMARK(BM_SnapshotIteration)
     ->Arg(0)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
+
+// One scheduled training of the model server with the paper's schedule and
+// sizes (25 000 of 37 500 training transitions of Hopper, 10 passes of 512,
+// 512x512 members): the single model (members:1 gaussian:0) against an
+// ensemble of 7 Gaussian members with 5 elites (MBPO's sizes), in the same
+// run. Counters: the process's CPU seconds per training (all threads; the
+// members train on as many threads as there are cores, at most one each)
+// and the trained models' parameters and Adam moments in MB (the served
+// copy doubles it until the next training starts).
+void BM_ModelTraining(benchmark::State& state) {
+  ModelServerOptions options;
+  options.sync_model = true;
+  options.ensemble = {.members = static_cast<int>(state.range(0)),
+                      .elites = static_cast<int>(state.range(1))};
+  options.model.gaussian = state.range(2) != 0;
+  auto server = ModelServer::Create(Hopper(), options);
+  SHRINKRL_CHECK(server.ok(), "cannot create the model server");
+  for (const TrajectoryChunk& c : RandomChunks(50'000, 6)) {
+    SHRINKRL_CHECK((*server)->AddTransitions(c).ok(), "bad chunk");
+  }
+  const auto cpu_seconds = [] {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) +
+           1e-9 * static_cast<double>(t.tv_nsec);
+  };
+  int64_t iteration = 0;
+  double cpu = 0.0;
+  for (auto _ : state) {
+    const double before = cpu_seconds();
+    SHRINKRL_CHECK((*server)->OnPolicyIteration(iteration).ok(),
+                   "training failed");
+    cpu += cpu_seconds() - before;
+    iteration += options.train_every;
+  }
+  proto::Checkpoint c;
+  (*server)->ToCheckpoint(&c);
+  int64_t bytes = 0;
+  for (const proto::Tensor& t : c.tensors()) {
+    if (t.name().starts_with("model_server/train_model/")) {
+      bytes += static_cast<int64_t>(t.values_size()) * 4;
+    }
+  }
+  for (const proto::AdamState& a : c.adam()) {
+    bytes +=
+        static_cast<int64_t>(a.m().values_size() + a.v().values_size()) * 4;
+  }
+  state.counters["cpu_s"] = cpu / static_cast<double>(state.iterations());
+  state.counters["model_MB"] = static_cast<double>(bytes) / 1e6;
+}
+BENCHMARK(BM_ModelTraining)
+    ->ArgNames({"members", "elites", "gaussian"})
+    ->Args({1, 1, 0})
+    ->Args({7, 5, 1})
+    ->Iterations(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 }  // namespace shrinkrl

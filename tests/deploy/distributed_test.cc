@@ -183,6 +183,37 @@ INSTANTIATE_TEST_SUITE_P(Algos, DistributedTest,
                            return name;
                          });
 
+// --dynamics-*: the launcher gives the model server the run's ensemble, so
+// the distributed run still matches the in-process one, and the ensemble's
+// rollouts are not the single model's.
+TEST(DistributedRunTest, EnsembleRunMatchesTheInProcessRun) {
+  const std::string dir = testing::MakeTempDir("ensemble");
+  const std::string args = absl::StrCat(
+      "train ", kSmall, " --steps 2500 --algo ppo-mbs --dynamics-ensemble 3 ",
+      "--dynamics-elites 2 --dynamics-head gaussian");
+  const testing::RunResult local =
+      RunShrinkrl(args + " --in-process --name local", "", dir);
+  ASSERT_EQ(local.exit_code, 0) << local.err;
+  const testing::RunResult remote =
+      RunShrinkrl(args + " --sync-model --name remote", "", dir);
+  ASSERT_EQ(remote.exit_code, 0) << remote.err << remote.out;
+  const testing::RunResult single = RunShrinkrl(
+      absl::StrCat("train ", kSmall,
+                   " --steps 2500 --algo ppo-mbs --in-process --name single"),
+      "", dir);
+  ASSERT_EQ(single.exit_code, 0) << single.err;
+  const std::string metrics =
+      WithoutWallClock(ReadTextFile(dir + "/runs/remote/metrics.csv"));
+  EXPECT_EQ(metrics,
+            WithoutWallClock(ReadTextFile(dir + "/runs/local/metrics.csv")));
+  EXPECT_NE(metrics,
+            WithoutWallClock(ReadTextFile(dir + "/runs/single/metrics.csv")));
+  EXPECT_THAT(ReadTextFile(dir + "/runs/remote/logs/model-server.log"),
+              HasSubstr("an ensemble of 3 gaussian dynamics models, 2 elites"));
+  EXPECT_THAT(ReadTextFile(dir + "/runs/local/config.json"),
+              HasSubstr("\"dynamics_ensemble\": 3"));
+}
+
 // common/rpc/security.h: `--secure` puts every channel (actors to learner,
 // learner to model server) under mutual TLS with a token, and changes
 // nothing a run computes.

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/run_binary.h"
@@ -116,14 +117,19 @@ TEST_F(GradientStudyTest, PlotDrawsTheStudyOfTheRunDirectory) {
 // A PPO-MBS run's checkpoints hold the model server's state: the study
 // imagines the MBS target from each replicate's states with that frozen
 // model and writes the same estimator rows for it.
-TEST_F(GradientStudyTest, MbsRunGetsTheMbsTargetRows) {
-  const std::string dir = testing::MakeTempDir("gradient_study_mbs");
+// A PPO-MBS run of two 400-step iterations in DIR/runs/m.
+void TrainTinyMbsRun(const std::string& dir) {
   const testing::RunResult train = RunShrinkrl(
       "train --in-process --env hopper --algo ppo-mbs --steps 800 "
       "--batch-steps 400 --inner-iters 2 --subbatches 4 --eval-steps 0 "
       "--mbs-imagined-steps 400 --seed 4 --name m",
       "", dir);
   ASSERT_EQ(train.exit_code, 0) << train.err;
+}
+
+TEST_F(GradientStudyTest, MbsRunGetsTheMbsTargetRows) {
+  const std::string dir = testing::MakeTempDir("gradient_study_mbs");
+  ASSERT_NO_FATAL_FAILURE(TrainTinyMbsRun(dir));
   const std::string out = dir + "/mbs.csv";
   const testing::RunResult run = RunShrinkrl(
       "gradient-study --run '" + dir +
@@ -140,6 +146,41 @@ TEST_F(GradientStudyTest, MbsRunGetsTheMbsTargetRows) {
   EXPECT_EQ(estimators,
             (std::set<std::string>{"g_c", "mbs", "js_mbs", "alpha0.25_mbs",
                                    "alpha0.5_mbs", "alpha0.75_mbs"}));
+}
+
+// --retrain-dynamics: the MBS target of a fresh ensemble trained on the
+// checkpoint's buffer, against the same truth and batches: the g_c rows are
+// the frozen model's study's, the MBS rows are not.
+TEST_F(GradientStudyTest, RetrainedEnsembleChangesOnlyTheMbsRows) {
+  const std::string dir = testing::MakeTempDir("gradient_study_retrain");
+  ASSERT_NO_FATAL_FAILURE(TrainTinyMbsRun(dir));
+  std::map<std::string, std::map<std::string, std::string>> rows[2];
+  const char* retrain[2] = {"",
+                            " --retrain-dynamics 3 --retrain-elites 2 "
+                            "--retrain-head gaussian"};
+  for (int i = 0; i < 2; ++i) {
+    const std::string out = absl::StrCat(dir, "/study", i, ".csv");
+    const testing::RunResult run = RunShrinkrl(
+        "gradient-study --run '" + dir +
+        "/runs/m' --checkpoints 1 --truth-batches 3 --replicates 3 --out '" +
+        out + "'" + retrain[i]);
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    for (const auto& row : testing::ReadCsv(out)) {
+      rows[i][row.at("estimator") + "/" + row.at("units")] = row;
+    }
+  }
+  ASSERT_EQ(rows[0].size(), rows[1].size());
+  EXPECT_EQ(rows[0].at("g_c/whitened"), rows[1].at("g_c/whitened"));
+  EXPECT_NE(rows[0].at("mbs/whitened").at("mse"),
+            rows[1].at("mbs/whitened").at("mse"));
+}
+
+TEST_F(GradientStudyTest, MoreElitesThanMembersExitTwoNamingTheFlag) {
+  const testing::RunResult run =
+      RunShrinkrl("gradient-study --run '" + RunDir() +
+                  "' --retrain-dynamics 2 --retrain-elites 3");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("--retrain-elites 3"));
 }
 
 TEST_F(GradientStudyTest, MissingRunDirectoryExitsTwoNamingIt) {

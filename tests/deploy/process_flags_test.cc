@@ -62,6 +62,9 @@ TEST(ProcessFlagsTest, ModelServerFlagsRoundTripThroughTheirArguments) {
                               .state_dir = "run/checkpoints",
                               .seed = 7,
                               .sync_model = true,
+                              .dynamics_ensemble = 5,
+                              .dynamics_elites = 3,
+                              .dynamics_head = "gaussian",
                               .keep_checkpoint_every = 5,
                               .security = {.tls_cert = "c.pem",
                                            .tls_key = "k.pem",
@@ -78,6 +81,9 @@ TEST(ProcessFlagsTest, ModelServerFlagsRoundTripThroughTheirArguments) {
   EXPECT_EQ(got.state_dir, sent.state_dir);
   EXPECT_EQ(got.seed, sent.seed);
   EXPECT_TRUE(got.sync_model);
+  EXPECT_EQ(got.dynamics_ensemble, 5);
+  EXPECT_EQ(got.dynamics_elites, 3);
+  EXPECT_EQ(got.dynamics_head, "gaussian");
   EXPECT_EQ(got.keep_checkpoint_every, 5);
   EXPECT_EQ(got.security.tls_client_ca, "clients.pem");
   EXPECT_TRUE(got.security.refuse_insecure);

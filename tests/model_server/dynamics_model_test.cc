@@ -14,12 +14,31 @@
 namespace shrinkrl {
 namespace {
 
-RowMatrix<double> RandomRows(int rows, int cols, Rng& rng, double scale) {
-  RowMatrix<double> m(rows, cols);
-  for (int i = 0; i < rows; ++i) {
-    for (int j = 0; j < cols; ++j) m(i, j) = scale * rng.Normal();
+using testing::RandomRows;
+
+// d Loss / d params (LossAndGradient's) against central differences of
+// Loss, parameter by parameter; `floor` is the absolute tolerance.
+void ExpectGradientMatchesFiniteDifferences(DynamicsModel<double>& model,
+                                            const RowMatrix<double>& x,
+                                            const RowMatrix<double>& y,
+                                            double floor) {
+  DynamicsModel<double>::Workspace ws;
+  const double loss = model.LossAndGradient(x, y, &ws);
+  EXPECT_NEAR(loss, model.Loss(x, y, &ws), 1e-12 * std::abs(loss));
+  const Vector<double> grad = ws.grad;
+  ASSERT_EQ(grad.size(), model.num_params());
+  const double h = 1e-6;
+  for (int i = 0; i < model.num_params(); ++i) {
+    const double p = model.net().params()(i);
+    model.net().params()(i) = p + h;
+    const double up = model.Loss(x, y, &ws);
+    model.net().params()(i) = p - h;
+    const double down = model.Loss(x, y, &ws);
+    model.net().params()(i) = p;
+    const double numeric = (up - down) / (2 * h);
+    EXPECT_NEAR(grad(i), numeric, floor + 1e-5 * std::abs(numeric))
+        << "parameter " << i;
   }
-  return m;
 }
 
 TEST(DynamicsModelTest, LossGradientMatchesFiniteDifferences) {
@@ -33,22 +52,102 @@ TEST(DynamicsModelTest, LossGradientMatchesFiniteDifferences) {
   RowMatrix<double> x, y;
   model.MakeInputs(s, a, &x);
   model.MakeTargets(s, s_next, &y);
+  ExpectGradientMatchesFiniteDifferences(model, x, y, 1e-7);
+}
+
+TEST(DynamicsModelTest, GaussianNllGradientMatchesFiniteDifferences) {
+  Rng rng(6);
+  const int n = 7, sd = 4, ad = 2;
+  const RowMatrix<double> s = RandomRows(n, sd, rng, 2.0);
+  const RowMatrix<double> a = RandomRows(n, ad, rng, 1.0);
+  const RowMatrix<double> s_next = s + RandomRows(n, sd, rng, 0.3);
+  DynamicsModel<double> model(sd, ad, {}, {.hidden = {8}, .gaussian = true});
+  model.Reset(s, a, s_next, rng);
+  RowMatrix<double> x, y;
+  model.MakeInputs(s, a, &x);
+  model.MakeTargets(s, s_next, &y);
+  ExpectGradientMatchesFiniteDifferences(model, x, y, 1e-6);
+}
+
+// The closed form at zero parameters: every mean 0 and every raw
+// log-variance 0, so lv = kMin + softplus(kMax - softplus(kMax) - kMin) and
+// the loss is the mean of (y^2 exp(-lv) + lv) / 2; the squared error is
+// mean(y^2), and the prediction is the mean, s + target_mean.
+TEST(DynamicsModelTest, GaussianHeadAtZeroParametersHasTheClosedFormLoss) {
+  Rng rng(7);
+  const int n = 9, sd = 3, ad = 1;
+  const RowMatrix<double> s = RandomRows(n, sd, rng, 1.0);
+  const RowMatrix<double> a = RandomRows(n, ad, rng, 1.0);
+  const RowMatrix<double> s_next = s + RandomRows(n, sd, rng, 0.5);
+  DynamicsModel<double> model(sd, ad, {}, {.hidden = {5}, .gaussian = true});
+  model.Reset(s, a, s_next, rng);
+  EXPECT_EQ(model.net().sizes().back(), 2 * sd);
+  model.net().params().setZero();
+  RowMatrix<double> x, y;
+  model.MakeInputs(s, a, &x);
+  model.MakeTargets(s, s_next, &y);
+  const auto softplus = [](double v) { return std::log1p(std::exp(v)); };
+  const double lv =
+      kMinLogVar + softplus(kMaxLogVar - softplus(kMaxLogVar) - kMinLogVar);
+  const double nll = (0.5 * (y.array().square() * std::exp(-lv) + lv)).mean();
   DynamicsModel<double>::Workspace ws;
-  model.LossAndGradient(x, y, &ws);
-  const Vector<double> grad = ws.grad;
-  ASSERT_EQ(grad.size(), model.num_params());
-  const double h = 1e-6;
-  for (int i = 0; i < model.num_params(); ++i) {
-    const double p = model.net().params()(i);
-    model.net().params()(i) = p + h;
-    const double up = model.Loss(x, y, &ws);
-    model.net().params()(i) = p - h;
-    const double down = model.Loss(x, y, &ws);
-    model.net().params()(i) = p;
-    const double numeric = (up - down) / (2 * h);
-    EXPECT_NEAR(grad(i), numeric, 1e-7 + 1e-5 * std::abs(numeric))
-        << "parameter " << i;
+  EXPECT_NEAR(model.Loss(x, y, &ws), nll, 1e-12);
+  EXPECT_NEAR(model.MeanSquaredError(x, y, &ws), y.array().square().mean(),
+              1e-12);
+  // The bounds: a raw log-variance of +-60 (the output biases of the
+  // variance head, which are last) gives lv within exp(kMin - kMax) (3e-5)
+  // of kMax / kMin.
+  Vector<double>& p = model.net().params();
+  for (const auto& [raw, bound] :
+       {std::pair{60.0, kMaxLogVar}, std::pair{-60.0, kMinLogVar}}) {
+    p.tail(sd).setConstant(raw);
+    const double at_bound =
+        (0.5 * (y.array().square() * std::exp(-bound) + bound)).mean();
+    EXPECT_NEAR(model.Loss(x, y, &ws), at_bound, 1e-4 * std::abs(at_bound))
+        << raw;
   }
+  RowMatrix<double> next;
+  model.Predict(s, a, &next, &ws);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < sd; ++j) {
+      EXPECT_NEAR(next(i, j), s(i, j) + model.target_mean()(j), 1e-12);
+    }
+  }
+}
+
+// Trained on targets with a known noise, the head's variance finds it: the
+// mean over targets of exp(lv) in normalized units approaches the noise's
+// share of the target variance.
+TEST(DynamicsModelTest, GaussianHeadLearnsTheNoiseVariance) {
+  Rng rng(9);
+  const int n = 4000, sd = 1, ad = 1;
+  const RowMatrix<double> s = RandomRows(n, sd, rng, 1.0);
+  const RowMatrix<double> a = RandomRows(n, ad, rng, 1.0);
+  // Δs = a + noise of std 0.5: the noise is 0.25 / 1.25 = 0.2 of the
+  // target variance.
+  const RowMatrix<double> s_next = s + a + RandomRows(n, sd, rng, 0.5);
+  DynamicsModel<double> model(
+      sd, ad, {}, {.hidden = {16}, .learning_rate = 3e-3, .gaussian = true});
+  model.Reset(s, a, s_next, rng);
+  RowMatrix<double> x, y;
+  model.MakeInputs(s, a, &x);
+  model.MakeTargets(s, s_next, &y);
+  TrainDynamicsModel<double>(x, y, x.topRows(500), y.topRows(500),
+                             {.batch_size = 64, .epochs = 20}, rng, &model);
+  DynamicsModel<double>::Workspace ws;
+  model.net().Forward(x, &ws.mlp);
+  // The head's own bound, from its raw output, as the loss applies it.
+  double variance = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double raw = ws.mlp.output()(i, 1);
+    const auto softplus = [](double v) {
+      return v > 0 ? v + std::log1p(std::exp(-v)) : std::log1p(std::exp(v));
+    };
+    const double upper = kMaxLogVar - softplus(kMaxLogVar - raw);
+    variance += std::exp(kMinLogVar + softplus(upper - kMinLogVar));
+  }
+  variance /= n;
+  EXPECT_NEAR(variance, 0.2, 0.04);
 }
 
 TEST(DynamicsModelTest, TranslationCoordinatesAreNotInputs) {

@@ -711,5 +711,136 @@ TEST_F(ModelServerTest, MismatchedCheckpointIsRejectedAndChangesNothing) {
   EXPECT_EQ(server->Status().model_version, 1);
 }
 
+ModelServerOptions EnsembleOptions(uint64_t seed = 1) {
+  ModelServerOptions o = SmallOptions(seed);
+  o.model.gaussian = true;
+  o.ensemble = {.members = 3, .elites = 2};
+  return o;
+}
+
+TEST_F(ModelServerTest, EnsembleOptionsOutOfRangeAreRejectedByName) {
+  ModelServerOptions o = EnsembleOptions();
+  o.ensemble.elites = 4;
+  const absl::Status s = ModelServer::Create(hopper_, o).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), ::testing::HasSubstr("ensemble members/elites"));
+}
+
+// An ensemble server trains every member and serves rollouts that are the
+// same for the same seed and differ from the single model's.
+TEST_F(ModelServerTest, EnsembleTrainsItsMembersAndImaginesDeterministically) {
+  const TestPolicy p = MakePolicy(hopper_->spec(), data_);
+  std::vector<std::vector<TrajectoryChunk>> imagined;
+  for (const ModelServerOptions& o :
+       {EnsembleOptions(3), EnsembleOptions(3), SmallOptions(3)}) {
+    auto server = MakeServer(hopper_, o);
+    AddAll(*server, data_);
+    ASSERT_TRUE(server->OnPolicyIteration(0).ok());
+    EXPECT_EQ(server->Status().model_version, 1);
+    EXPECT_GT(server->Status().val_loss, 0.0);
+    auto chunks = server->Imagine(Request(p, 600, 30, 13));
+    ASSERT_TRUE(chunks.ok()) << chunks.status();
+    imagined.push_back(*std::move(chunks));
+  }
+  ExpectSameChunks(imagined[0], imagined[1]);
+  ASSERT_FALSE(imagined[2].empty());
+  EXPECT_NE(imagined[0][0].states, imagined[2][0].states);
+
+  auto server = MakeServer(hopper_, EnsembleOptions(3));
+  AddAll(*server, data_);
+  ASSERT_TRUE(server->OnPolicyIteration(0).ok());
+  proto::Checkpoint c;
+  server->ToCheckpoint(&c);
+  const auto& ensembles = c.dynamics_ensembles();
+  ASSERT_EQ(ensembles.count("model_server/train_model/"), 1u);
+  EXPECT_EQ(ensembles.at("model_server/train_model/").members(), 3);
+  EXPECT_EQ(ensembles.at("model_server/train_model/").elites_size(), 2);
+  for (int m = 0; m < 3; ++m) {
+    EXPECT_TRUE(
+        HasTensor(c, absl::StrCat("model_server/train_model/m", m, "/params")));
+  }
+}
+
+TEST_F(ModelServerTest, EnsembleCheckpointRoundTripContinuesIdentically) {
+  auto original = MakeServer(hopper_, EnsembleOptions(12));
+  AddAll(*original, data_);
+  for (int i = 0; i <= 5; ++i) ASSERT_TRUE(original->OnPolicyIteration(i).ok());
+  proto::Checkpoint saved;
+  original->ToCheckpoint(&saved);
+  auto decoded = DecodeCheckpoint(EncodeCheckpoint(saved), "test");
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  auto resumed = MakeServer(hopper_, EnsembleOptions(99));
+  ASSERT_TRUE(resumed->FromCheckpoint(*decoded).ok());
+  const TestPolicy p = MakePolicy(hopper_->spec(), data_);
+  std::vector<std::vector<TrajectoryChunk>> imagined;
+  for (ModelServer* s : {original.get(), resumed.get()}) {
+    for (int i = 6; i <= 10; ++i) ASSERT_TRUE(s->OnPolicyIteration(i).ok());
+    auto chunks = s->Imagine(Request(p, 600, 30, 13));
+    ASSERT_TRUE(chunks.ok()) << chunks.status();
+    imagined.push_back(*std::move(chunks));
+  }
+  ExpectSameChunks(imagined[0], imagined[1]);
+  EXPECT_EQ(original->Status().val_loss, resumed->Status().val_loss);
+}
+
+// A checkpoint of one ensemble size does not restore into another, and
+// says which sizes; the server keeps its state.
+// TrainFresh: the checkpoint's buffer, and a model of this server's own
+// options trained on it now; a checkpoint with an empty buffer is refused
+// and changes nothing.
+TEST_F(ModelServerTest, TrainFreshTrainsItsOwnModelOnTheCheckpointsBuffer) {
+  auto single = MakeServer(hopper_, SmallOptions(5));
+  AddAll(*single, data_);
+  for (int i = 0; i <= 5; ++i) ASSERT_TRUE(single->OnPolicyIteration(i).ok());
+  proto::Checkpoint c;
+  single->ToCheckpoint(&c);
+  auto ensemble = MakeServer(hopper_, EnsembleOptions(5));
+  ASSERT_TRUE(ensemble->TrainFresh(c).ok());
+  const ModelServerStatus s = ensemble->Status();
+  EXPECT_TRUE(s.has_model);
+  EXPECT_EQ(s.model_version, 1);
+  EXPECT_EQ(s.buffer_size, single->Status().buffer_size);
+  EXPECT_EQ(s.last_iteration, 5);
+  proto::Checkpoint trained;
+  ensemble->ToCheckpoint(&trained);
+  EXPECT_EQ(
+      trained.dynamics_ensembles().at("model_server/train_model/").members(),
+      3);
+
+  auto empty = MakeServer(hopper_, SmallOptions(5));
+  proto::Checkpoint nothing;
+  empty->ToCheckpoint(&nothing);
+  EXPECT_EQ(ensemble->TrainFresh(nothing).code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(ensemble->Status().buffer_size, s.buffer_size);
+  EXPECT_EQ(ensemble->Status().model_version, 1);
+}
+
+TEST_F(ModelServerTest, EnsembleCheckpointOfAnotherSizeIsRejected) {
+  auto ensemble = MakeServer(hopper_, EnsembleOptions());
+  AddAll(*ensemble, data_);
+  ASSERT_TRUE(ensemble->OnPolicyIteration(0).ok());
+  proto::Checkpoint c;
+  ensemble->ToCheckpoint(&c);
+  ModelServerOptions single = SmallOptions();
+  single.model.gaussian = true;
+  auto server = MakeServer(hopper_, single);
+  const absl::Status s = server->FromCheckpoint(c);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(),
+              ::testing::HasSubstr("has 3 ensemble members, expected 1"));
+  EXPECT_FALSE(server->Status().has_model);
+
+  proto::Checkpoint bad_elites = c;
+  (*bad_elites.mutable_dynamics_ensembles())["model_server/train_model/"]
+      .set_elites(0, 0);
+  (*bad_elites.mutable_dynamics_ensembles())["model_server/train_model/"]
+      .set_elites(1, 7);
+  auto other = MakeServer(hopper_, EnsembleOptions());
+  EXPECT_THAT(other->FromCheckpoint(bad_elites).message(),
+              ::testing::HasSubstr("has elites 0,7"));
+  EXPECT_FALSE(other->Status().has_model);
+}
+
 }  // namespace
 }  // namespace shrinkrl

@@ -1,6 +1,7 @@
-// Real transitions for the model server's tests: chunks of a task's Env
-// driven by uniformly random actions (drawn a little beyond the action range,
-// so clipping matters), cut like an actor cuts them. Header-only.
+// Data for the model server's tests: real transitions, chunks of a task's
+// Env driven by uniformly random actions (drawn a little beyond the action
+// range, so clipping matters), cut like an actor cuts them; and random
+// rows. Header-only.
 #ifndef SHRINKRL_TESTS_MODEL_SERVER_TEST_DATA_H_
 #define SHRINKRL_TESTS_MODEL_SERVER_TEST_DATA_H_
 
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "common/envs/env.h"
+#include "common/mlp.h"
 #include "common/random.h"
 #include "common/trajectory.h"
 
@@ -63,6 +65,16 @@ inline std::vector<TrajectoryChunk> RandomActionChunks(
     chunks.push_back(std::move(c));
   }
   return chunks;
+}
+
+// A rows x cols matrix of independent normal draws times `scale`.
+inline RowMatrix<double> RandomRows(int rows, int cols, Rng& rng,
+                                    double scale) {
+  RowMatrix<double> m(rows, cols);
+  for (int i = 0; i < rows; ++i) {
+    for (int j = 0; j < cols; ++j) m(i, j) = scale * rng.Normal();
+  }
+  return m;
 }
 
 }  // namespace shrinkrl::testing
