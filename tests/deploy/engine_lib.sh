@@ -4,7 +4,8 @@
 # own, and their removal without leftovers.
 #
 #   . tests/deploy/engine_lib.sh
-#   engine_init WORK                  # before anything else
+#   engine_require                    # skip unless docker.io, podman, debootstrap, root
+#   engine_init WORK                  # before starting an engine
 #   engine_start NAME [NETNS]         # a dockerd in WORK/NAME (in NETNS, own host name)
 #   dk NAME ARGS...                   # the docker client on NAME's socket
 #   engine_stop NAME                  # SIGTERM, SIGKILL after 40 s, reaped
@@ -22,6 +23,16 @@
 # `docker` may come first on PATH.
 dockerd_bin=/usr/sbin/dockerd docker_bin=/usr/bin/docker
 declare -A engine_pid=()
+
+# What an engine and the runtime image need here; skip (test_lib.sh) if
+# any is missing.
+engine_require() {
+  { [ -x "$dockerd_bin" ] && [ -x "$docker_bin" ]; } ||
+    skip "Debian's docker.io is missing (deploy/install-deps.sh deploy)"
+  command -v podman >/dev/null || skip "podman is missing (deploy/install-deps.sh deploy)"
+  command -v debootstrap >/dev/null || skip "debootstrap is missing"
+  [ "$(id -u)" -eq 0 ] || skip "needs root (docker daemons of its own)"
+}
 
 engine_init() {
   engine_work=$1

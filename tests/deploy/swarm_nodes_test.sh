@@ -33,12 +33,8 @@ build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 . "$src/tests/deploy/test_lib.sh" swarm_nodes_test
 . "$src/tests/deploy/engine_lib.sh"
-{ [ -x "$dockerd_bin" ] && [ -x "$docker_bin" ]; } ||
-  skip "Debian's docker.io is missing (deploy/install-deps.sh deploy)"
-command -v podman >/dev/null || skip "podman is missing (deploy/install-deps.sh deploy)"
-command -v debootstrap >/dev/null || skip "debootstrap is missing"
+engine_require
 command -v ip >/dev/null || skip "iproute2 is missing"
-[ "$(id -u)" -eq 0 ] || skip "needs root (network namespaces, docker daemons of its own)"
 
 work=$(mktemp -d /tmp/shrinkrl-swarm-nodes.XXXXXX)
 engine_init "$work"

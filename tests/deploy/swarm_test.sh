@@ -23,11 +23,7 @@ build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 . "$src/tests/deploy/test_lib.sh" swarm_test
 . "$src/tests/deploy/engine_lib.sh"
-{ [ -x "$dockerd_bin" ] && [ -x "$docker_bin" ]; } ||
-  skip "Debian's docker.io is missing (deploy/install-deps.sh deploy)"
-command -v podman >/dev/null || skip "podman is missing (deploy/install-deps.sh deploy)"
-command -v debootstrap >/dev/null || skip "debootstrap is missing"
-[ "$(id -u)" -eq 0 ] || skip "needs root (a docker daemon of its own)"
+engine_require
 
 work=$(mktemp -d /tmp/shrinkrl-swarm.XXXXXX)
 engine_init "$work"
