@@ -4,10 +4,10 @@ them alone.
 
     /usr/bin/python3 tests/bench/results.py collect RUNS_DIR [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py table [RESULTS_DIR]
-    /usr/bin/python3 tests/bench/results.py samples [RESULTS_DIR]
+    /usr/bin/python3 tests/bench/results.py samples [RESULTS_DIR] [SELECTION]
     /usr/bin/python3 tests/bench/results.py train-returns [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
-    /usr/bin/python3 tests/bench/results.py compare [RESULTS_DIR]
+    /usr/bin/python3 tests/bench/results.py compare [RESULTS_DIR] [SELECTION]
     /usr/bin/python3 tests/bench/results.py grid [RESULTS_DIR] [--best]
 
 `collect` copies metrics.csv, eval.csv, config.json and provenance.json
@@ -36,7 +36,12 @@ PPO), the difference of the means over seeds ± its standard error
 sqrt(s₁²/n₁ + s₂²/n₂) (as in RESULTS.md), Welch–Satterthwaite degrees of
 freedom with the two-sided 95 % Student t quantile at them (the multiple
 of the SE a 95 % interval needs), and the exact two-sided p of the
-Wilcoxon–Mann–Whitney rank-sum test (`mann_whitney_exact`). `grid`
+Wilcoxon–Mann–Whitney rank-sum test (`mann_whitney_exact`).
+SELECTION (`compare` and `samples`) is `--seeds LO-HI`, which keeps the
+runs seed<LO>..seed<HI> alone, and any number of TASK:CONFIG:BASELINE
+pairs, which replace "every config against `ppo`" by those comparisons,
+each config against its own baseline (an `against` column then names
+it). `grid`
 prints the tuning grid of tests/bench/sweeps/protocol.plan (configs named
 ppo-lr<LR>-m<M>, ppo-sts-rho<RHO>, ppo-mbs-tp<T>) on the selection seeds
 0-2 alone: per (task, method), each cell's AUC and final return over those
@@ -262,32 +267,45 @@ def fmt_p(p):
     return "—" if p != p else f"{p:.2g}"
 
 
-def compare(results_dir):
-    entries = list(configs(results_dir))
-    header = ["task", "config", "n₁", "n₂", "ΔAUC ± SE", "Welch df",
-              "t₀.₉₇₅", "p (rank)", "Δfinal ± SE", "Welch df", "t₀.₉₇₅",
-              "p (rank)"]
+def select(results_dir, seeds, pairs):
+    """[(task, config, runs, baseline, baseline runs)]: the pairs, or every
+    config against its task's `ppo`; runs restricted to `seeds` (a range,
+    or None for all). A pair naming a missing config is an error."""
+    entries = {(t, c): [r for r in runs if seeds is None
+                        or int(os.path.basename(r)[len("seed"):]) in seeds]
+               for t, c, runs in configs(results_dir)}
+    if not pairs:
+        pairs = [(t, c, "ppo") for t, c in sorted(entries)
+                 if c != "ppo" and (t, "ppo") in entries]
+    out = []
+    for task, config, baseline in pairs:
+        for c in (config, baseline):
+            if not entries.get((task, c)):
+                sys.exit(f"results.py: no runs of {task}/{c} in "
+                         f"{results_dir} (for {task}:{config}:{baseline})")
+        out.append((task, config, entries[(task, config)], baseline,
+                    entries[(task, baseline)]))
+    return out
+
+
+def compare(results_dir, seeds=None, pairs=()):
+    header = ["task", "config"] + (["against"] if pairs else []) + [
+        "n₁", "n₂", "ΔAUC ± SE", "Welch df", "t₀.₉₇₅", "p (rank)",
+        "Δfinal ± SE", "Welch df", "t₀.₉₇₅", "p (rank)"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
-    for task in sorted({t for t, _, _ in entries}):
-        ppo = [runs for t, c, runs in entries if t == task and c == "ppo"]
-        if not ppo:
-            continue
-        cells = {}
-        for t, config, runs in entries:
-            if t != task or config == "ppo":
-                continue
-            row = [task, config, str(len(runs)), str(len(ppo[0]))]
-            for values in (aucs, final_returns):
-                a, b = values(runs), values(ppo[0])
-                diff, se, df = welch(a, b)
-                row += [fmt_difference(diff, se),
-                        "—" if df != df else f"{df:.1f}",
-                        "—" if df != df else f"{t_quantile(0.975, df):.2f}",
-                        fmt_p(mann_whitney_exact(a, b)[1])]
-            cells[config] = row
-        for config in sorted(cells):
-            print("| " + " | ".join(cells[config]) + " |")
+    for task, config, runs, baseline, base in select(results_dir, seeds,
+                                                     pairs):
+        row = [task, config] + ([baseline] if pairs else []) + [
+            str(len(runs)), str(len(base))]
+        for values in (aucs, final_returns):
+            a, b = values(runs), values(base)
+            diff, se, df = welch(a, b)
+            row += [fmt_difference(diff, se),
+                    "—" if df != df else f"{df:.1f}",
+                    "—" if df != df else f"{t_quantile(0.975, df):.2f}",
+                    fmt_p(mann_whitney_exact(a, b)[1])]
+        print("| " + " | ".join(row) + " |")
 
 
 GRID_CELL = re.compile(r"^(ppo(?:-sts|-mbs)?)-(lr[0-9e.+-]+-m\d+|rho[\d.]+|tp\d+)$")
@@ -329,31 +347,41 @@ def grid(results_dir, best_only):
                   f"{fmt(final_returns(runs))} | {mark} |")
 
 
-def samples(results_dir):
-    entries = list(configs(results_dir))
-    print("| task | config | seeds | PPO's final return | first reached at "
-          "| × PPO's steps |")
-    print("|---|---|---|---|---|---|")
-    for task in sorted({t for t, _, _ in entries}):
-        ppo = [runs for t, c, runs in entries if t == task and c == "ppo"]
-        if not ppo:
-            continue
-        target = mean(final_returns(ppo[0]))
-        first = {}
-        for t, config, runs in entries:
-            if t != task:
-                continue
-            steps, m, _ = across_seeds(runs, "eval.csv", "env_steps",
-                                       "eval_return_mean")
-            first[config] = (next((x for x, y in zip(steps, m) if y >= target),
-                                  None), len(runs))
-        for config, (step, n) in sorted(first.items()):
-            own = first["ppo"][0]
+def first_reaching(runs, target):
+    """The first evaluation step at which the seed-mean curve of `runs`
+    reaches `target`, or None."""
+    steps, m, _ = across_seeds(runs, "eval.csv", "env_steps",
+                               "eval_return_mean")
+    return next((x for x, y in zip(steps, m) if y >= target), None)
+
+
+def samples(results_dir, seeds=None, pairs=()):
+    groups = defaultdict(list)  # (task, baseline) -> [(config, runs)]
+    for task, config, runs, baseline, base in select(results_dir, seeds,
+                                                     pairs):
+        if not groups[(task, baseline)]:
+            groups[(task, baseline)].append((baseline, base))
+        groups[(task, baseline)].append((config, runs))
+    against = ["against"] if pairs else []
+    print("| " + " | ".join(["task", "config"] + against + [
+        "seeds", "its final return" if pairs else "PPO's final return",
+        "first reached at", "× its steps" if pairs else "× PPO's steps"])
+        + " |")
+    print("|" + "---|" * (6 + len(against)))
+    for (task, baseline), members in sorted(groups.items()):
+        target = mean(final_returns(members[0][1]))
+        own = first_reaching(members[0][1], target)
+        rows_out = []
+        for config, runs in members:
+            step = first_reaching(runs, target)
             ratio = ("—" if step is None or own is None
                      else f"{step / own:.2f}")
-            print(f"| {task} | {config} | {n} | "
-                  f"{target:.{digits_for(target)}f} | "
-                  f"{'never' if step is None else step} | {ratio} |")
+            rows_out.append((config, [task, config]
+                             + ([baseline] if pairs else []) + [
+                str(len(runs)), f"{target:.{digits_for(target)}f}",
+                "never" if step is None else str(step), ratio]))
+        for _, row in sorted(rows_out):
+            print("| " + " | ".join(row) + " |")
 
 
 def late_training_return(run):
@@ -447,13 +475,38 @@ def figure(results_dir, out_dir):
         print(os.path.join(out_dir, name))
 
 
+def selection(args):
+    """(results dir, seed range or None, [(task, config, baseline)]) of
+    `[RESULTS_DIR] [--seeds LO-HI] [TASK:CONFIG:BASELINE ...]`."""
+    results_dir, seeds, pairs = "docs/results", None, []
+    rest = list(args)
+    if "--seeds" in rest:
+        i = rest.index("--seeds")
+        bounds = rest[i + 1].split("-") if i + 1 < len(rest) else []
+        if len(bounds) != 2 or not all(b.isdigit() for b in bounds):
+            sys.exit("results.py: --seeds wants LO-HI, e.g. --seeds 10-14")
+        seeds = range(int(bounds[0]), int(bounds[1]) + 1)
+        del rest[i:i + 2]
+    for arg in rest:
+        if arg.count(":") == 2 and all(arg.split(":")):
+            pairs.append(tuple(arg.split(":")))
+        elif arg is rest[0] and not arg.startswith("-"):
+            results_dir = arg
+        else:
+            sys.exit(f"results.py: {arg!r} is neither RESULTS_DIR (first) "
+                     "nor a TASK:CONFIG:BASELINE pair\n\n" + __doc__)
+    return results_dir, seeds, pairs
+
+
 def main(argv):
     if len(argv) >= 2 and argv[1] == "collect" and len(argv) in (3, 4):
         collect(argv[2], argv[3] if len(argv) == 4 else "docs/results")
     elif len(argv) >= 2 and argv[1] == "table" and len(argv) in (2, 3):
         table(argv[2] if len(argv) == 3 else "docs/results")
-    elif len(argv) >= 2 and argv[1] == "samples" and len(argv) in (2, 3):
-        samples(argv[2] if len(argv) == 3 else "docs/results")
+    elif len(argv) >= 2 and argv[1] in ("samples", "compare"):
+        results_dir, seeds, pairs = selection(argv[2:])
+        (samples if argv[1] == "samples" else compare)(results_dir, seeds,
+                                                      pairs)
     elif (len(argv) >= 2 and argv[1] == "train-returns"
           and len(argv) in (2, 3)):
         train_returns(argv[2] if len(argv) == 3 else "docs/results")
@@ -467,8 +520,6 @@ def main(argv):
         if len(dirs) > 1 or len(rest) - len(dirs) > 1:
             sys.exit(__doc__)
         grid(dirs[0] if dirs else "docs/results", best_only)
-    elif len(argv) >= 2 and argv[1] == "compare" and len(argv) in (2, 3):
-        compare(argv[2] if len(argv) == 3 else "docs/results")
     else:
         sys.exit(__doc__)
 

@@ -172,6 +172,63 @@ class Compare(unittest.TestCase):
             "| 2.31 | 0.0079 | +20.00 ± 1.00 | 8.0 | 2.31 | 0.0079 |")
 
 
+class Selection(unittest.TestCase):
+    """`compare` and `samples` on chosen pairs and seeds."""
+    def write(self, root, config, seed, values):
+        run = os.path.join(root, "hopper", config, f"seed{seed}")
+        os.makedirs(run)
+        with open(os.path.join(run, "eval.csv"), "w") as f:
+            f.write("iteration,env_steps,eval_return_mean\n")
+            for i, value in enumerate(values):
+                f.write(f"{i},{(i + 1) * 5000},{value}\n")
+
+    def run_main(self, *args):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            results.main(["results.py", *args])
+        return out.getvalue().splitlines()
+
+    def folder(self, root):
+        # Seeds 10-14: `tuned` is `base` + 10 at every evaluation. Seeds
+        # 0-4, which --seeds 10-14 must leave out: `tuned` is 1000 below.
+        for seed in range(5):
+            self.write(root, "base", 10 + seed, [seed + 1] * 4)
+            self.write(root, "tuned", 10 + seed, [seed + 11] * 4)
+            self.write(root, "base", seed, [seed + 1] * 4)
+            self.write(root, "tuned", seed, [seed - 999] * 4)
+        # No `ppo` config, so the default comparisons would print none.
+
+    def test_compare_a_pair_on_held_out_seeds(self):
+        with tempfile.TemporaryDirectory() as root:
+            self.folder(root)
+            lines = self.run_main("compare", root, "--seeds", "10-14",
+                                  "hopper:tuned:base")
+        self.assertEqual(lines[2], "| hopper | tuned | base | 5 | 5 "
+                         "| +10.00 ± 1.00 | 8.0 | 2.31 | 0.0079 "
+                         "| +10.00 ± 1.00 | 8.0 | 2.31 | 0.0079 |")
+        self.assertEqual(len(lines), 3)
+
+    def test_samples_against_a_named_baseline(self):
+        with tempfile.TemporaryDirectory() as root:
+            # Seed 10 of `late` reaches base's final return (1) only at
+            # its third evaluation, 15 000 steps: 3x base's 5 000.
+            self.folder(root)
+            self.write(root, "late", 10, [0, 0, 3, 3])
+            lines = self.run_main("samples", root, "--seeds", "10-10",
+                                  "hopper:late:base", "hopper:tuned:base")
+        self.assertEqual(lines[2:], [
+            "| hopper | base | base | 1 | 1.00 | 5000 | 1.00 |",
+            "| hopper | late | base | 1 | 1.00 | 15000 | 3.00 |",
+            "| hopper | tuned | base | 1 | 1.00 | 5000 | 1.00 |"])
+
+    def test_a_pair_without_runs_is_an_error(self):
+        with tempfile.TemporaryDirectory() as root:
+            self.folder(root)
+            with self.assertRaises(SystemExit) as stop:
+                self.run_main("compare", root, "hopper:tuned:ppo")
+        self.assertIn("no runs of hopper/ppo", str(stop.exception))
+
+
 class Grid(unittest.TestCase):
     def write(self, root, task, config, seed, value):
         run = os.path.join(root, task, config, f"seed{seed}")
