@@ -1,6 +1,5 @@
 #include "learner/rpc/learner_service.h"
 
-#include <deque>
 #include <optional>
 #include <utility>
 
@@ -8,11 +7,13 @@
 #include "common/rpc/rpc.h"
 #include "common/rpc/tsan.h"
 #include "common/status_macros.h"
+#include "learner/rpc/update_queue.h"
 
 namespace shrinkrl {
 
-// One actor's Subscribe stream: updates are queued and written one at a
-// time. Deleted by gRPC's OnDone, after it left the service's map.
+// One actor's Subscribe stream: updates are written one at a time, those
+// that wait folded into one (update_queue.h). Deleted by gRPC's OnDone,
+// after it left the service's map.
 class LearnerService::Subscriber final
     : public grpc::ServerWriteReactor<proto::PolicyUpdate> {
  public:
@@ -29,8 +30,8 @@ class LearnerService::Subscriber final
     absl::MutexLock lock(&mu_);
     if (closed_) return;
     close_after_ = close_after_ || update.finished();
-    queue_.push_back(std::move(update));
-    if (!writing_) WriteNextLocked();
+    queue_.Push(std::move(update));
+    WriteNextLocked();
   }
 
   void Close(const grpc::Status& status) {
@@ -41,11 +42,10 @@ class LearnerService::Subscriber final
   void OnWriteDone(bool ok) override {
     rpc::TakeBack(this);
     absl::MutexLock lock(&mu_);
-    writing_ = false;
-    queue_.pop_front();
+    queue_.WriteDone();
     if (!ok) return CloseLocked(grpc::Status::CANCELLED);
     if (pending_close_) return CloseLocked(*pending_close_);
-    if (!queue_.empty()) return WriteNextLocked();
+    if (queue_.waiting()) return WriteNextLocked();
     if (close_after_) CloseLocked(grpc::Status::OK);
   }
 
@@ -61,15 +61,17 @@ class LearnerService::Subscriber final
   }
 
  private:
+  // Starts the next write unless one is in flight.
   void WriteNextLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    writing_ = true;
+    const proto::PolicyUpdate* next = queue_.StartWrite();
+    if (next == nullptr) return;
     rpc::HandOver(this);
-    StartWrite(&queue_.front());
+    StartWrite(next);
   }
   void CloseLocked(const grpc::Status& status)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (closed_) return;
-    if (writing_) {  // Finish waits for the write in flight.
+    if (queue_.writing()) {  // Finish waits for the write in flight.
       pending_close_ = status;
       return;
     }
@@ -80,8 +82,7 @@ class LearnerService::Subscriber final
 
   LearnerService* const service_;
   absl::Mutex mu_;
-  std::deque<proto::PolicyUpdate> queue_ ABSL_GUARDED_BY(mu_);
-  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  UpdateQueue queue_ ABSL_GUARDED_BY(mu_);
   bool close_after_ ABSL_GUARDED_BY(mu_) = false;
   bool closed_ ABSL_GUARDED_BY(mu_) = false;
   std::optional<grpc::Status> pending_close_ ABSL_GUARDED_BY(mu_);

@@ -23,6 +23,8 @@
 #include "common/rpc/rpc.h"
 #include "common/wire.h"
 #include "gmock/gmock.h"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/security/credentials.h"
 #include "gtest/gtest.h"
 #include "learner/learner.h"
 #include "proto/learner.grpc.pb.h"
@@ -795,6 +797,42 @@ TEST_F(LearnerServiceTest, ChunksAfterARevokedGrantAreStaleAndLaterGrantsWork) {
   EXPECT_EQ(by_actor[0], 100);
   EXPECT_EQ(by_actor[1], 100);
   EXPECT_EQ(service_->counters().stale_by_reason["grant_revoked"], 1);
+}
+
+// A subscriber that does not read its stream while the run goes on (a
+// stuck actor, a proxy holding the stream) held one queued update per
+// version on the learner, for as long as it stayed connected. Only the
+// write in flight and one folded update wait now (update_queue.h): reading
+// at last, it gets the updates gRPC had buffered, then the newest version,
+// finished, and the stream ends OK. Its channel keeps HTTP/2's initial
+// 64 KiB window (no BDP probing), so 60 updates of a Hopper policy cannot
+// all be in gRPC's buffers.
+TEST_F(LearnerServiceTest, ASubscriberThatDoesNotReadHoldsBackOneUpdate) {
+  constexpr int kVersions = 60;
+  Start(200, 1);  // Lag 1: the batch does not wait for the silent one.
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  auto slow_stub = proto::Learner::NewStub(
+      grpc::CreateCustomChannel(absl::StrCat("127.0.0.1:", server_.port),
+                                grpc::InsecureChannelCredentials(), args));
+  auto slow = Subscribe(5, "hopper", slow_stub.get(), absl::Seconds(60));
+  ASSERT_TRUE(Eventually([](const auto& s) { return s.actors() >= 1; }));
+  for (int v = 0; v < kVersions; ++v) {
+    auto batch = CollectAsync(v);
+    ASSERT_TRUE(PushChunks(0, Chunks(0, v, 200)).ok()) << "version " << v;
+    ASSERT_TRUE(batch.get().ok()) << "version " << v;
+  }
+  service_->Finish();
+  proto::PolicyUpdate update, last;
+  int read = 0;
+  while (slow->reader->Read(&update)) {
+    last = update;
+    ++read;
+  }
+  EXPECT_TRUE(slow->Finish().ok());
+  EXPECT_LT(read, kVersions / 2) << read << " updates read";
+  EXPECT_EQ(last.policy().version(), kVersions - 1);
+  EXPECT_TRUE(last.finished());
 }
 
 TEST_F(LearnerServiceTest, ManySubscribersAllReceiveTheVersion) {
