@@ -9,6 +9,7 @@ them alone.
     /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
     /usr/bin/python3 tests/bench/results.py compare [RESULTS_DIR] [SELECTION]
     /usr/bin/python3 tests/bench/results.py grid [RESULTS_DIR] [--best]
+    /usr/bin/python3 tests/bench/results.py metric RESULTS_DIR TASK/CONFIG COLUMN
 
 `collect` copies metrics.csv, eval.csv, config.json and provenance.json
 of every finished run in RUNS_DIR (a `shrinkrl sweep --out` folder whose
@@ -48,6 +49,9 @@ ppo-lr<LR>-m<M>, ppo-sts-rho<RHO>, ppo-mbs-tp<T>) on the selection seeds
 seeds, the cell of the highest mean AUC marked selected; with --best only
 "task config" of each selected cell, one per line (what
 tests/bench/sweeps/make_heldout_plan.sh reads).
+`metric` prints, per seed of TASK/CONFIG, the median, minimum and
+maximum over iterations of one metrics.csv column (docs/design.md lists
+them), and the iteration of the maximum.
 """
 import csv
 import json
@@ -55,6 +59,7 @@ import math
 import os
 import re
 import shutil
+import statistics
 import sys
 from collections import defaultdict
 
@@ -475,6 +480,24 @@ def figure(results_dir, out_dir):
         print(os.path.join(out_dir, name))
 
 
+def metric(results_dir, task_config, column):
+    entries = {f"{t}/{c}": runs for t, c, runs in configs(results_dir)}
+    if task_config not in entries:
+        sys.exit(f"results.py: no runs of {task_config} in {results_dir}")
+    print(f"| seed | iterations | median {column} | min | max | at iteration |")
+    print("|---|---|---|---|---|---|")
+    for run in entries[task_config]:
+        table = [r for r in rows(os.path.join(run, "metrics.csv"))
+                 if r.get(column, "") != ""]
+        if not table:
+            sys.exit(f"results.py: {run}/metrics.csv has no {column!r} values")
+        values = sorted(float(r[column]) for r in table)
+        top = max(table, key=lambda r: float(r[column]))
+        print(f"| {os.path.basename(run)[len('seed'):]} | {len(values)} | "
+              f"{statistics.median(values):.4g} | {values[0]:.4g} | "
+              f"{values[-1]:.4g} | {top['iteration']} |")
+
+
 def selection(args):
     """(results dir, seed range or None, [(task, config, baseline)]) of
     `[RESULTS_DIR] [--seeds LO-HI] [TASK:CONFIG:BASELINE ...]`."""
@@ -503,6 +526,8 @@ def main(argv):
         collect(argv[2], argv[3] if len(argv) == 4 else "docs/results")
     elif len(argv) >= 2 and argv[1] == "table" and len(argv) in (2, 3):
         table(argv[2] if len(argv) == 3 else "docs/results")
+    elif len(argv) == 5 and argv[1] == "metric":
+        metric(argv[2], argv[3], argv[4])
     elif len(argv) >= 2 and argv[1] in ("samples", "compare"):
         results_dir, seeds, pairs = selection(argv[2:])
         (samples if argv[1] == "samples" else compare)(results_dir, seeds,

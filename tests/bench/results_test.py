@@ -229,6 +229,24 @@ class Selection(unittest.TestCase):
         self.assertIn("no runs of hopper/ppo", str(stop.exception))
 
 
+class Metric(unittest.TestCase):
+    def test_median_min_max_per_seed(self):
+        with tempfile.TemporaryDirectory() as root:
+            run = os.path.join(root, "walker2d", "ppo-sts-kl", "seed3")
+            os.makedirs(run)
+            with open(os.path.join(run, "metrics.csv"), "w") as f:
+                f.write("iteration,env_steps,ell_over_p\n")
+                # An empty value (no target yet) is left out.
+                for i, v in enumerate(["", "2", "1", "900", "3"]):
+                    f.write(f"{i},{i * 5000},{v}\n")
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                results.main(["results.py", "metric", root,
+                              "walker2d/ppo-sts-kl", "ell_over_p"])
+        self.assertEqual(out.getvalue().splitlines()[2],
+                         "| 3 | 4 | 2.5 | 1 | 900 | 3 |")
+
+
 class Grid(unittest.TestCase):
     def write(self, root, task, config, seed, value):
         run = os.path.join(root, task, config, f"seed{seed}")
