@@ -51,7 +51,8 @@ seeds, the cell of the highest mean AUC marked selected; with --best only
 tests/bench/sweeps/make_heldout_plan.sh reads).
 `metric` prints, per seed of TASK/CONFIG, the median, minimum and
 maximum over iterations of one metrics.csv column (docs/design.md lists
-them), and the iteration of the maximum.
+them), the iteration of the maximum, and the sum (of `eval_s`: the
+run's seconds of evaluation).
 """
 import csv
 import json
@@ -484,8 +485,9 @@ def metric(results_dir, task_config, column):
     entries = {f"{t}/{c}": runs for t, c, runs in configs(results_dir)}
     if task_config not in entries:
         sys.exit(f"results.py: no runs of {task_config} in {results_dir}")
-    print(f"| seed | iterations | median {column} | min | max | at iteration |")
-    print("|---|---|---|---|---|---|")
+    print(f"| seed | iterations | median {column} | min | max "
+          "| at iteration | sum |")
+    print("|---|---|---|---|---|---|---|")
     for run in entries[task_config]:
         table = [r for r in rows(os.path.join(run, "metrics.csv"))
                  if r.get(column, "") != ""]
@@ -495,7 +497,7 @@ def metric(results_dir, task_config, column):
         top = max(table, key=lambda r: float(r[column]))
         print(f"| {os.path.basename(run)[len('seed'):]} | {len(values)} | "
               f"{statistics.median(values):.4g} | {values[0]:.4g} | "
-              f"{values[-1]:.4g} | {top['iteration']} |")
+              f"{values[-1]:.4g} | {top['iteration']} | {sum(values):.4g} |")
 
 
 def selection(args):

@@ -244,7 +244,7 @@ class Metric(unittest.TestCase):
                 results.main(["results.py", "metric", root,
                               "walker2d/ppo-sts-kl", "ell_over_p"])
         self.assertEqual(out.getvalue().splitlines()[2],
-                         "| 3 | 4 | 2.5 | 1 | 900 | 3 |")
+                         "| 3 | 4 | 2.5 | 1 | 900 | 3 | 906 |")
 
 
 class Grid(unittest.TestCase):
