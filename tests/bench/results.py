@@ -282,7 +282,7 @@ def select(results_dir, seeds, pairs):
                for t, c, runs in configs(results_dir)}
     if not pairs:
         pairs = [(t, c, "ppo") for t, c in sorted(entries)
-                 if c != "ppo" and (t, "ppo") in entries]
+                 if c != "ppo" and entries[(t, c)] and entries.get((t, "ppo"))]
     out = []
     for task, config, baseline in pairs:
         for c in (config, baseline):
