@@ -3,7 +3,7 @@ kept under docs/results/<task>/<config>/seed<N>/, and the table made from
 them alone.
 
     /usr/bin/python3 tests/bench/results.py collect RUNS_DIR [RESULTS_DIR]
-    /usr/bin/python3 tests/bench/results.py table [RESULTS_DIR]
+    /usr/bin/python3 tests/bench/results.py table [RESULTS_DIR] [--seeds LO-HI]
     /usr/bin/python3 tests/bench/results.py samples [RESULTS_DIR] [SELECTION]
     /usr/bin/python3 tests/bench/results.py train-returns [RESULTS_DIR]
     /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
@@ -39,7 +39,7 @@ freedom with the two-sided 95 % Student t quantile at them (the multiple
 of the SE a 95 % interval needs), and the exact two-sided p of the
 Wilcoxon–Mann–Whitney rank-sum test (`mann_whitney_exact`).
 SELECTION (`compare` and `samples`) is `--seeds LO-HI`, which keeps the
-runs seed<LO>..seed<HI> alone, and any number of TASK:CONFIG:BASELINE
+runs seed<LO>..seed<HI> alone (`table` takes it too), and any number of TASK:CONFIG:BASELINE
 pairs, which replace "every config against `ppo`" by those comparisons,
 each config against its own baseline (an `against` column then names
 it). `grid`
@@ -123,12 +123,20 @@ def fmt(values):
     return f"{m:.{d}f}" + ("" if s != s else f" ± {s:.{d}f}")
 
 
-def table(results_dir):
+def in_seeds(run, seeds):
+    """Whether run dir seed<N> is in `seeds` (a range, or None: all)."""
+    return seeds is None or int(os.path.basename(run)[len("seed"):]) in seeds
+
+
+def table(results_dir, seeds=None):
     header = ["task", "config", "seeds", "final return", "AUC",
               "mean α⁺", "mean ℓ/p", "wall s"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for task, config, runs in configs(results_dir):
+        runs = [r for r in runs if in_seeds(r, seeds)]
+        if not runs:
+            continue
         final, auc, alpha, ell, wall = [], [], [], [], []
         for run in runs:
             returns = column(rows(os.path.join(run, "eval.csv")),
@@ -141,8 +149,8 @@ def table(results_dir):
             wall.append(float(metrics[-1]["wall_s"]))
         alpha = [a for a in alpha if a == a]
         ell = [e for e in ell if e == e]
-        seeds = ", ".join(os.path.basename(r)[4:] for r in runs)
-        print(f"| {task} | {config} | {seeds} | {fmt(final)} | {fmt(auc)} | "
+        names = ", ".join(os.path.basename(r)[4:] for r in runs)
+        print(f"| {task} | {config} | {names} | {fmt(final)} | {fmt(auc)} | "
               f"{fmt_number(mean(alpha))} | {fmt_number(mean(ell))} | "
               f"{fmt_number(mean(wall), 0)} |")
 
@@ -277,8 +285,7 @@ def select(results_dir, seeds, pairs):
     """[(task, config, runs, baseline, baseline runs)]: the pairs, or every
     config against its task's `ppo`; runs restricted to `seeds` (a range,
     or None for all). A pair naming a missing config is an error."""
-    entries = {(t, c): [r for r in runs if seeds is None
-                        or int(os.path.basename(r)[len("seed"):]) in seeds]
+    entries = {(t, c): [r for r in runs if in_seeds(r, seeds)]
                for t, c, runs in configs(results_dir)}
     if not pairs:
         pairs = [(t, c, "ppo") for t, c in sorted(entries)
@@ -526,8 +533,11 @@ def selection(args):
 def main(argv):
     if len(argv) >= 2 and argv[1] == "collect" and len(argv) in (3, 4):
         collect(argv[2], argv[3] if len(argv) == 4 else "docs/results")
-    elif len(argv) >= 2 and argv[1] == "table" and len(argv) in (2, 3):
-        table(argv[2] if len(argv) == 3 else "docs/results")
+    elif len(argv) >= 2 and argv[1] == "table":
+        results_dir, seeds, pairs = selection(argv[2:])
+        if pairs:
+            sys.exit("results.py: table takes no TASK:CONFIG:BASELINE pairs")
+        table(results_dir, seeds)
     elif len(argv) == 5 and argv[1] == "metric":
         metric(argv[2], argv[3], argv[4])
     elif len(argv) >= 2 and argv[1] in ("samples", "compare"):

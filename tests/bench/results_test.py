@@ -221,6 +221,20 @@ class Selection(unittest.TestCase):
             "| hopper | late | base | 1 | 1.00 | 15000 | 3.00 |",
             "| hopper | tuned | base | 1 | 1.00 | 5000 | 1.00 |"])
 
+    def test_table_keeps_the_chosen_seeds(self):
+        with tempfile.TemporaryDirectory() as root:
+            self.folder(root)
+            for config in ("base", "tuned"):
+                for seed in list(range(5)) + list(range(10, 15)):
+                    path = os.path.join(root, "hopper", config, f"seed{seed}",
+                                        "metrics.csv")
+                    with open(path, "w") as f:
+                        f.write("iteration,env_steps,wall_s\n0,5000,1\n")
+            lines = self.run_main("table", root, "--seeds", "10-14")
+        self.assertEqual([line.split(" | ")[1:4] for line in lines[2:]], [
+            ["base", "10, 11, 12, 13, 14", "3.00 ± 1.58"],
+            ["tuned", "10, 11, 12, 13, 14", "13.0 ± 1.6"]])
+
     def test_a_pair_without_runs_is_an_error(self):
         with tempfile.TemporaryDirectory() as root:
             self.folder(root)
