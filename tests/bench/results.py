@@ -6,7 +6,7 @@ them alone.
     /usr/bin/python3 tests/bench/results.py table [RESULTS_DIR] [--seeds LO-HI]
     /usr/bin/python3 tests/bench/results.py samples [RESULTS_DIR] [SELECTION]
     /usr/bin/python3 tests/bench/results.py train-returns [RESULTS_DIR]
-    /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR]
+    /usr/bin/python3 tests/bench/results.py figure [RESULTS_DIR] [OUT_DIR] [--seeds LO-HI] [--task TASK]
     /usr/bin/python3 tests/bench/results.py compare [RESULTS_DIR] [SELECTION]
     /usr/bin/python3 tests/bench/results.py grid [RESULTS_DIR] [--best]
     /usr/bin/python3 tests/bench/results.py metric RESULTS_DIR TASK/CONFIG COLUMN
@@ -30,7 +30,8 @@ CleanRL's training script logs). `figure` writes
 learning_curves.png (one panel per task, three a row: mean evaluation
 return against environment steps with a ±1 sample-std band over seeds,
 one line per config) and alpha.png (mean α⁺ per iteration over seeds)
-into OUT_DIR (default docs/figures/results). `compare` prints, for each
+into OUT_DIR (default docs/figures/results), of the seeds in --seeds and
+the one task --task names when given. `compare` prints, for each
 task and each config other than `ppo`, the config against that task's
 `ppo`, for AUC and for final return: the seeds of each (n₁ config, n₂
 PPO), the difference of the means over seeds ± its standard error
@@ -445,11 +446,16 @@ def across_seeds(runs, filename, x_name, y_name):
     return steps, [mean(y) for y in ys], [std(y) for y in ys]
 
 
-def figure(results_dir, out_dir):
+def figure(results_dir, out_dir, seeds=None, only_task=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    entries = list(configs(results_dir))
+    entries = [(t, c, [r for r in runs if in_seeds(r, seeds)])
+               for t, c, runs in configs(results_dir)
+               if only_task is None or t == only_task]
+    entries = [e for e in entries if e[2]]
+    if not entries:
+        sys.exit(f"results.py: no runs to draw in {results_dir}")
     tasks = sorted({task for task, _, _ in entries})
     # One colour per config in every panel.
     colours = {c: f"C{i}" for i, c in
@@ -547,9 +553,24 @@ def main(argv):
     elif (len(argv) >= 2 and argv[1] == "train-returns"
           and len(argv) in (2, 3)):
         train_returns(argv[2] if len(argv) == 3 else "docs/results")
-    elif len(argv) >= 2 and argv[1] == "figure" and len(argv) in (2, 3, 4):
-        figure(argv[2] if len(argv) >= 3 else "docs/results",
-               argv[3] if len(argv) == 4 else "docs/figures/results")
+    elif len(argv) >= 2 and argv[1] == "figure":
+        rest, task = list(argv[2:]), None
+        if "--task" in rest:
+            i = rest.index("--task")
+            if i + 1 >= len(rest):
+                sys.exit("results.py: --task wants a task name, e.g. reacher")
+            task = rest[i + 1]
+            del rest[i:i + 2]
+        seeds = None
+        if "--seeds" in rest:
+            i = rest.index("--seeds")
+            _, seeds, _ = selection(rest[i:i + 2])
+            del rest[i:i + 2]
+        if len(rest) > 2:
+            sys.exit(__doc__)
+        figure(rest[0] if rest else "docs/results",
+               rest[1] if len(rest) == 2 else "docs/figures/results", seeds,
+               task)
     elif len(argv) >= 2 and argv[1] == "grid" and len(argv) in (2, 3, 4):
         rest = argv[2:]
         best_only = "--best" in rest
