@@ -62,6 +62,15 @@ if(SHRINKRL_BUILD_TESTS)
       endif()
     endforeach()
   endforeach()
+  # tests/support/faults/: LD_PRELOAD faults the end-to-end tests load into
+  # the real binaries.
+  add_library(shrinkrl_fault_kill_after_rename MODULE
+    "${CMAKE_CURRENT_SOURCE_DIR}/support/faults/kill_after_rename.cc")
+  target_link_libraries(shrinkrl_fault_kill_after_rename PRIVATE ${CMAKE_DL_LIBS}
+                        shrinkrl_warnings)
+  add_dependencies(deploy_distributed_test shrinkrl_fault_kill_after_rename)
+  target_compile_definitions(deploy_distributed_test PRIVATE
+    SHRINKRL_FAULT_KILL_AFTER_RENAME="$<TARGET_FILE:shrinkrl_fault_kill_after_rename>")
   # It asks OpenSSL itself whether its state outlives the exit handlers.
   target_link_libraries(rpc_security_test PRIVATE OpenSSL::Crypto)
   # What `ctest -L unit` and `ctest -R '^rpc/'` run, for trees (the sanitizer

@@ -322,6 +322,7 @@ absl::Status ModelService::DoAddTransitions(
                      "nothing was added"));
   }
   if (!learner_iteration_.has_value() && iteration <= last) {
+    other_run_ = true;
     return absl::FailedPreconditionError(absl::StrCat(
         "AddTransitions(iteration ", iteration, "): this model server ",
         "restored ", restored_at_start_, " (iteration ", last,
@@ -437,8 +438,22 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
   // learner's AddTransitions and its Snapshot) saves the state it has under
   // the learner's id if that comes after its state's iteration: that is the
   // state the learner's checkpoint then truly has.
+  const std::string id = absl::StrFormat("model-%06d", iteration);
   {
     absl::MutexLock sequence(&sequence_mu_);
+    // Killed after writing this snapshot and before answering: the retry
+    // is answered with the snapshot this process restored, its state.
+    if (!learner_iteration_.has_value() && !other_run_ &&
+        restored_at_start_ == id) {
+      learner_iteration_ = iteration;
+      restored_at_start_.clear();
+      reply->set_id(id);
+      rpc::Log(
+          "snapshot %s was written before this process started; answered with "
+          "it",
+          id);
+      return absl::OkStatus();
+    }
     const int64_t last = core_->Status().last_iteration;
     if (learner_iteration_.has_value() ? iteration != *learner_iteration_
                                        : iteration <= last) {
@@ -475,7 +490,6 @@ absl::Status ModelService::DoSnapshot(const proto::SnapshotRequest& request,
     core_->ToCheckpoint(&checkpoint, files_.BufferFrom());
   }
   checkpoint.set_iteration(iteration);
-  const std::string id = absl::StrFormat("model-%06d", iteration);
   RETURN_IF_ERROR(files_.Write(iteration, std::move(checkpoint)));
   reply->set_id(id);
   rpc::Log("snapshot %s written to %s", id, SnapshotPath(id));

@@ -158,6 +158,8 @@ class ModelService final : public proto::ModelServer::CallbackService {
   std::optional<int64_t> learner_iteration_ ABSL_GUARDED_BY(sequence_mu_);
   // The snapshot RestoreNewest restored, until the learner's first call.
   std::string restored_at_start_ ABSL_GUARDED_BY(sequence_mu_);
+  // An AddTransitions was refused as not of the run that wrote that state.
+  bool other_run_ ABSL_GUARDED_BY(sequence_mu_) = false;
   // The core's state before the last AddTransitions' training (what a
   // Snapshot of that iteration writes without waiting for the training).
   absl::Mutex before_mu_;

@@ -415,6 +415,34 @@ TEST(DistributedRunTest, LauncherRestartsAKilledActorAndModelServer) {
   EXPECT_TRUE(WaitUntil([&] { return ProcessesIn(dir).empty(); }, 10));
 }
 
+// A model server killed after its snapshot of an iteration is on disk and
+// before it answers for it (tests/support/faults/): the restarted server
+// answers the learner's retried Snapshot with that snapshot, and the run
+// goes on to its end.
+TEST(DistributedRunTest, ModelServerKilledBeforeAnsweringASnapshotLosesNoRun) {
+  const std::string dir = testing::MakeTempDir("distributed_snapshot_kill");
+  const std::string mark = dir + "/fault-fired";
+  setenv("LD_PRELOAD", SHRINKRL_FAULT_KILL_AFTER_RENAME, 1);
+  setenv("SHRINKRL_FAULT_RENAMED_ONTO", "/model-000003.ckpt", 1);
+  setenv("SHRINKRL_FAULT_MARK", mark.c_str(), 1);
+  const testing::RunResult run = RunShrinkrl(
+      absl::StrCat("train ", kSmall, " --algo ppo-mbs --steps 3000 --name s"),
+      "", dir);
+  for (const char* name :
+       {"LD_PRELOAD", "SHRINKRL_FAULT_RENAMED_ONTO", "SHRINKRL_FAULT_MARK"}) {
+    unsetenv(name);
+  }
+  ASSERT_TRUE(std::filesystem::exists(mark)) << "the fault did not fire";
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("model-server exited with code 137 (signal "
+                                 "9); restarting it"));
+  EXPECT_THAT(
+      ReadTextFile(dir + "/runs/s/logs/model-server.log"),
+      HasSubstr(
+          "snapshot model-000003 was written before this process started"));
+  EXPECT_EQ(ReadCsv(dir + "/runs/s/metrics.csv").size(), 6u);
+}
+
 // Ports the kernel gives out are not handed out again at once, so a port
 // just freed by a server is a fine fixed port for its successor.
 TEST(DistributedRunTest, ActorRejoinsARestartedLearner) {

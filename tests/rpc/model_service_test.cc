@@ -201,7 +201,9 @@ class ModelServiceTest : public ::testing::Test {
     ModelServerStatus status;
     for (int i = 0; i < saved + unsaved; ++i) {
       EXPECT_TRUE(model->AddIteration(i, {data_[i]}).ok());
-      if (i < saved) EXPECT_TRUE(model->Save(i, &main).ok());
+      if (i < saved) {
+        EXPECT_TRUE(model->Save(i, &main).ok());
+      }
       if (i == saved - 1) status = *model->Status();
     }
     return status;
@@ -736,6 +738,26 @@ TEST_F(ModelServiceTest, SnapshotAfterARestartTakesTheLearnersIteration) {
   auto model = Connect(again.address());
   ASSERT_TRUE(model->Restore(main).ok());
   EXPECT_TRUE(model->AddIteration(5, {data_[1]}).ok());
+}
+
+// Killed after writing a snapshot and before answering it: the learner's
+// retry of that Snapshot is answered with the snapshot the restarted
+// process restored, nothing is written, and the run goes on.
+TEST_F(ModelServiceTest, RetriedSnapshotOfTheRestoredIterationIsAnswered) {
+  SnapshottedRun(2);
+  const std::string newest = state_dir_ + "/model-000001.ckpt";
+  const std::set<std::string> kept = FilesIn(state_dir_);
+  const auto written = std::filesystem::last_write_time(newest);
+  Served restarted(hopper_, state_dir_);
+  ASSERT_TRUE(restarted.service().RestoreNewest().ok());
+  auto model = Connect(restarted.address());
+  proto::Checkpoint main;
+  const absl::Status s = model->Save(1, &main);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_EQ(main.model_server().snapshot_id(), "model-000001");
+  EXPECT_EQ(FilesIn(state_dir_), kept);
+  EXPECT_EQ(std::filesystem::last_write_time(newest), written);
+  EXPECT_TRUE(model->AddIteration(2, {data_[2]}).ok());
 }
 
 TEST_F(ModelServiceTest, RestoreNewestSkipsAnUnreadableNewerSnapshot) {
